@@ -2,7 +2,7 @@
 
 Run by hand: ``python benchmarks/bench_check.py``.  Candidates are random gain sets
 around the paper's, checked over the ±10 % motor box (16 L/R pieces per joint).  The
-baseline is ``rled.design.check.check`` called once per candidate in this process.
+baseline is ``rled.analysis.certify.check.check`` called once per candidate in this process.
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ import numpy as np
 
 import rled
 from common import best_time, machine
-from rled.design.check import check
-from rled.design.conditions import evaluate
-from rled.design.remark2 import Gains, derive
-from rled.design.uncertainty import MotorBox
+from rled.analysis.certify.check import check
+from rled.analysis.certify.conditions import evaluate
+from rled.analysis.certify.remark2 import Gains, derive
+from rled.analysis.certify.uncertainty import MotorBox
 
 
 def candidates(c: rled.Proposition1, k: int, rng: np.random.Generator) -> Gains:

@@ -26,7 +26,7 @@ import numpy as np
 
 import rled
 from common import best_time, machine
-from rled.montecarlo import BATCH, draw, montecarlo, sample_scenario, uncertain_parameters
+from rled.analysis.montecarlo.runner import BATCH, draw, montecarlo, sample_scenario, uncertain_parameters
 from rled.sim.compiled import compile_kernels, simulate_batch
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)

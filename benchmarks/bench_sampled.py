@@ -16,7 +16,7 @@ import numpy as np
 import rled
 from common import machine
 from rled.control.sampled import VELOCITY_SOURCES, SampledProposition1
-from rled.sim.sampled import simulate_sampled
+from rled.sim.zoh import simulate_sampled
 
 
 def per_call(fn, count: int = 100_000) -> float:  # type: ignore[no-untyped-def]

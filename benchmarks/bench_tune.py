@@ -12,8 +12,8 @@ import time
 
 import rled
 from common import machine
-from rled.design.check import check
-from rled.tune import TuneSettings, tune
+from rled.analysis.certify.check import check
+from rled.analysis.tune import TuneSettings, tune
 
 
 def settling(sc: rled.Scenario, c: rled.Proposition1) -> tuple[float, float]:

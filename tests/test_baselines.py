@@ -11,8 +11,8 @@ import pytest
 
 import rled
 from rled.cli import main
-from rled.control.baselines import KINDS, StaticMotorModel, TorqueBaseline
-from rled.results import SolverStats, Trajectory
+from rled.control.baselines.torque import KINDS, StaticMotorModel, TorqueBaseline
+from rled.sim.trajectory import SolverStats, Trajectory
 
 FAST = rled.SolverOptions(rtol=1e-7, atol=1e-9)
 

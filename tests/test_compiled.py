@@ -10,9 +10,9 @@ import pytest
 
 import rled
 from rled.cli import main
-from rled.montecarlo import draw, sample_scenario, uncertain_parameters
-from rled.robots.fourier import FourierDynamics
-from rled.robots.urdf import URDFRobot
+from rled.analysis.montecarlo.runner import draw, sample_scenario, uncertain_parameters
+from rled.model.rigid_body import FourierDynamics
+from rled.model.robots.urdf import URDFRobot
 from rled.sim.compiled import simulate_batch, simulate_compiled
 from rled.sim.reference import SolverOptions
 

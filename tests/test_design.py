@@ -12,10 +12,10 @@ import pytest
 
 import rled
 from rled.cli import main
-from rled.design.check import check
-from rled.design.conditions import CONDITIONS, evaluate
-from rled.design.remark2 import Gains, derive, implementable_gains
-from rled.design.uncertainty import MotorBox
+from rled.analysis.certify.check import check
+from rled.analysis.certify.conditions import CONDITIONS, evaluate
+from rled.analysis.certify.remark2 import Gains, derive, implementable_gains
+from rled.analysis.certify.uncertainty import MotorBox
 
 IDS = [cid for cid, _ in CONDITIONS]
 

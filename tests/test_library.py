@@ -11,7 +11,7 @@ import pytest
 
 import rled
 from rled.cli import main
-from rled.design.check import check, reachable_parameters
+from rled.analysis.certify.check import check, reachable_parameters
 
 
 def test_pelican_scenario_is_the_cited_arm() -> None:

@@ -13,8 +13,8 @@ import rled
 from rled import Plant
 from rled.cli import main
 from rled.control.sampled import SampledProposition1
-from rled.friction import Friction
-from rled.sim.sampled import simulate_sampled
+from rled.model.friction import Friction
+from rled.sim.zoh import simulate_sampled
 
 PAPER = rled.embedded_scenarios()["paper"]
 

@@ -10,7 +10,7 @@ import pytest
 
 import rled
 from rled.cli import main
-from rled.design.lyapunov import Lyapunov, with_proof_states
+from rled.analysis.certify.lyapunov import Lyapunov, with_proof_states
 
 
 def run_with_w(

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import rled
-import rled.montecarlo
+import rled.analysis.montecarlo.runner
 from rled.cli import main
-from rled.montecarlo import draw, montecarlo, uncertain_parameters
+from rled.analysis.montecarlo.runner import draw, montecarlo, uncertain_parameters
 
 SHORT = (
     rled.embedded_scenarios()["paper"]
@@ -26,7 +26,7 @@ SHORT = (
 def small_batches() -> Iterator[None]:
     """Compiled batches of 5 samples, so that 12 samples make several tasks."""
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(rled.montecarlo, "BATCH", 5)
+        mp.setattr(rled.analysis.montecarlo.runner, "BATCH", 5)
         yield
 
 

@@ -26,7 +26,7 @@ DURATION = 2.0
 EVERY = 0.01
 
 
-def profile(t: float) -> rled.validation.FloatArray:
+def profile(t: float) -> rled.core.validation.FloatArray:
     """An open-loop voltage profile that swings both links [V]."""
     return np.array([30.0 + 20.0 * np.sin(2.0 * t), 8.0 * np.cos(3.0 * t)])
 

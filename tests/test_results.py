@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import rled
-from rled.results import SolverStats, batch_metrics, settling_time
+from rled.sim.trajectory import SolverStats, batch_metrics, settling_time
 
 T = np.linspace(0.0, 10.0, 101)  # 0.1 s grid
 

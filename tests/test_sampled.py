@@ -10,7 +10,7 @@ import pytest
 
 import rled
 from rled.control.sampled import SampledProposition1
-from rled.sim.sampled import simulate_sampled
+from rled.sim.zoh import simulate_sampled
 
 
 def test_follows_the_continuous_loop_at_1ms(paper: rled.Scenario) -> None:

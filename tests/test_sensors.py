@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import rled
-from rled.sensors import Sensors
+from rled.model.sensors import Sensors
 
 N = np.array([15.0, 15.0])
 

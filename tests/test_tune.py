@@ -9,14 +9,14 @@ import pytest
 
 import rled
 from rled.cli import main
-from rled.design.check import check
-from rled.tune import TuneSettings, decay_rate, tune
+from rled.analysis.certify.check import check
+from rled.analysis.tune import TuneSettings, decay_rate, tune
 
 SMALL = {"generations": 40, "population": 8, "simulate_best": 4, "refine_steps": 4}
 
 
 @pytest.fixture(scope="module")
-def tuned(paper: rled.Scenario) -> rled.tune.TuneResult:
+def tuned(paper: rled.Scenario) -> rled.analysis.tune.TuneResult:
     """The default search budget, as ``rled tune`` runs it (about 15-25 s here)."""
     return tune(
         paper.plant,
@@ -29,7 +29,7 @@ def tuned(paper: rled.Scenario) -> rled.tune.TuneResult:
 
 
 def test_winner_is_certified_over_the_box(
-    paper: rled.Scenario, tuned: rled.tune.TuneResult
+    paper: rled.Scenario, tuned: rled.analysis.tune.TuneResult
 ) -> None:
     rep = check(
         paper.plant,
@@ -42,7 +42,7 @@ def test_winner_is_certified_over_the_box(
 
 
 def test_winner_respects_umax_and_beats_the_paper(
-    paper: rled.Scenario, tuned: rled.tune.TuneResult
+    paper: rled.Scenario, tuned: rled.analysis.tune.TuneResult
 ) -> None:
     run = rled.simulate(
         paper.plant, tuned.controller, paper.initial_state, duration=30.0, options=paper.solver

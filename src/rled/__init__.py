@@ -7,20 +7,20 @@ and closed-loop simulation.
 """
 
 from rled.control import Controller, OpenLoop, Proposition1
-from rled.control.baselines import TorqueBaseline
+from rled.control.baselines.torque import TorqueBaseline
 from rled.control.sampled import SampledProposition1
-from rled.design import Uncertainty
-from rled.drives import Drives
-from rled.errors import ParameterError, RLEDError, RLEDWarning, ScenarioError, SimulationError
-from rled.friction import Friction
-from rled.plant import Plant
-from rled.results import Metrics, SolverStats, Trajectory, metrics
-from rled.robots import PlanarTwoLink, Robot
-from rled.robots.urdf import URDFRobot
-from rled.scenario import Scenario, embedded_scenarios, load_scenario, parse_scenario
-from rled.sensors import Sensors
+from rled.analysis.certify import Uncertainty
+from rled.model.drives import Drives
+from rled.core.errors import ParameterError, RLEDError, RLEDWarning, ScenarioError, SimulationError
+from rled.model.friction import Friction
+from rled.model.plant import Plant
+from rled.sim.trajectory import Metrics, SolverStats, Trajectory, metrics
+from rled.model.robots import PlanarTwoLink, Robot
+from rled.model.robots.urdf import URDFRobot
+from rled.io.scenario.build import Scenario, embedded_scenarios, load_scenario, parse_scenario
+from rled.model.sensors import Sensors
 from rled.sim import SolverOptions, simulate
-from rled.sim.sampled import simulate_sampled
+from rled.sim.zoh import simulate_sampled
 
 __all__ = [
     "Controller",

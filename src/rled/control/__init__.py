@@ -1,6 +1,6 @@
 """Voltage-level controllers for RLED robots."""
 
-from rled.control.base import Controller
+from rled.control.protocol import Controller
 from rled.control.open_loop import OpenLoop
 from rled.control.proposition1 import Proposition1
 

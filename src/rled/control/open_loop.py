@@ -12,7 +12,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from rled.validation import FloatArray
+from rled.core.validation import FloatArray
 
 
 @dataclass(frozen=True)

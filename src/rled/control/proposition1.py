@@ -17,8 +17,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from rled.errors import ParameterError
-from rled.validation import FloatArray, scalar, vector
+from rled.core.errors import ParameterError
+from rled.core.validation import FloatArray, scalar, vector
 
 
 @dataclass(frozen=True)

@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from rled.control.proposition1 import Proposition1
-from rled.errors import ParameterError
-from rled.validation import FloatArray, scalar
+from rled.core.errors import ParameterError
+from rled.core.validation import FloatArray, scalar
 
 #: Velocity sources of :class:`SampledProposition1`.
 VELOCITY_SOURCES = ("measured", "difference", "filter")

@@ -3,13 +3,13 @@
 The same model as :mod:`rled.sim.reference`, generated rather than re-typed:
 
 * the electrical equation (1), the drive limits, friction and Proposition 1's (8)-(9)
-  are the very kernels the reference path calls (:func:`rled.plant.armature_rate`,
-  :func:`rled.plant.drive_voltage`, :func:`rled.friction.friction_torque`,
+  are the very kernels the reference path calls (:func:`rled.model.plant.armature_rate`,
+  :func:`rled.model.plant.drive_voltage`, :func:`rled.model.friction.friction_torque`,
   :func:`rled.control.proposition1.regulator_voltage` and ``regulator_rate``), compiled
   here by numba;
 * the rigid-body terms M(q), C(q, q̇)q̇, g(q) of (2) are the robot's own (closed form or
   Pinocchio), sampled into exact trigonometric polynomials
-  (:class:`rled.robots.fourier.FourierDynamics`) and evaluated by a compiled kernel;
+  (:class:`rled.model.rigid_body.FourierDynamics`) and evaluated by a compiled kernel;
   D = M + N J N is then solved for q̈ by a Cholesky factorisation (D is symmetric
   positive definite, property (3); Golub & Van Loan, *Matrix Computations*, 4th ed.,
   Alg. 4.2.1).
@@ -54,13 +54,13 @@ from numpy.typing import NDArray
 from scipy.integrate import ODEintWarning, odeint
 
 from rled.control.proposition1 import Proposition1, regulator_rate, regulator_voltage
-from rled.errors import ParameterError, SimulationError
-from rled.friction import friction_torque
-from rled.plant import Plant, armature_rate, drive_voltage
-from rled.results import SolverStats, Trajectory
-from rled.robots.fourier import FourierDynamics, rigid_body_terms
+from rled.core.errors import ParameterError, SimulationError
+from rled.model.friction import friction_torque
+from rled.model.plant import Plant, armature_rate, drive_voltage
+from rled.sim.trajectory import SolverStats, Trajectory
+from rled.model.rigid_body import FourierDynamics, rigid_body_terms
 from rled.sim.reference import SolverOptions, output_times
-from rled.validation import FloatArray
+from rled.core.validation import FloatArray
 
 IntArray = NDArray[np.int64]
 
@@ -93,7 +93,7 @@ _ROWS = (
 )
 _NR = len(_ROWS)
 
-#: Solver name recorded in :class:`rled.results.SolverStats`.
+#: Solver name recorded in :class:`rled.sim.trajectory.SolverStats`.
 METHOD = "LSODA (odeint, compiled)"
 
 
@@ -449,7 +449,7 @@ class Batch:
         return self.states[:, :, k * n : (k + 1) * n]
 
     def trajectory(self, s: int, controller: Proposition1) -> Trajectory:
-        """Run s as a :class:`rled.results.Trajectory`."""
+        """Run s as a :class:`rled.sim.trajectory.Trajectory`."""
         n, y = self.n, self.states[s]
         xc = np.ascontiguousarray(y[:, 3 * n :])
         return Trajectory(
@@ -646,7 +646,7 @@ def simulate_compiled(
 def compile_kernels() -> float:
     """Compile (or load from numba's cache) every kernel; returns the seconds it took."""
     start = time.perf_counter()
-    from rled.scenario import load_scenario
+    from rled.io.scenario.build import load_scenario
 
     sc = load_scenario(None)
     simulate_batch(

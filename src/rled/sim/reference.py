@@ -15,11 +15,11 @@ from types import MappingProxyType
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from rled.control.base import Controller
-from rled.errors import ParameterError, SimulationError
-from rled.plant import Plant
-from rled.results import SolverStats, Trajectory
-from rled.validation import FloatArray, scalar, vector
+from rled.control.protocol import Controller
+from rled.core.errors import ParameterError, SimulationError
+from rled.model.plant import Plant
+from rled.sim.trajectory import SolverStats, Trajectory
+from rled.core.validation import FloatArray, scalar, vector
 
 #: Methods accepted by :func:`simulate`: all handle stiff problems.
 METHODS = ("Radau", "BDF", "LSODA")

@@ -1,0 +1,325 @@
+"""Automatic search for certified gains of Proposition 1 (``rled tune``).
+
+Goal: among gain sets that satisfy every condition in the worst case over the
+uncertainty box (:mod:`rled.analysis.certify.conditions`), with the requested radius, find the one
+with the smallest nominal 2 % settling time from the scenario's initial state, subject
+to peak |u| ≤ umax over the run.
+
+Settling time needs a simulation (0.1-0.5 s each on the reference path), too slow to
+drive a global search, so the search has three stages:
+
+1. **Global, on a proxy.**  ``scipy.optimize.differential_evolution`` (seeded, so
+   deterministic) over the logarithms of all diagonal gains (per joint), started from
+   a population that contains the scenario's own gains.  Its objective is evaluated on
+   the whole population at once: a penalty Σ max(0, 1 − lhs/rhs) for uncertified
+   candidates (the vectorised worst-case check), and for certified ones minus the
+   slowest non-zero decay rate of the closed loop linearised at its equilibrium
+   (q_d, θ̂ = θ̄).  K̄_P,j is capped by umax/|q̃_j(0)|, the voltage at t = 0.
+2. **Simulation of the best certified candidates** of the final population.
+3. **Local refinement by simulation**: seeded random steps in log-gain space around
+   the incumbent, accepted when certified, within umax and faster.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+from rled.control.proposition1 import Proposition1
+from rled.analysis.certify.check import reachable_parameters
+from rled.analysis.certify.conditions import CONDITIONS, evaluate
+from rled.analysis.certify.remark2 import Gains, derive
+from rled.analysis.certify.uncertainty import MotorBox, Uncertainty
+from rled.core.errors import ParameterError, RLEDError, SimulationError
+from rled.model.plant import Plant
+from rled.sim.trajectory import Metrics, metrics
+from rled.model.robots.protocol import check_norm
+from rled.sim.compiled import simulate_compiled
+from rled.sim.reference import SOLVERS, SolverOptions, closed_loop, simulate
+from rled.core.validation import FloatArray, scalar
+
+#: Looser tolerance used while searching (the winner is re-simulated by the caller).
+SEARCH_SOLVER = SolverOptions(method="LSODA", rtol=1e-6, atol=1e-8)
+
+
+@dataclass(frozen=True)
+class TuneSettings:
+    """Search budget and limits.
+
+    Parameters
+    ----------
+    umax : float
+        Largest allowed peak |u| [V] over the nominal run.
+    radius : float
+        r of condition (30).
+    seed : int
+        Seed of every random choice (same seed, same result).
+    generations : int
+        Differential-evolution generations.
+    population : int
+        Differential-evolution population multiplier (scipy's ``popsize``).
+    simulate_best : int
+        Certified candidates of the final population that are simulated.
+    refine_steps : int
+        Local refinement steps (one simulation each at most).
+    spread : float
+        Each gain is searched within [g / spread, g · spread] of the scenario's value.
+    solver : {"compiled", "reference"}
+        Simulation path of the candidates' runs (:mod:`rled.sim.compiled` by default).
+    bound_norm : {"paper", "frobenius"}
+        Form of k_g and k_c in the conditions (:data:`rled.model.robots.protocol.BOUND_NORMS`).
+    """
+
+    umax: float
+    radius: float = 1.0
+    seed: int = 0
+    generations: int = 300
+    population: int = 15
+    simulate_best: int = 16
+    refine_steps: int = 40
+    spread: float = 30.0
+    solver: str = "compiled"
+    bound_norm: str = "paper"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "umax", scalar("--umax", self.umax))
+        object.__setattr__(self, "radius", scalar("--radius", self.radius))
+        for key in ("generations", "population", "simulate_best", "refine_steps"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                name = "--generations" if key == "generations" else key
+                raise ParameterError(f"{name} must be a positive integer; got {value!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError(f"--seed must be a non-negative integer; got {self.seed!r}")
+        if self.solver not in SOLVERS:
+            raise ParameterError(
+                f"--solver must be one of {', '.join(SOLVERS)}; got {self.solver!r}"
+            )
+        check_norm(self.bound_norm, "design.bounds")
+        if scalar("spread", self.spread) <= 1.0:
+            raise ParameterError(f"spread must be a number above 1; got {self.spread!r}")
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """The winner, its run, and the search's work."""
+
+    controller: Proposition1
+    metrics: Metrics
+    decay_rate: float
+    candidates_checked: int
+    simulations: int
+
+
+def decay_rate(plant: Plant, controller: Proposition1) -> float:
+    """Slowest non-zero decay rate [1/s] of the closed loop linearised at its equilibrium.
+
+    The equilibrium is q = q_d, q̇ = 0, i = K_m⁻¹ g(q_d), ϑ = 0, θ̂ = θ̄ (the reachable
+    parameter point, see :mod:`rled.analysis.certify.check`).  The m − n directions in which θ̂
+    cannot move give zero eigenvalues and are left out.
+    """
+    c = controller
+    theta_bar = reachable_parameters(c, plant.theta_star)
+    y = np.concatenate(
+        (
+            plant.robot.gravity(c.q_desired) / plant.drives.Km,
+            c.q_desired,
+            np.zeros(plant.n),
+            np.zeros(plant.n),
+            theta_bar,
+        )
+    )
+    f = closed_loop(plant, c)
+    jac = np.empty((y.size, y.size))
+    for k in range(y.size):
+        h = 1e-6 * max(1.0, abs(y[k]))
+        e = np.zeros(y.size)
+        e[k] = h
+        jac[:, k] = (f(0.0, y + e) - f(0.0, y - e)) / (2 * h)
+    eig = np.linalg.eigvals(jac)
+    eig = eig[np.abs(eig) > 1e-7 * np.abs(eig).max()]
+    return float(-eig.real.max())
+
+
+class _Space:
+    """Log-gain coordinates: x = log(KP, KD, KV, Gamma, A, B, epsilon)."""
+
+    def __init__(self, c: Proposition1, q_err0: FloatArray, s: TuneSettings) -> None:
+        self.n, self.m = c.n, c.m
+        centre = np.concatenate(
+            (c.KP, np.maximum(np.abs(c.KD), 1.0), c.KV, c.Gamma, c.A, c.B, [c.epsilon])
+        )
+        self.lo = np.log(centre / s.spread)
+        self.hi = np.log(centre * s.spread)
+        cap = np.where(np.abs(q_err0) > 0, s.umax / np.maximum(np.abs(q_err0), 1e-300), np.inf)
+        self.hi[: self.n] = np.minimum(self.hi[: self.n], np.log(cap))
+        self.lo[: self.n] = np.minimum(self.lo[: self.n], self.hi[: self.n] - 1.0)
+        self.start = np.clip(np.log(centre), self.lo, self.hi)
+
+    def gains(self, x: FloatArray) -> Gains:
+        e = np.exp(x)
+        n, m = self.n, self.m
+        return Gains(
+            KP=e[..., :n],
+            KD=e[..., n : 2 * n],
+            KV=e[..., 2 * n : 3 * n],
+            Gamma=e[..., 3 * n : 3 * n + m],
+            A=e[..., 3 * n + m : 4 * n + m],
+            B=e[..., 4 * n + m : 5 * n + m],
+            epsilon=e[..., -1],
+        )
+
+    def controller(self, base: Proposition1, x: FloatArray) -> Proposition1:
+        g = self.gains(x)
+        return replace(
+            base, KP=g.KP, KD=g.KD, KV=g.KV, Gamma=g.Gamma, A=g.A, B=g.B, epsilon=float(g.epsilon)
+        )
+
+
+def tune(
+    plant: Plant,
+    controller: Proposition1,
+    x0: FloatArray,
+    *,
+    duration: float,
+    uncertainty: Uncertainty,
+    settings: TuneSettings,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> TuneResult:
+    """Search certified gains that settle fastest (module docstring).
+
+    Parameters
+    ----------
+    plant : Plant
+        Nominal plant (centre of the uncertainty box).
+    controller : Proposition1
+        Starting gains; q_d and Φ(q_d) are kept.
+    x0 : ndarray, shape (3n,)
+        Initial plant state of the nominal run.
+    duration : float
+        Length of each nominal run [s].
+    uncertainty : Uncertainty
+        The box every condition must hold on.
+    settings : TuneSettings
+        Limits and budget.
+    progress : callable, optional
+        Called as ``progress(stage, done, total)``.
+
+    Raises
+    ------
+    RLEDError
+        No certified candidate within umax was found.
+    """
+    n = plant.n
+    box = MotorBox.around(plant.drives, uncertainty.motors)
+    bounds = plant.robot.bounds(
+        plant.drives.reflected_inertia, uncertainty.robot, settings.bound_norm
+    )
+    space = _Space(controller, x0[n : 2 * n] - controller.q_desired, settings)
+    checked = [0]
+    report = progress or (lambda stage, done, total: None)
+
+    def violation(x: FloatArray) -> FloatArray:
+        g = space.gains(x)
+        checked[0] += x.shape[0]
+        with np.errstate(all="ignore"):
+            v = evaluate(g, derive(g, controller.phi_desired, box), box, bounds, settings.radius)
+            total = np.zeros(x.shape[0])
+            for cid, _ in CONDITIONS:
+                lhs, rhs = v.lhs[cid], v.rhs[cid]
+                gap = np.where(
+                    rhs > 0, 1.0 - lhs / np.where(rhs > 0, rhs, 1.0), -lhs / (np.abs(lhs) + 1.0)
+                )
+                total += np.maximum(0.0, np.nan_to_num(gap, nan=10.0, posinf=10.0, neginf=10.0))
+        return total
+
+    def objective(xt: FloatArray) -> FloatArray:
+        x = xt.T
+        viol = violation(x)
+        out = 10.0 + viol
+        for j in np.flatnonzero(viol == 0):
+            out[j] = -decay_rate(plant, space.controller(controller, x[j]))
+        return out
+
+    generation = [0]
+
+    def step(*_: object) -> None:
+        generation[0] += 1
+        report("search", generation[0], settings.generations)
+
+    rng = np.random.default_rng(settings.seed)
+    size = settings.population * space.lo.size
+    init = rng.uniform(space.lo, space.hi, size=(size, space.lo.size))
+    init[0] = space.start
+    de = differential_evolution(
+        objective,
+        list(zip(space.lo, space.hi, strict=True)),
+        init=init,
+        vectorized=True,
+        updating="deferred",
+        seed=settings.seed,
+        maxiter=settings.generations,
+        tol=0.0,
+        polish=False,
+        mutation=(0.5, 1.0),
+        recombination=0.9,
+        callback=step,
+    )
+    population = de.population
+    energies = de.population_energies
+    order = [k for k in np.argsort(energies, kind="stable") if energies[k] < 0]
+    shortlist = order[: settings.simulate_best]
+    if not shortlist:
+        raise RLEDError(
+            f"no gain set satisfies every condition over the uncertainty box with radius "
+            f"{settings.radius:g} and K̄_P within umax = {settings.umax:g} V; try a smaller "
+            "radius, less uncertainty, a larger --umax or more generations"
+        )
+    simulations = [0]
+
+    def score(x: FloatArray) -> tuple[float, Metrics] | None:
+        c = space.controller(controller, x)
+        simulations[0] += 1
+        try:
+            run = simulate_compiled if settings.solver == "compiled" else simulate
+            traj = run(plant, c, x0, duration=duration, options=SEARCH_SOLVER)
+        except SimulationError:
+            return None
+        m = metrics(traj, c.q_desired)
+        if m.peak_voltage.max() > settings.umax:
+            return None
+        return float(m.settling_time.max()), m
+
+    found: list[tuple[float, FloatArray, Metrics]] = []
+    for done, k in enumerate(shortlist, 1):
+        res = score(population[k])
+        if res is not None:
+            found.append((res[0], population[k], res[1]))
+        report("simulate", done, len(shortlist))
+    if not found:
+        raise RLEDError(
+            f"no certified candidate kept peak |u| within umax = "
+            f"{settings.umax:g} V in simulation; raise --umax"
+        )
+    best_t, best_x, best_m = min(found, key=lambda r: r[0])
+    step_size = 0.1
+    for done in range(1, settings.refine_steps + 1):
+        trial = np.clip(best_x + step_size * rng.normal(size=best_x.size), space.lo, space.hi)
+        res = score(trial) if violation(trial[None, :])[0] == 0 else None
+        if res is not None and res[0] < best_t:
+            best_t, best_x, best_m = res[0], trial, res[1]
+            step_size = min(0.3, step_size * 1.5)
+        else:
+            step_size = max(0.005, step_size * 0.8)
+        report("refine", done, settings.refine_steps)
+    winner = space.controller(controller, best_x)
+    return TuneResult(
+        controller=winner,
+        metrics=best_m,
+        decay_rate=decay_rate(plant, winner),
+        candidates_checked=checked[0],
+        simulations=simulations[0],
+    )

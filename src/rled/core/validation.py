@@ -1,0 +1,111 @@
+"""Small validators shared by the parameter dataclasses.
+
+Each check happens once, at the public edge (the dataclass ``__post_init__``); the
+numerical kernels trust their inputs.  Messages follow one pattern: the name of the
+argument or scenario key, what was expected, and what was found, e.g.
+``motors.resistance must have 2 positive entries, one per joint; got [-2.3, 1.2]``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rled.core.errors import ParameterError
+
+FloatArray = NDArray[np.float64]
+
+
+def _show(value: Any) -> str:
+    """Render a user value compactly for an error message."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    return repr(value)
+
+
+def vector(
+    name: str,
+    value: Any,
+    *,
+    length: int | None = None,
+    sign: str = "positive",
+    per: str = "one per joint",
+) -> FloatArray:
+    """Return ``value`` as a read-only float vector, or raise :class:`ParameterError`.
+
+    Parameters
+    ----------
+    name : str
+        The argument or scenario key named in the message.
+    value : array_like, shape (length,)
+        The user's value: a sequence of real numbers (booleans are refused).
+    length : int, optional
+        Required number of entries; ``None`` accepts any non-zero length.
+    sign : {"positive", "nonnegative", "finite"}
+        The sign every entry must have.  Every entry must be finite in all cases.
+    per : str
+        What each entry stands for, used in the message ("one per joint").
+
+    Returns
+    -------
+    ndarray, shape (length,)
+        A new, non-writeable float64 array.
+    """
+    count = "" if length is None else f"{length} "
+    word = {"positive": "positive", "nonnegative": "non-negative", "finite": "finite"}[sign]
+    expected = f"{name} must have {count}{word} entries, {per}; got {_show(value)}"
+    if isinstance(value, str | bytes) or not _is_sequence(value):
+        raise ParameterError(expected)
+    items = list(value)
+    if not items or any(
+        isinstance(v, bool) or not isinstance(v, int | float | np.number) for v in items
+    ):
+        raise ParameterError(expected)
+    arr = np.array(items, dtype=np.float64)
+    if length is not None and arr.shape != (length,):
+        raise ParameterError(expected)
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(expected)
+    if sign == "positive" and not np.all(arr > 0):
+        raise ParameterError(expected)
+    if sign == "nonnegative" and not np.all(arr >= 0):
+        raise ParameterError(expected)
+    arr.setflags(write=False)
+    return arr
+
+
+def scalar(name: str, value: Any, *, sign: str = "positive") -> float:
+    """Return ``value`` as a finite float of the given sign, or raise :class:`ParameterError`.
+
+    Parameters
+    ----------
+    name : str
+        The argument or scenario key named in the message.
+    value : float
+        The user's value (booleans are refused).
+    sign : {"positive", "nonnegative", "finite"}
+        The sign the value must have.
+    """
+    word = {"positive": "a positive", "nonnegative": "a non-negative", "finite": "a finite"}[sign]
+    message = f"{name} must be {word} number; got {_show(value)}"
+    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+        raise ParameterError(message)
+    out = float(value)
+    if not math.isfinite(out):
+        raise ParameterError(message)
+    if (sign == "positive" and out <= 0) or (sign == "nonnegative" and out < 0):
+        raise ParameterError(message)
+    return out
+
+
+def frozen(arr: FloatArray) -> FloatArray:
+    """Return ``arr`` marked read-only (for fields of frozen dataclasses)."""
+    arr.setflags(write=False)
+    return arr
+
+
+def _is_sequence(value: Any) -> bool:
+    return isinstance(value, list | tuple | np.ndarray)

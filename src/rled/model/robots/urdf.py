@@ -1,0 +1,488 @@
+"""Robots from URDF files; Pinocchio (``pin``) does the rigid-body algorithms.
+
+Why Pinocchio: it is the well-kept reference implementation of CRBA, RNEA, the
+Coriolis matrix and the joint-torque regressor, from wheels; nothing here re-derives
+rigid-body dynamics.
+
+* D without rotors, C(q, q̇), g(q), U_g(q): ``crba``, ``computeCoriolisMatrix``,
+  ``computeGeneralizedGravity``, ``computePotentialEnergy``, for the URDF's gravity
+  (−z by default).  Joint angles are the API's coordinates; a ``continuous`` joint
+  (Pinocchio stores cos, sin) is converted.
+* The gravity parameterisation g = Y(q)π (Assumption 1): the joint-torque regressor
+  at q̇ = q̈ = 0 is linear in every body's dynamic parameters; its independent columns
+  (pivoted QR over random configurations) are Y(q), and π is the matching base
+  combination of the URDF's parameters (least squares, exact to rounding; checked).
+  Base parameters that are zero in the file are left out, and each column is scaled to
+  a unit sum of Fourier coefficient magnitudes (sign: π > 0), so that Γ means the same
+  as for the closed form: the two-link arm gives exactly (33).
+* Joint ``<dynamics damping friction>`` of the file: link-side viscous and Coulomb
+  friction (:meth:`URDFRobot.friction`), used when the scenario sets none.
+* Bounds, sound: for revolute chains every entry of D(q) is a trigonometric
+  polynomial of degree ≤ 2 in each joint angle, and U_g of degree ≤ 1.  Their
+  coefficients come from an FFT on a 5ⁿ (3ⁿ) grid, and the degree claim is verified
+  at random configurations before any bound is used.  Then max_q |c_ijk| of the
+  Christoffel symbols and max_q |∂g_i/∂q_j| are at most the sums of their coefficients'
+  magnitudes (triangle inequality), and k_c, k_g are formed from these in the paper's
+  form (n² max, n max) or the Frobenius one (:data:`~rled.model.robots.protocol.BOUND_NORMS`).
+  d_m, d_M are the extreme eigenvalues on a uniform grid widened by a Lipschitz
+  margin, Σ_k (h/2) max‖∂D/∂q_k‖_F, the latter again bounded by coefficients, then
+  tightened by branch and bound on the cells whose margin reaches past the best value
+  (:func:`_refined_minimum`, within a budget of evaluations); d_m is at least min N J N
+  (Weyl, M(q) ⪰ 0).  Without robot uncertainty only (the box of a URDF's parameters is
+  not modelled).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import qr
+
+from rled.core.errors import ParameterError, RLEDError
+from rled.model.friction import Friction
+from rled.model.robots.protocol import RobotBounds, check_norm
+from rled.model.rigid_body import fourier_coefficients, frequency_grid, trig_coefficients
+from rled.core.validation import FloatArray, frozen
+
+
+@dataclass(frozen=True)
+class URDFRobot:
+    """A revolute-joint robot read from a URDF file (satisfies :class:`rled.model.robots.Robot`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The URDF file.
+    joints : sequence of str, optional
+        The actuated chain, by URDF joint name; every other joint is locked at its
+        angle in ``locked`` (0 rad when not given).  All joints when omitted.
+    locked : mapping of str to float, optional
+        Angles [rad] of the locked joints.
+    name : str
+        For messages ("robot.path").
+    """
+
+    path: Path
+    joints: tuple[str, ...] | None = None
+    locked: tuple[tuple[str, float], ...] = ()
+    name: str = "robot.path"
+    _model: Any = field(init=False, repr=False, compare=False)
+    _data: Any = field(init=False, repr=False, compare=False)
+    _cols: NDArray[np.int_] = field(init=False, repr=False, compare=False)
+    _pi: FloatArray = field(init=False, repr=False, compare=False)
+    _scale: FloatArray = field(init=False, repr=False, compare=False)
+    _pattern: NDArray[np.bool_] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        try:
+            import pinocchio as pin
+        except ImportError:
+            raise RLEDError(
+                "robot.model = 'urdf' needs Pinocchio, which is not installed: "
+                "pip install 'rled[urdf]'"
+            ) from None
+
+        path = Path(self.path)
+        object.__setattr__(self, "path", path)
+        if not path.is_file():
+            raise ParameterError(f"{self.name}: URDF file {str(path)!r} does not exist")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ParameterError(f"{self.name}: cannot read URDF {str(path)!r} ({first})") from None
+        model = self._reduce(model, str(path))
+        for jid in range(1, model.njoints):
+            kind = model.joints[jid].shortname()
+            if "Revolute" not in kind and not kind.startswith("JointModelR"):
+                raise ParameterError(
+                    f"{self.name}: joint {model.names[jid]!r} in {str(path)!r} is {kind}; the "
+                    "paper's model is for revolute joints only"
+                )
+        object.__setattr__(self, "_model", model)
+        object.__setattr__(self, "_data", model.createData())
+        rng = np.random.default_rng(0)
+        samples = rng.uniform(-np.pi, np.pi, size=(8, self.n))
+        for q in samples:
+            if np.linalg.eigvalsh(self.mass_matrix(q)).min() <= 1e-12:
+                raise ParameterError(
+                    f"{self.name}: D(q) of {str(path)!r} is singular at q = {q.round(3).tolist()} "
+                    "(a link with zero mass or inertia?)"
+                )
+        self._build_regressor(rng)
+
+    def _reduce(self, model: Any, where: str) -> Any:
+        """Lock every joint outside ``joints`` at its ``locked`` angle (Pinocchio)."""
+        import pinocchio as pin
+
+        names = list(model.names)[1:]
+        locked = dict(self.locked)
+        for name in [*(self.joints or ()), *locked]:
+            if name not in names:
+                raise ParameterError(
+                    f"robot.joints: {where} has no joint {name!r}; its joints: {', '.join(names)}"
+                )
+        if self.joints is None:
+            if locked:
+                raise ParameterError("robot.locked needs robot.joints (the actuated chain)")
+            return model
+        keep = set(self.joints)
+        for name in keep & set(locked):
+            raise ParameterError(f"robot.locked: joint {name!r} is in robot.joints")
+        reference = pin.neutral(model)
+        lock_ids = []
+        for name in names:
+            if name in keep:
+                continue
+            jid = model.getJointId(name)
+            joint = model.joints[jid]
+            angle = float(locked.get(name, 0.0))
+            if joint.nq == 2:
+                reference[joint.idx_q : joint.idx_q + 2] = (math.cos(angle), math.sin(angle))
+            else:
+                reference[joint.idx_q] = angle
+            lock_ids.append(jid)
+        return pin.buildReducedModel(model, lock_ids, reference)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return (URDFRobot, (self.path, self.joints, self.locked, self.name))
+
+    # -- configuration ----------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self._model.nv)
+
+    def _config(self, q: FloatArray) -> FloatArray:
+        """Pinocchio configuration for joint angles q (cos, sin for continuous joints)."""
+        m = self._model
+        if m.nq == m.nv:
+            return np.array(q, dtype=float)
+        out = np.empty(m.nq)
+        for jid in range(1, m.njoints):
+            j = m.joints[jid]
+            angle = q[j.idx_v]
+            if j.nq == 2:
+                out[j.idx_q : j.idx_q + 2] = (math.cos(angle), math.sin(angle))
+            else:
+                out[j.idx_q] = angle
+        return out
+
+    # -- Robot protocol -----------------------------------------------------------------
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """M(q), shape (n, n) [kg m²] (crba; symmetric)."""
+        import pinocchio as pin
+
+        m = np.array(pin.crba(self._model, self._data, self._config(q))).reshape(self.n, self.n)
+        return np.asarray(np.triu(m) + np.triu(m, 1).T, dtype=float)
+
+    def coriolis_matrix(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """C(q, q̇), shape (n, n), with Ḋ = C + Cᵀ."""
+        import pinocchio as pin
+
+        c = pin.computeCoriolisMatrix(self._model, self._data, self._config(q), dq)
+        return np.array(c).reshape(self.n, self.n)
+
+    def gravity(self, q: FloatArray) -> FloatArray:
+        """g(q), shape (n,) [N m]."""
+        import pinocchio as pin
+
+        g = pin.computeGeneralizedGravity(self._model, self._data, self._config(q))
+        return np.array(g).reshape(self.n)
+
+    def potential_energy(self, q: FloatArray) -> float:
+        """U_g(q) [J] (Pinocchio's zero)."""
+        import pinocchio as pin
+
+        return float(pin.computePotentialEnergy(self._model, self._data, self._config(q)))
+
+    def _full_regressor(self, q: FloatArray) -> FloatArray:
+        import pinocchio as pin
+
+        z = np.zeros(self.n)
+        y = pin.computeJointTorqueRegressor(self._model, self._data, self._config(q), z, z)
+        return np.array(y).reshape(self.n, -1)  # Pinocchio returns 1-D for one joint
+
+    def _build_regressor(self, rng: np.random.Generator) -> None:
+        """Independent gravity columns (pivoted QR) and their base parameters π."""
+        qs = rng.uniform(-np.pi, np.pi, size=(6 * self.n + 10, self.n))
+        stack = np.vstack([self._full_regressor(q) for q in qs])
+        _, r, piv = qr(stack, mode="economic", pivoting=True)
+        diag = np.abs(np.diag(r))
+        rank = int(np.sum(diag > 1e-9 * max(diag.max(), 1.0)))
+        cols = np.sort(piv[:rank])
+        full_pi = np.concatenate(
+            [self._model.inertias[i].toDynamicParameters() for i in range(1, self._model.njoints)]
+        )
+        transfer, *_ = np.linalg.lstsq(stack[:, cols], stack, rcond=None)
+        pi = transfer @ full_pi
+        g_stack = np.concatenate([self.gravity(q) for q in qs])
+        if not np.allclose(
+            stack[:, cols] @ pi,
+            g_stack,
+            rtol=1e-8,
+            atol=1e-9 * max(1.0, float(np.abs(g_stack).max())),
+        ):
+            raise RLEDError(
+                f"{self.name}: the gravity regressor of {str(self.path)!r} does not reproduce g(q)"
+            )
+        # a base parameter that is zero in the file (a centre of mass on a joint axis, say)
+        # is treated as absent, so the two-link arm's Φ is exactly (33)
+        keep = np.abs(pi) > 1e-12 * np.abs(pi).max()
+        cols, pi = cols[keep], pi[keep]
+        object.__setattr__(self, "_cols", cols)
+        object.__setattr__(self, "_scale", np.ones(cols.size))
+        # unit scale per column (Σ|Fourier coefficient| = 1, so sin q1 stays sin q1) with the
+        # sign that makes π positive: Γ then means what it means for the closed-form (33)
+        coef, _ = self._coefficients(self.gravity_regressor, degree=1)
+        size = np.abs(coef).sum(axis=tuple(range(self.n))).max(axis=0)
+        scale = size * np.sign(pi)
+        pi = pi * scale
+        pattern = np.zeros((self.n, cols.size), dtype=bool)
+        for q in qs:
+            pattern |= np.abs(self._full_regressor(q)[:, cols]) > 1e-12
+        object.__setattr__(self, "_scale", scale)
+        object.__setattr__(self, "_pi", frozen(pi))
+        object.__setattr__(self, "_pattern", pattern)
+
+    @property
+    def gravity_parameters(self) -> FloatArray:
+        """π, shape (p,), with g(q) = Y(q) π."""
+        return self._pi
+
+    @property
+    def regressor_pattern(self) -> NDArray[np.bool_]:
+        """Shape (n, p): which Y_ij are not identically zero."""
+        return self._pattern.copy()
+
+    def gravity_regressor(self, q: FloatArray) -> FloatArray:
+        """Y(q), shape (n, p), each column scaled to unit coefficient sum."""
+        return np.asarray(self._full_regressor(q)[:, self._cols] / self._scale)
+
+    def gravity_parameter_range(self, relative: float = 0.0) -> tuple[FloatArray, FloatArray]:
+        """π (the box of a URDF's parameters is not modelled: ``relative`` must be 0)."""
+        _no_robot_box(self.name, relative)
+        return self._pi, self._pi
+
+    def friction(self) -> Friction | None:
+        """The URDF's ``<dynamics damping friction>`` as link-side friction, if any is set."""
+        damping = np.array(self._model.damping, dtype=float)
+        coulomb = np.array(self._model.friction, dtype=float)
+        if not (np.any(damping > 0) or np.any(coulomb > 0)):
+            return None
+        return Friction(viscous=damping, coulomb=coulomb, side="link", prefix="robot.urdf ")
+
+    def gravity_gradient_bound(self) -> float:
+        """k_g of property (6) in the paper's form (see :meth:`bounds`)."""
+        return self._gravity_and_coriolis("paper")[0]
+
+    def coriolis_bound(self) -> float:
+        """k_c of property (5) in the paper's form (see :meth:`bounds`)."""
+        return self._gravity_and_coriolis("paper")[1]
+
+    @cached_property
+    def fourier_coefficients(self) -> tuple[Any, Any]:
+        """M(q) and g(q) as trigonometric-polynomial coefficients (:mod:`rled.model.rigid_body`)."""
+        return fourier_coefficients(self, f"{self.name}: {str(self.path)!r}")
+
+    # -- bounds -------------------------------------------------------------------------
+    def bounds(
+        self, reflected_inertia: FloatArray, relative: float = 0.0, norm: str = "paper"
+    ) -> RobotBounds:
+        """d_m, d_M, k_g, k_c from trigonometric-polynomial coefficients (module docstring);
+        ``norm`` picks the form of k_g, k_c (:data:`~rled.model.robots.protocol.BOUND_NORMS`).  The
+        eigenvalue bounds are computed once per ``reflected_inertia``."""
+        check_norm(norm)
+        _no_robot_box(self.name, relative)
+        k_g, k_c = self._gravity_and_coriolis(norm)
+        rotors = np.asarray(reflected_inertia, dtype=float)
+        key = rotors.tobytes()
+        if key not in self._eigenvalue_bounds:
+            self._eigenvalue_bounds[key] = self._eigenvalue_extremes(rotors)
+        d_m, d_M, how = self._eigenvalue_bounds[key]
+        return RobotBounds(
+            d_m=d_m,
+            d_M=d_M,
+            k_g=k_g,
+            k_c=k_c,
+            method=(
+                f"trigonometric-polynomial coefficients of D(q) (degree 2 per joint) and "
+                f"U_g (degree 1), verified at random q; k_g, k_c ({norm} form) by the "
+                f"triangle inequality on coefficients; {how}"
+            ),
+        )
+
+    def _gravity_and_coriolis(self, norm: str) -> tuple[float, float]:
+        """(k_g, k_c) in the ``norm`` form from :attr:`_derivative_bounds`."""
+        n = self.n
+        c_max, b_max, _ = self._derivative_bounds
+        if norm == "paper":
+            return n * float(b_max.max()), n * n * float(c_max.max())
+        return float(np.sqrt((b_max**2).sum())), float(np.sqrt((c_max**2).sum()))
+
+    @cached_property
+    def _derivative_bounds(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Bounds of max_q |c_ijk(q)|, shape (n, n, n), of max_q |∂g_i/∂q_j|, shape (n, n),
+        and L_k ≥ max_q ‖∂D/∂q_k‖_F, shape (n,): sums of coefficient magnitudes (the rotors
+        only add to D's constant term, so none depends on them)."""
+        n = self.n
+        freqs = frequency_grid(n, 2)
+        grad = 1j * np.stack([freqs[..., k] for k in range(n)], axis=-1)  # (..., n) i·f_k
+        dd = self.fourier_coefficients[0][..., None] * grad[..., None, None, :]  # ∂D_ij/∂q_k
+        # Christoffel symbols c_ijk = ½(∂D_ij/∂q_k + ∂D_ik/∂q_j − ∂D_jk/∂q_i)
+        chris = 0.5 * (dd + np.swapaxes(dd, -1, -2) - np.moveaxis(dd, -1, -3))
+        u_coef, u_freqs = self._coefficients(
+            lambda q: np.array([[self.potential_energy(q)]]), degree=1
+        )
+        hess = -(u_freqs[..., :, None] * u_freqs[..., None, :]) * u_coef[..., 0, 0, None, None]
+        axes = tuple(range(n))
+        lip = np.sqrt((np.abs(dd).sum(axis=axes) ** 2).sum(axis=(0, 1)))
+        return np.abs(chris).sum(axis=axes), np.abs(hess).sum(axis=axes), lip
+
+    @cached_property
+    def _eigenvalue_bounds(self) -> dict[bytes, tuple[float, float, str]]:
+        """Cache of :meth:`_eigenvalue_extremes` by the rotors' bytes."""
+        return {}
+
+    def _eigenvalue_extremes(self, rotors: FloatArray) -> tuple[float, float, str]:
+        """(d_m, d_M, how) of D = M + diag(rotors): grid, Lipschitz margin, branch and bound
+        (module docstring)."""
+        n = self.n
+        # D = M + diag(N J N): the rotors add to the constant (zero-frequency) coefficient
+        d_coef = self.fourier_coefficients[0].copy()
+        d_coef[(0,) * n] += np.diag(rotors)
+        freqs = frequency_grid(n, 2)
+        # |λ(D(q)) − λ(D(c))| ≤ Σ_k |q_k − c_k| L_k (Weyl)
+        lip = self._derivative_bounds[2]
+        points = max(8, int(2e5 ** (1.0 / n)))
+        h = 2 * np.pi / points
+        eig = self._grid_eigenvalues(d_coef, freqs, points)
+        margin = 0.5 * h * float(lip.sum())
+        # The branch and bound evaluates D from its significant coefficients only (91 of
+        # 5⁶ for the UR5; the rest are FFT rounding, ~1e-14).  What is dropped moves any
+        # eigenvalue by at most ‖ΔD‖₂ ≤ ‖ΔD‖_F ≤ `dropped` (Weyl), which widens both bounds.
+        flat = d_coef.reshape(-1, n * n)
+        size = np.abs(flat).max(axis=1)
+        significant = size > 1e-12 * float(size.max())
+        coef_nz = flat[significant]
+        freqs_nz = freqs.reshape(-1, n)[significant].astype(float)
+        dropped = float(np.sqrt((np.abs(flat[~significant]).sum(axis=0) ** 2).sum()))
+
+        def extreme(q: FloatArray, sign: int) -> FloatArray:
+            """sign · λ_m (sign 1) or −λ_M (sign −1) of D at the points q, shape (K, n)."""
+            out = np.empty(q.shape[0])
+            for a in range(0, q.shape[0], 20_000):
+                d = (np.exp(1j * (q[a : a + 20_000] @ freqs_nz.T)) @ coef_nz).real
+                eig_d = np.linalg.eigvalsh(d.reshape(-1, n, n))
+                out[a : a + 20_000] = eig_d[:, 0] if sign > 0 else -eig_d[:, -1]
+            return out
+
+        centers: FloatArray = h * np.indices((points,) * n).reshape(n, -1).T.astype(float)
+        grid_low = (
+            _refined_minimum(eig[..., 0], centers, 0.5 * h, lip, lambda q: extreme(q, 1)) - dropped
+        )
+        grid_high = (
+            -_refined_minimum(-eig[..., -1], centers, 0.5 * h, lip, lambda q: extreme(q, -1))
+            + dropped
+        )
+        # Weyl: M(q) ⪰ 0 (kinetic energy), so λ_m(M + diag(J)) ≥ min J, whatever the grid
+        weyl_low = float(np.min(rotors))
+        how = (
+            f"d_m, d_M on a {points}-point-per-joint grid (Lipschitz margin {margin:.3g} "
+            "kg m²) refined by branch and bound"
+        )
+        if weyl_low > grid_low:
+            how += "; d_m from Weyl's inequality, min of N J N (M(q) ⪰ 0), the larger"
+        return max(grid_low, weyl_low), grid_high, how
+
+    def _coefficients(self, fn: Any, degree: int) -> tuple[Any, NDArray[np.int_]]:
+        """FFT coefficients of a matrix-valued trig polynomial and their frequencies."""
+        return trig_coefficients(fn, self.n, degree, f"{self.name}: {str(self.path)!r}")
+
+    def _grid_eigenvalues(self, coef: Any, freqs: NDArray[np.int_], points: int) -> FloatArray:
+        """Eigenvalues of D on a uniform grid, from the coefficients (zero-padded inverse FFT)."""
+        n = self.n
+        padded = np.zeros((points,) * n + coef.shape[n:], dtype=complex)
+        for idx in itertools.product(range(coef.shape[0]), repeat=n):
+            target = tuple(int(f) % points for f in freqs[idx])
+            padded[target] = coef[idx]
+        grid = np.fft.ifftn(padded, axes=tuple(range(n))).real * points**n
+        return np.linalg.eigvalsh(grid.reshape(-1, *coef.shape[n:]))
+
+
+def _refined_minimum(
+    values: FloatArray,
+    centers: FloatArray,
+    half_width: float,
+    lip: FloatArray,
+    evaluate: Any,
+    *,
+    budget: int = 400_000,
+    rtol: float = 1e-7,
+    batch: int = 4096,
+) -> float:
+    """A sound lower bound of min_q f(q) over the torus, by best-first branch and bound.
+
+    ``values`` = f at the ``centers`` (K, n) of cells of half-width ``half_width`` in every
+    axis that tile the torus; |f(q) − f(c)| ≤ Σ_k |q_k − c_k| lip_k, so a cell of
+    half-widths r has the lower bound f(c) − Σ_k r_k lip_k.  Cells whose bound is not
+    below the best value seen cannot hold the minimum and are set aside (their bounds
+    kept).  Each round halves the ``batch`` cells of lowest bound, each along its axis of
+    largest r_k lip_k (the one that tightens its bound most; axes with lip_k at rounding
+    level, on which f does not depend, are never split), until the lowest bound is within
+    ``rtol`` of the best value or ``budget`` evaluations of ``evaluate`` (points → f) are
+    spent.  A halved cell's two children cover it, so every point of the torus stays in
+    some cell, and the minimum of the cells' bounds, returned, is below f everywhere.
+    """
+    weight = np.where(lip > 1e-9 * float(lip.max()), lip, 0.0)
+    radii = np.full(centers.shape, half_width)
+    lower = values - radii @ lip
+    best = float(values.min())
+    set_aside = np.inf
+    while True:
+        keep = lower < best
+        if not keep.all():
+            set_aside = min(set_aside, float(lower[~keep].min()))
+            centers, radii, lower = centers[keep], radii[keep], lower[keep]
+        if lower.size == 0:
+            return set_aside
+        low = float(lower.min())
+        k = min(batch, lower.size, budget // 2)
+        if best - low <= rtol * max(abs(best), 1e-300) or k == 0:
+            return min(set_aside, low)
+        pick = np.argpartition(lower, k - 1)[:k]
+        gain = radii[pick] * weight
+        axis = np.argmax(gain, axis=1)
+        rows = np.arange(k)
+        if not gain[rows, axis].max() > 0.0:
+            return min(set_aside, low)  # nothing left to split
+        half = radii[pick]
+        half[rows, axis] *= 0.5
+        lo, hi = centers[pick], centers[pick]
+        lo[rows, axis] -= half[rows, axis]
+        hi[rows, axis] += half[rows, axis]
+        child_centers = np.concatenate((lo, hi))
+        child_radii = np.concatenate((half, half))
+        child_values = evaluate(child_centers)
+        budget -= 2 * k
+        best = min(best, float(child_values.min()))
+        rest = np.ones(lower.size, dtype=bool)
+        rest[pick] = False
+        centers = np.concatenate((centers[rest], child_centers))
+        radii = np.concatenate((radii[rest], child_radii))
+        lower = np.concatenate((lower[rest], child_values - child_radii @ lip))
+
+
+def _no_robot_box(name: str, relative: float) -> None:
+    if relative != 0.0:
+        raise ParameterError(
+            "uncertainty.robot must be 0 for a URDF robot (its parameter box "
+            f"is not modelled); got {relative!r}"
+        )

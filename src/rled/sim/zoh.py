@@ -1,0 +1,157 @@
+"""Sampled-data closed loop: a discrete regulator, zero-order-hold voltage, continuous plant.
+
+At each sample t_k = kT the regulator reads (q, q̇)(t_k) through the sensor model,
+returns u_k, and the plant (1)-(2) is integrated over [t_k, t_{k+1}] with u held
+constant (zero-order hold) by ODEPACK's LSODA (``scipy.integrate.odeint``: the same
+stiff method as the reference path, with a lower per-call cost for the many short
+intervals).  With ``simulation.solver = "compiled"`` (the default) each interval runs
+the compiled plant kernels (:func:`rled.sim.compiled.held_plant`); with "reference" the
+plant's Python right-hand side.  The regulator and the sensors stay in Python: they
+run once per sample.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from types import MappingProxyType
+
+import numpy as np
+from scipy.integrate import odeint
+
+from rled.control.sampled import SampledProposition1
+from rled.core.errors import ParameterError, SimulationError
+from rled.model.plant import Plant
+from rled.sim.trajectory import SolverStats, Trajectory
+from rled.model.sensors import Sensors
+from rled.sim.compiled import held_plant
+from rled.sim.reference import SolverOptions
+from rled.core.validation import FloatArray, scalar, vector
+
+
+def simulate_sampled(
+    plant: Plant,
+    regulator: SampledProposition1,
+    x0: FloatArray,
+    *,
+    duration: float,
+    output_interval: float = 0.01,
+    options: SolverOptions | None = None,
+    sensors: Sensors | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Trajectory:
+    """Simulate the sampled loop from ``x0`` (regulator reset first).
+
+    Parameters
+    ----------
+    plant : Plant
+        The continuous plant.
+    regulator : SampledProposition1
+        The discrete regulator; its sample time T sets the loop rate.
+    x0 : array_like, shape (3n,)
+        Initial plant state (i, q, q̇).
+    duration : float
+        Simulated time [s].
+    output_interval : float
+        Sampling of the returned trajectory [s]; a whole multiple of T.
+    options : SolverOptions, optional
+        rtol, atol of each interval's integration (method is always LSODA here).
+    sensors : Sensors, optional
+        Encoder quantization and noise (ideal sensors when omitted).
+    progress : callable, optional
+        Called as ``progress(done, total)`` in sample intervals, about 200 times a run.
+
+    Returns
+    -------
+    Trajectory
+        Samples every ``output_interval``; ``voltage`` is the held u_k after the
+        drivers' limits, ``controller_states["theta_hat"]`` the regulator's θ̂_k.
+    """
+    opts = options if options is not None else SolverOptions()
+    n = plant.n
+    x = vector("initial state", x0, length=3 * n, sign="finite", per="(i, q, dq)").copy()
+    duration = scalar("simulation.duration", duration)
+    T = regulator.sample_time
+    every = scalar("simulation.output_interval", output_interval) / T
+    if abs(every - round(every)) > 1e-9 * max(1.0, every) or round(every) < 1:
+        raise ParameterError(
+            f"simulation.output_interval must be a whole multiple of controller.sample_time "
+            f"({T:g} s); got {output_interval!r}"
+        )
+    stride = round(every)
+    steps = int(np.floor(duration / T * (1 + 1e-12)))
+    regulator.reset()
+    if sensors is not None:
+        sensors.reset()
+    u = np.zeros(n)
+    advance = held_plant(plant, opts) if opts.solver == "compiled" else _held_reference(plant, opts)
+
+    keep = list(range(0, steps + 1, stride))
+    out_x = np.empty((len(keep), 3 * n))
+    out_u = np.empty((len(keep), n))
+    out_theta = np.empty((len(keep), regulator.regulator.m))
+    nfev = 0
+    row = 0
+    report_every = max(1, -(-steps // 200))  # ceiling: at most about 200 reports
+    for k in range(steps + 1):
+        if progress is not None and (k % report_every == 0 or k == steps):
+            progress(k, steps)
+        q, dq = x[n : 2 * n], x[2 * n :]
+        if sensors is not None:
+            q, dq = sensors.measure(q, dq)
+        u[:] = regulator.step(q, dq)
+        if row < len(keep) and keep[row] == k:
+            out_x[row] = x
+            out_u[row] = plant.applied_voltage(x, u)
+            out_theta[row] = regulator.theta_hat
+            row += 1
+        if k == steps:
+            break
+        x, evaluations, message = advance(x, u, T)
+        if message:
+            raise SimulationError(f"the solver (LSODA) failed at t = {k * T:.6g} s: {message}")
+        nfev += evaluations
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > opts.divergence_limit:
+            raise SimulationError(
+                f"the closed loop diverged at t = {(k + 1) * T:.4g} s (a state exceeded "
+                f"{opts.divergence_limit:g}); try a shorter controller.sample_time"
+            )
+        if nfev > opts.max_evaluations:
+            raise SimulationError(
+                f"the solver used up simulation.max_evaluations = {opts.max_evaluations} "
+                f"right-hand-side evaluations by t = {k * T:.4g} s"
+            )
+    t = T * np.array(keep, dtype=float)
+    return Trajectory(
+        t=t,
+        q=out_x[:, n : 2 * n],
+        dq=out_x[:, 2 * n :],
+        current=out_x[:, :n],
+        voltage=out_u,
+        controller_states=MappingProxyType({"theta_hat": out_theta}),
+        solver=SolverStats(
+            f"LSODA (odeint{', compiled' if opts.solver == 'compiled' else ''}), ZOH at "
+            f"T = {T:g} s",
+            opts.rtol,
+            opts.atol,
+            nfev,
+            0,
+            0,
+        ),
+    )
+
+
+def _held_reference(
+    plant: Plant, opts: SolverOptions
+) -> Callable[[FloatArray, FloatArray, float], tuple[FloatArray, int, str]]:
+    """:func:`rled.sim.compiled.held_plant` on the reference path: ``odeint`` calling the
+    plant's Python right-hand side (the cross-check of the compiled one)."""
+
+    def advance(x: FloatArray, u: FloatArray, T: float) -> tuple[FloatArray, int, str]:
+        y, info = odeint(
+            lambda y, t: plant._dynamics(y, u), x, [0.0, T], rtol=opts.rtol, atol=opts.atol,
+            full_output=True, mxstep=100_000,
+        )  # fmt: skip
+        message = str(info["message"])
+        return y[-1], int(info["nfe"][-1]), "" if message == "Integration successful." else message
+
+    return advance
