@@ -26,8 +26,9 @@ import numpy as np
 
 import rled
 from common import best_time, machine
-from rled.analysis.montecarlo.runner import BATCH, draw, montecarlo, sample_scenario, uncertain_parameters
-from rled.sim.compiled import compile_kernels, simulate_batch
+from rled.analysis.montecarlo.runner import BATCH, montecarlo
+from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
+from rled.sim.compiled import compile_kernels
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)
 TOLERANCES = ((1e-6, 1e-6), (1e-8, 1e-10))
@@ -42,7 +43,7 @@ def single_runs(sc: rled.Scenario) -> None:
     params = uncertain_parameters(sc)
     plants = [sc.plant] + [sample_scenario(sc, params, v).plant for v in draw(params, 5, seed=7)]
     refs = [
-        rled.simulate(p, sc.controller, sc.initial_state, duration=sc.duration, options=TIGHT)
+        rled.simulate(p, sc.controller, sc.initial_state, duration=sc.duration, solver=TIGHT)
         for p in plants
     ]
     print("\n1. one 50 s run (best of 3); error = max |q - q_ref| over nominal + 5 perturbed")
@@ -85,13 +86,13 @@ def monte_carlo(sc: rled.Scenario, samples: int) -> None:
         values = draw(params, BATCH, seed=1)
         plants = [sample_scenario(sc, params, v).plant for v in values]
         opts = rled.SolverOptions(rtol=rtol, atol=atol)
-        runs = simulate_batch(
-            plants, [sc.controller] * BATCH, sc.initial_state, duration=sc.duration, options=opts
-        )
+        runs = rled.simulate_many(
+            plants, [sc.controller] * BATCH, sc.initial_state, duration=sc.duration, solver=opts
+        ).outcomes()
         err = 0.0
         for p, r in list(zip(plants, runs, strict=True))[:10]:
             ref = rled.simulate(
-                p, sc.controller, sc.initial_state, duration=sc.duration, options=TIGHT
+                p, sc.controller, sc.initial_state, duration=sc.duration, solver=TIGHT
             )
             assert isinstance(r, rled.Trajectory)
             err = max(err, float(np.abs(r.q - ref.q).max()))

@@ -16,7 +16,6 @@ import numpy as np
 import rled
 from common import machine
 from rled.control.sampled import VELOCITY_SOURCES, SampledProposition1
-from rled.sim.zoh import simulate_sampled
 
 
 def per_call(fn, count: int = 100_000) -> float:  # type: ignore[no-untyped-def]
@@ -29,13 +28,13 @@ def per_call(fn, count: int = 100_000) -> float:  # type: ignore[no-untyped-def]
 def converges(sc: rled.Scenario, T: float, velocity: str) -> bool:
     reg = SampledProposition1(sc.controller, T, velocity=velocity)
     try:
-        traj = simulate_sampled(
+        traj = rled.simulate(
             sc.plant,
             reg,
             sc.initial_state,
             duration=30.0,
             output_interval=T * round(0.05 / T),
-            options=sc.solver,
+            solver=sc.solver,
         )
     except rled.SimulationError:
         return False

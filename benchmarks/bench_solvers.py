@@ -20,7 +20,7 @@ def run(sc: rled.Scenario, method: str, rtol: float) -> rled.Trajectory:
         sc.initial_state,
         duration=sc.duration,
         output_interval=sc.output_interval,
-        options=rled.SolverOptions(method=method, rtol=rtol, atol=rtol * 1e-2),
+        solver=rled.SolverOptions(method=method, rtol=rtol, atol=rtol * 1e-2),
     )
 
 

@@ -31,7 +31,7 @@ def paper_long_run(paper: rled.Scenario) -> rled.Trajectory:
         paper.initial_state,
         duration=100.0,
         output_interval=1.0,
-        options=paper.solver,
+        solver=paper.solver,
     )
 
 
@@ -78,7 +78,7 @@ def _power_balance(plant: rled.Plant, x0: np.ndarray, rtol: float) -> Balance:
         x0,
         duration=3.0,
         output_interval=2e-4,
-        options=rled.SolverOptions(method="Radau", rtol=rtol, atol=rtol * 1e-2),
+        solver=rled.SolverOptions(method="Radau", rtol=rtol, atol=rtol * 1e-2),
     )
     energy = np.array([plant.stored_energy(x) for x in np.hstack([tr.current, tr.q, tr.dq])])
     joule = cumulative_simpson(

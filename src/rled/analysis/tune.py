@@ -22,30 +22,36 @@ drive a global search, so the search has three stages:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from rled.control.proposition1 import Proposition1
-from rled.analysis.certify.check import reachable_parameters
 from rled.analysis.certify.conditions import CONDITIONS, evaluate
 from rled.analysis.certify.remark2 import Gains, derive
 from rled.analysis.certify.uncertainty import MotorBox, Uncertainty
+from rled.analysis.linearize import decay_rate
+from rled.analysis.metrics import Metrics, metrics
+from rled.control.proposition1 import Proposition1
 from rled.core.errors import ParameterError, RLEDError, SimulationError
+from rled.core.validation import FloatArray, choice, integer, positive_integer, scalar
 from rled.model.plant import Plant
-from rled.sim.trajectory import Metrics, metrics
 from rled.model.robots.protocol import check_norm
-from rled.sim.compiled import simulate_compiled
-from rled.sim.reference import SOLVERS, SolverOptions, closed_loop, simulate
-from rled.core.validation import FloatArray, scalar
+from rled.sim.api import simulate
+from rled.sim.options import SOLVERS, SolverOptions
+
+if TYPE_CHECKING:
+    from rled.analysis.certify.check import CheckReport
+    from rled.io.scenario import Scenario
 
 #: Looser tolerance used while searching (the winner is re-simulated by the caller).
-SEARCH_SOLVER = SolverOptions(method="LSODA", rtol=1e-6, atol=1e-8)
+SEARCH_SOLVER = SolverOptions(rtol=1e-6, atol=1e-8)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TuneSettings:
     """Search budget and limits.
 
@@ -88,22 +94,15 @@ class TuneSettings:
         object.__setattr__(self, "umax", scalar("--umax", self.umax))
         object.__setattr__(self, "radius", scalar("--radius", self.radius))
         for key in ("generations", "population", "simulate_best", "refine_steps"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                name = "--generations" if key == "generations" else key
-                raise ParameterError(f"{name} must be a positive integer; got {value!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ParameterError(f"--seed must be a non-negative integer; got {self.seed!r}")
-        if self.solver not in SOLVERS:
-            raise ParameterError(
-                f"--solver must be one of {', '.join(SOLVERS)}; got {self.solver!r}"
-            )
+            positive_integer("--generations" if key == "generations" else key, getattr(self, key))
+        integer("--seed", self.seed, low=0)
+        choice("--solver", self.solver, SOLVERS)
         check_norm(self.bound_norm, "design.bounds")
         if scalar("spread", self.spread) <= 1.0:
             raise ParameterError(f"spread must be a number above 1; got {self.spread!r}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TuneResult:
     """The winner, its run, and the search's work."""
 
@@ -112,36 +111,6 @@ class TuneResult:
     decay_rate: float
     candidates_checked: int
     simulations: int
-
-
-def decay_rate(plant: Plant, controller: Proposition1) -> float:
-    """Slowest non-zero decay rate [1/s] of the closed loop linearised at its equilibrium.
-
-    The equilibrium is q = q_d, q̇ = 0, i = K_m⁻¹ g(q_d), ϑ = 0, θ̂ = θ̄ (the reachable
-    parameter point, see :mod:`rled.analysis.certify.check`).  The m − n directions in which θ̂
-    cannot move give zero eigenvalues and are left out.
-    """
-    c = controller
-    theta_bar = reachable_parameters(c, plant.theta_star)
-    y = np.concatenate(
-        (
-            plant.robot.gravity(c.q_desired) / plant.drives.Km,
-            c.q_desired,
-            np.zeros(plant.n),
-            np.zeros(plant.n),
-            theta_bar,
-        )
-    )
-    f = closed_loop(plant, c)
-    jac = np.empty((y.size, y.size))
-    for k in range(y.size):
-        h = 1e-6 * max(1.0, abs(y[k]))
-        e = np.zeros(y.size)
-        e[k] = h
-        jac[:, k] = (f(0.0, y + e) - f(0.0, y - e)) / (2 * h)
-    eig = np.linalg.eigvals(jac)
-    eig = eig[np.abs(eig) > 1e-7 * np.abs(eig).max()]
-    return float(-eig.real.max())
 
 
 class _Space:
@@ -279,13 +248,13 @@ def tune(
             "radius, less uncertainty, a larger --umax or more generations"
         )
     simulations = [0]
+    search_solver = replace(SEARCH_SOLVER, solver=settings.solver)
 
     def score(x: FloatArray) -> tuple[float, Metrics] | None:
         c = space.controller(controller, x)
         simulations[0] += 1
         try:
-            run = simulate_compiled if settings.solver == "compiled" else simulate
-            traj = run(plant, c, x0, duration=duration, options=SEARCH_SOLVER)
+            traj = simulate(plant, c, x0, duration=duration, solver=search_solver)
         except SimulationError:
             return None
         m = metrics(traj, c.q_desired)
@@ -323,3 +292,134 @@ def tune(
         candidates_checked=checked[0],
         simulations=simulations[0],
     )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScenarioTune:
+    """What ``rled tune`` reports: the search, the original and tuned runs, the check.
+
+    Parameters
+    ----------
+    result : TuneResult
+        The search's winner and work.
+    settings : TuneSettings
+        The settings used (``umax`` resolved).
+    original : Metrics
+        The scenario's own gains, simulated with its settings.
+    tuned : Metrics
+        The winner, re-simulated with the scenario's own solver settings.
+    report : CheckReport
+        The winner's check over the box.
+    """
+
+    result: TuneResult
+    settings: TuneSettings
+    original: Metrics
+    tuned: Metrics
+    report: CheckReport
+
+
+def tune_settings(
+    sc: Scenario,
+    *,
+    umax: float | None = None,
+    radius: float | None = None,
+    seed: int = 0,
+    generations: int = 300,
+) -> TuneSettings:
+    """The search settings for a scenario (``umax`` still unresolved when ``None``: the
+    search then uses the peak |u| of the scenario's own gains, see :func:`tune_scenario`).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario (its radius, solver path and bound form are the defaults).
+    umax : float, optional
+        Largest peak |u| [V].
+    radius : float, optional
+        r of condition (30) (default: ``design.radius``).
+    seed : int
+        Seed of the search.
+    generations : int
+        Differential-evolution generations.
+    """
+    return TuneSettings(
+        umax=umax if umax is not None else 1.0,
+        radius=radius if radius is not None else sc.radius,
+        seed=seed,
+        generations=generations,
+        solver=sc.solver.path,
+        bound_norm=sc.bound_norm,
+    )
+
+
+def tune_scenario(
+    sc: Scenario,
+    *,
+    umax: float | None = None,
+    radius: float | None = None,
+    seed: int = 0,
+    generations: int = 300,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> ScenarioTune:
+    """:func:`tune` on a scenario: default umax, the winner re-simulated and re-checked.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario (``controller.kind`` must be "proposition1"); a sampled regulator
+        is tuned in continuous time.
+    umax : float, optional
+        Largest peak |u| [V]; default: the peak of the scenario's own gains.
+    radius : float, optional
+        r of condition (30) (default: ``design.radius``).
+    seed : int
+        Seed of the search.
+    generations : int
+        Differential-evolution generations.
+    progress : callable, optional
+        ``progress(stage, done, total)``.
+    """
+    from rled.analysis.certify.check import check
+
+    if sc.kind != "proposition1":
+        raise ParameterError(
+            f"the search is for Proposition 1; the scenario has controller.kind = {sc.kind!r}"
+        )
+    settings = tune_settings(sc, umax=umax, radius=radius, seed=seed, generations=generations)
+    original = metrics(sc.simulate(), sc.controller.q_desired)
+    resolved = umax if umax is not None else float(original.peak_voltage.max())
+    settings = replace(settings, umax=resolved)
+    res = tune(
+        sc.plant, sc.controller, sc.initial_state, duration=sc.duration,
+        uncertainty=sc.uncertainty, settings=settings, progress=progress,
+    )  # fmt: skip
+    c = res.controller
+    tuned = metrics(sc.simulate(c), c.q_desired)
+    rep = check(
+        sc.plant, c, sc.initial_state, uncertainty=sc.uncertainty, radius=settings.radius,
+        bound_norm=sc.bound_norm,
+    )  # fmt: skip
+    return ScenarioTune(result=res, settings=settings, original=original, tuned=tuned, report=rep)
+
+
+def settling_comparison(original: float, tuned: float) -> str:
+    """One line comparing the slowest joints' 2 % settling times (inf: not settled).
+
+    Parameters
+    ----------
+    original, tuned : float
+        Settling times [s] of the original and tuned gains.
+    """
+    if not math.isfinite(tuned):
+        return (
+            "tuned gains do not settle within the run's duration (slowest joint); "
+            "lengthen simulation.duration"
+        )
+    if not math.isfinite(original):
+        return "the original gains do not settle within the run; the tuned ones do"
+    if tuned <= original:
+        how = f"{original / tuned:.2f}x faster"
+    else:
+        how = f"{tuned / original:.2f}x slower"
+    return f"tuned gains settle {how} than the original (slowest joint)"

@@ -14,14 +14,32 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, scalar, vector
 
+#: The diagonal gains of (8)-(9), in the order every table and file lists them
+#: (ε, a scalar, and q_d come after them).
+GAIN_NAMES = ("KP", "KD", "KV", "Gamma", "A", "B")
 
-@dataclass(frozen=True)
+
+def psi(phi_desired: FloatArray, gamma: FloatArray) -> FloatArray:
+    """Ψ = Φ(q_d) Γ Φᵀ(q_d), shape (..., n, n), the matrix of (11)-(16) and Remark 2.
+
+    Parameters
+    ----------
+    phi_desired : ndarray, shape (n, m)
+        Φ(q_d).
+    gamma : ndarray, shape (..., m)
+        Diagonal of Γ (any leading batch shape).
+    """
+    return np.asarray(np.einsum("ic,...c,jc->...ij", phi_desired, gamma, phi_desired))
+
+
+@dataclass(frozen=True, kw_only=True)
 class Proposition1:
     """Proposition 1's regulator (satisfies :class:`rled.control.Controller`).
 
@@ -152,8 +170,19 @@ class Proposition1:
         """``vartheta`` (..., n) [rad] and ``theta_hat`` (..., m) [V]."""
         return MappingProxyType({"vartheta": xc[..., : self.n], "theta_hat": xc[..., self.n :]})
 
+    def compiled_rows(self) -> Mapping[str, Any]:
+        """The law's rows for the compiled path (:data:`rled.sim.kernels.LAW_ROWS`):
+        the gains, q_d and the anti-windup level per joint, then ε, Γ and Φ(q_d)."""
+        return MappingProxyType(
+            {
+                "KP": self.KP, "KD": self.KD, "KV": self.KV, "A": self.A, "B": self.B,
+                "q_desired": self.q_desired, "windup_limit": self.windup_limit,
+                "epsilon": self.epsilon, "Gamma": self.Gamma, "phi_desired": self.phi_desired,
+            }
+        )  # fmt: skip
 
-# -- kernels: loop form, shared with the compiled path (rled.sim.compiled) ----------------
+
+# -- kernels: loop form, shared with the compiled path (rled.sim.kernels) -----------------
 def regulator_voltage(
     q: FloatArray,
     dq: FloatArray,

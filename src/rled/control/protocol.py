@@ -1,21 +1,28 @@
-"""The controller protocol: a dynamic output-feedback law u = k(t, x_c, q, q̇).
+"""The controller protocols: continuous laws u = k(t, x_c, q, q̇) and sampled regulators.
 
-A controller owns its state x_c (filters, integrators), exposes its derivative and
-its voltage output, and knows nothing of the solver.  The simulator stacks the plant
-state and x_c and calls both functions on every right-hand-side evaluation.
+A continuous controller owns its state x_c (filters, integrators), exposes its
+derivative and its voltage output, and knows nothing of the solver: the simulator
+stacks the plant state and x_c and calls both on every right-hand-side evaluation.
+A controller the compiled path can run says so by declaring its parameter rows, by
+name, in ``compiled_rows()`` (:class:`CompiledController`); others run on the
+reference path.
+
+A discrete (sampled-data) regulator has a sample time, keeps its state inside, and is
+driven by ``reset()`` and ``step(q, q̇) -> u`` once per sample; the simulator holds u
+between samples (zero-order hold).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from rled.core.validation import FloatArray
 
 
 @runtime_checkable
 class Controller(Protocol):
-    """Voltage-level feedback law for an n-joint RLED plant."""
+    """Continuous-time voltage-level feedback law for an n-joint RLED plant."""
 
     @property
     def n(self) -> int:
@@ -42,3 +49,53 @@ class Controller(Protocol):
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
         """Split x_c, shape (..., n_states), into named blocks (e.g. ``theta_hat``)."""
         ...
+
+
+@runtime_checkable
+class CompiledController(Controller, Protocol):
+    """A continuous law the compiled path can run: it declares its parameter rows."""
+
+    def compiled_rows(self) -> Mapping[str, Any]:
+        """The law's rows by name (:data:`rled.sim.kernels.LAW_ROWS` and
+        :data:`rled.sim.kernels.LAW_EXTRAS`)."""
+        ...
+
+
+@runtime_checkable
+class DiscreteController(Protocol):
+    """A sampled-data regulator: ``reset()``, then ``step(q, q̇) -> u`` every T seconds."""
+
+    @property
+    def n(self) -> int:
+        """Number of joints it drives."""
+        ...
+
+    @property
+    def sample_time(self) -> float:
+        """T [s]."""
+        ...
+
+    def reset(self) -> None:
+        """Back to its initial state."""
+        ...
+
+    def step(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """u_k, shape (n,) [V], from the measured q_k [rad] and q̇_k [rad/s]."""
+        ...
+
+    def recorded_states(self) -> Mapping[str, FloatArray]:
+        """The states to record after a step, by name (e.g. ``theta_hat``, shape (m,))."""
+        ...
+
+
+def compiled_rows(controller: Controller | DiscreteController) -> Mapping[str, Any] | None:
+    """The compiled rows ``controller`` declares, or ``None`` (it runs on SciPy's path).
+
+    Parameters
+    ----------
+    controller : Controller or DiscreteController
+        Any controller.
+    """
+    if isinstance(controller, DiscreteController) or not isinstance(controller, CompiledController):
+        return None
+    return controller.compiled_rows()

@@ -22,6 +22,9 @@ limit (conditional integration, as in the continuous form).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
+
 import numpy as np
 
 from rled.control.proposition1 import Proposition1
@@ -33,7 +36,8 @@ VELOCITY_SOURCES = ("measured", "difference", "filter")
 
 
 class SampledProposition1:
-    """Proposition 1 run at sample time T (Tustin), with its state kept inside.
+    """Proposition 1 run at sample time T (Tustin), with its state kept inside
+    (a :class:`~rled.control.protocol.DiscreteController`).
 
     Parameters
     ----------
@@ -60,12 +64,13 @@ class SampledProposition1:
         self._alpha = (2.0 - c.A * T) / (2.0 + c.A * T)
         self._beta = 2.0 * c.B / (2.0 + c.A * T)
         self._gphi_t = np.ascontiguousarray(c.Gamma[:, None] * c.phi_desired.T)  # θ̂ = ΓΦᵀ z
-        n, m = c.n, c.m
+        self._recorded = MappingProxyType({"theta_hat": np.zeros(c.m)})
+        n = c.n
         self._q_prev = np.zeros(n)
         self._vartheta = np.zeros(n)
         self._e_prev = np.zeros(n)
         self._z = np.zeros(n)
-        self._theta = np.zeros(m)
+        self._theta = self._recorded["theta_hat"]
         self._dz = np.zeros(n)
         self._e = np.zeros(n)
         self._v = np.zeros(n)
@@ -82,6 +87,15 @@ class SampledProposition1:
         for arr in (self._q_prev, self._vartheta, self._e_prev, self._z, self._theta):
             arr.fill(0.0)
         self._first = True
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.regulator.n
+
+    def recorded_states(self) -> Mapping[str, FloatArray]:
+        """``theta_hat``: θ̂_k, shape (m,) [V] (views of the internal buffers)."""
+        return self._recorded
 
     @property
     def theta_hat(self) -> FloatArray:

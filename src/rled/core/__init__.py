@@ -1,1 +1,1 @@
-"""core."""
+"""What every layer uses: errors, validators, interval arithmetic, small linear algebra."""

@@ -8,6 +8,8 @@ still catch them by the standard classes.  The command line turns any
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class RLEDError(Exception):
     """Base class of every error rled raises on purpose."""
@@ -22,7 +24,22 @@ class ScenarioError(RLEDError, ValueError):
 
 
 class SimulationError(RLEDError, RuntimeError):
-    """The solver failed, diverged, or exceeded its step budget."""
+    """The solver failed, diverged, or exceeded its step budget.
+
+    Parameters
+    ----------
+    message : str
+        One line: what stopped the run and what to do.
+    kind : rled.sim.failures.Failure, optional
+        The entry of the failure table (:mod:`rled.sim.failures`).
+    t : float
+        Simulated time of the failure [s] (NaN when unknown).
+    """
+
+    def __init__(self, message: str, *, kind: Any = None, t: float = float("nan")) -> None:
+        super().__init__(message)
+        self.kind = kind
+        self.t = t
 
 
 class RLEDWarning(UserWarning):

@@ -9,12 +9,13 @@ argument or scenario key, what was expected, and what was found, e.g.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rled.core.errors import ParameterError
+from rled.core.errors import ParameterError, ScenarioError
 
 FloatArray = NDArray[np.float64]
 
@@ -99,6 +100,73 @@ def scalar(name: str, value: Any, *, sign: str = "positive") -> float:
     if (sign == "positive" and out <= 0) or (sign == "nonnegative" and out < 0):
         raise ParameterError(message)
     return out
+
+
+def integer(name: str, value: Any, *, low: int = 1) -> int:
+    """Return ``value`` if it is an integer ≥ ``low`` (booleans refused), else raise.
+
+    Parameters
+    ----------
+    name : str
+        The argument or scenario key named in the message.
+    value : int
+        The user's value.
+    low : int
+        Smallest accepted value (1: "a positive integer", 0: "a non-negative integer").
+    """
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+        word = {1: "a positive", 0: "a non-negative"}.get(low, f"an integer ≥ {low}, i.e. a")
+        raise ParameterError(f"{name} must be {word} integer; got {_show(value)}")
+    return int(value)
+
+
+def positive_integer(name: str, value: Any) -> int:
+    """:func:`integer` with ``low = 1``.
+
+    Parameters
+    ----------
+    name : str
+        The argument or scenario key named in the message.
+    value : int
+        The user's value.
+    """
+    return integer(name, value, low=1)
+
+
+def choice(name: str, value: Any, choices: Sequence[str]) -> str:
+    """Return ``value`` if it is one of ``choices``, else raise :class:`ParameterError`.
+
+    Parameters
+    ----------
+    name : str
+        The argument or scenario key named in the message.
+    value : str
+        The user's value.
+    choices : sequence of str
+        The accepted values, quoted in the message.
+    """
+    if not isinstance(value, str) or value not in choices:
+        raise ParameterError(
+            f"{name} must be one of {', '.join(map(repr, choices))}; got {_show(value)}"
+        )
+    return value
+
+
+def required(table: Mapping[str, Any], section: str, key: str) -> Any:
+    """``table[key]``, or :class:`ScenarioError` "``section.key`` is missing".
+
+    Parameters
+    ----------
+    table : Mapping
+        A scenario table.
+    section : str
+        Its name ("robot").
+    key : str
+        The key that must be there.
+    """
+    if key not in table:
+        raise ScenarioError(f"{section}.{key} is missing")
+    return table[key]
 
 
 def frozen(arr: FloatArray) -> FloatArray:

@@ -1,1 +1,1 @@
-"""io."""
+"""Files and figures: scenarios, atomic writes, plots."""

@@ -8,8 +8,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
-from rled.sim.trajectory import Trajectory
 from rled.core.validation import FloatArray
+from rled.sim.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

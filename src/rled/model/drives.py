@@ -26,7 +26,7 @@ from rled.core.validation import FloatArray, frozen, vector
 KE_KA_TOLERANCE = 0.01
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Drives:
     """Per-joint brushed DC motor and gear parameters, SI units.
 

@@ -23,7 +23,7 @@ from rled.core.validation import FloatArray, scalar, vector
 SIDES = ("link", "motor")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Friction:
     """Per-joint friction parameters.
 

@@ -17,17 +17,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from rled.model.drives import Drives
 from rled.core.errors import ParameterError
+from rled.core.linalg import cholesky_solve
+from rled.core.validation import FloatArray, frozen, vector
+from rled.model.drives import Drives
 from rled.model.friction import Friction
 from rled.model.robots.protocol import Robot
-from rled.core.validation import FloatArray, frozen, vector
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Plant:
     """A rigid robot with one brushed DC drive per joint (eq. (1)-(2)).
 
@@ -90,7 +92,7 @@ class Plant:
     def inertia(self, q: FloatArray) -> FloatArray:
         """D(q) = M(q) + N J N, shape (n, n) [kg m²], eq. (2)."""
         d = self.robot.mass_matrix(q)
-        d[np.diag_indices(self.n)] += self.drives.reflected_inertia
+        add_reflected_inertia(d, self.drives.reflected_inertia)
         return d
 
     def dynamics(self, x: FloatArray, u: FloatArray) -> FloatArray:
@@ -118,19 +120,22 @@ class Plant:
         return self._dynamics(x, u)
 
     def _dynamics(self, x: FloatArray, u: FloatArray) -> FloatArray:
-        """Unchecked kernel of :meth:`dynamics` (the solver's hot path)."""
+        """Unchecked kernel of :meth:`dynamics` (the reference path's hot path): the very
+        kernels of eq. (1) and (2) the compiled path compiles."""
         n = self.n
         i, q, dq = x[:n], x[n : 2 * n], x[2 * n :]
         dr = self.drives
         if self.voltage_limit is not None or self.current_limit is not None:
             u = self.applied_voltage(x, u)
-        di = np.empty(n)
-        armature_rate(u, i, dq, dr.resistance, dr.Kb, dr.inductance, di)
-        rhs = dr.Km * i - self.robot.coriolis_matrix(q, dq) @ dq - self.robot.gravity(q)
-        if self.friction is not None:
-            rhs = rhs - self.friction.link_torque(dq, dr.gear_ratio)
-        ddq = np.linalg.solve(self.inertia(q), rhs)
-        return np.concatenate((di, dq, ddq))
+        out = np.empty(3 * n)
+        armature_rate(u, i, dq, dr.resistance, dr.Kb, dr.inductance, out[:n])
+        out[n : 2 * n] = dq
+        link_acceleration(
+            dr.Km, i, self.robot.coriolis_matrix(q, dq) @ dq, self.robot.gravity(q),
+            self.friction_torque(dq), dr.reflected_inertia, self.robot.mass_matrix(q),
+            np.empty(n), out[2 * n :],
+        )  # fmt: skip
+        return out
 
     def applied_voltage(self, x: FloatArray, u: FloatArray) -> FloatArray:
         """The voltage the drivers actually apply for the command u, shape (n,) [V].
@@ -171,9 +176,10 @@ class Plant:
     @property
     def theta_star(self) -> FloatArray:
         """θ*, shape (m,) [V]: the unknown parameters of eq. (7), (33)."""
-        pi = self.robot.gravity_parameters
         scale = self.drives.resistance / self.drives.Km
-        return frozen(np.array([scale[i] * pi[j] for i, j in self._columns]))
+        return frozen(
+            np.asarray(adapted_parameters(scale, self.robot.gravity_parameters, self._columns))
+        )
 
     @property
     def columns(self) -> tuple[tuple[int, int], ...]:
@@ -190,7 +196,73 @@ class Plant:
         return float(kinetic + self.robot.potential_energy(q) + magnetic)
 
 
-# -- kernels: loop form, shared with the compiled path (rled.sim.compiled) ----------------
+def adapted_parameters(r_over_km: Any, pi: Any, columns: tuple[tuple[int, int], ...]) -> Any:
+    """θ*_col = (R_i / K_mi) π_j for each column (joint i, parameter j) of Φ, eq. (7), (33).
+
+    Parameters
+    ----------
+    r_over_km : ndarray or Interval, shape (n,)
+        R K_m⁻¹ per joint [Ω A/(N m)] (an :class:`~rled.core.interval.Interval` for a box).
+    pi : ndarray or Interval, shape (p,)
+        The robot's gravity parameters π [N m].
+    columns : tuple of (int, int)
+        :attr:`Plant.columns`.
+
+    Returns
+    -------
+    ndarray or Interval, shape (m,)
+        θ* [V] (an enclosure when the inputs are intervals).
+    """
+    joints = [i for i, _ in columns]
+    params = [j for _, j in columns]
+    return r_over_km[joints] * pi[params]
+
+
+# -- kernels: loop form, shared with the compiled path (rled.sim.kernels) -----------------
+def add_reflected_inertia(mass: FloatArray, reflected: FloatArray) -> None:
+    """Kernel: D = M + N J N in place of ``mass`` (n, n), ``reflected`` = diag N J N (n,),
+    eq. (2)."""
+    for j in range(reflected.shape[0]):
+        mass[j, j] += reflected[j]
+
+
+def link_acceleration(
+    Km: FloatArray,
+    i: FloatArray,
+    coriolis: FloatArray,
+    gravity: FloatArray,
+    friction: FloatArray,
+    reflected: FloatArray,
+    mass: FloatArray,
+    work: FloatArray,
+    out: FloatArray,
+) -> None:
+    """Kernel of eq. (2): q̈ = D(q)⁻¹ (K_m i − C(q, q̇)q̇ − g(q) − τ_f) into ``out`` [rad/s²].
+
+    D = M + N J N is formed in ``mass`` (overwritten by its Cholesky factor: D is
+    symmetric positive definite, property (3)).
+
+    Parameters
+    ----------
+    Km, i : ndarray, shape (n,)
+        K_m = N K_a [N m/A] and the armature currents [A].
+    coriolis, gravity, friction : ndarray, shape (n,)
+        C(q, q̇)q̇, g(q) and the friction torque at the links [N m].
+    reflected : ndarray, shape (n,)
+        diag N J N [kg m²].
+    mass : ndarray, shape (n, n)
+        M(q) [kg m²] (overwritten).
+    work : ndarray, shape (n,)
+        Scratch.
+    out : ndarray, shape (n,)
+        Receives q̈.
+    """
+    add_reflected_inertia(mass, reflected)
+    for j in range(i.shape[0]):
+        work[j] = Km[j] * i[j] - coriolis[j] - gravity[j] - friction[j]
+    cholesky_solve(mass, work, out)
+
+
 def armature_rate(
     u: FloatArray,
     i: FloatArray,

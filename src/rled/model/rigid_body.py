@@ -38,8 +38,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rled.core.errors import RLEDError
-from rled.model.robots.protocol import Robot
 from rled.core.validation import FloatArray
+from rled.model.robots.protocol import Robot
 
 IntArray = NDArray[np.int64]
 
@@ -105,7 +105,7 @@ def trig_coefficients(
     return coef, freqs
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class FourierDynamics:
     """M(q) (links only), C(q, q̇)q̇ and g(q) of S robots with one shared term structure.
 

@@ -1,5 +1,2 @@
-"""Closed-loop simulation: where plant, controller and solver meet."""
-
-from rled.sim.reference import METHODS, SolverOptions, simulate
-
-__all__ = ["METHODS", "SolverOptions", "simulate"]
+"""Closed-loop simulation: :func:`rled.sim.api.simulate` is where plant, controller and
+solver meet (the only place a path is chosen)."""

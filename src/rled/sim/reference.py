@@ -1,89 +1,27 @@
-"""Reference closed-loop simulation with SciPy's stiff integrators.
+"""Reference closed-loop simulation with SciPy's stiff integrators (the cross-check).
 
 The closed loop of Section 4 has modes from about −0.2 to −186 and −101 ± 555j 1/s:
 explicit methods are held to tiny steps by stability, so only implicit or
 stiffness-switching methods are offered (``Radau``, ``BDF``, ``LSODA`` of
-``scipy.integrate.solve_ivp``).  Plant, controller and solver meet only here.
+``scipy.integrate.solve_ivp``).  The right-hand side is the plant's own
+(:meth:`rled.model.plant.Plant.dynamics`, the kernels the compiled path compiles) and
+the controller's; :func:`rled.simulate` is the public entry point.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
-from types import MappingProxyType
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from rled.control.protocol import Controller
-from rled.core.errors import ParameterError, SimulationError
+from rled.core.errors import ParameterError
+from rled.core.validation import FloatArray, vector
 from rled.model.plant import Plant
+from rled.sim.failures import Failure, failure
+from rled.sim.options import SolverOptions, output_times
 from rled.sim.trajectory import SolverStats, Trajectory
-from rled.core.validation import FloatArray, scalar, vector
-
-#: Methods accepted by :func:`simulate`: all handle stiff problems.
-METHODS = ("Radau", "BDF", "LSODA")
-
-#: Simulation paths (``simulation.solver``, ``--solver``).
-SOLVERS = ("compiled", "reference")
-
-
-@dataclass(frozen=True)
-class SolverOptions:
-    """Integrator settings.
-
-    Parameters
-    ----------
-    solver : {"compiled", "reference"}
-        Which path runs Proposition 1's continuous loop and the plant of the
-        sampled-data loop: the compiled one (:mod:`rled.sim.compiled`, LSODA) or the
-        plain SciPy one of this module (the cross-check).  Baselines and ``--lyapunov``
-        always use the reference path.
-    method : {"Radau", "BDF", "LSODA"}
-        ``scipy.integrate.solve_ivp`` method of the reference path.
-    rtol, atol : float
-        Relative and absolute tolerances (> 0).
-    max_evaluations : int
-        Budget of right-hand-side evaluations; exceeding it raises
-        :class:`SimulationError` instead of running on for ever.
-    divergence_limit : float
-        A state component larger than this in magnitude stops the run with
-        :class:`SimulationError` (the closed loop diverged).
-    prefix : str
-        Name used in error messages ("simulation.").
-    """
-
-    solver: str = "compiled"
-    method: str = "LSODA"
-    rtol: float = 1e-8
-    atol: float = 1e-10
-    max_evaluations: int = 2_000_000
-    divergence_limit: float = 1e6
-    prefix: str = "simulation."
-
-    def __post_init__(self) -> None:
-        p = self.prefix
-        if not isinstance(self.solver, str) or self.solver not in SOLVERS:
-            raise ParameterError(
-                f"{p}solver must be one of {', '.join(SOLVERS)}; got {self.solver!r}"
-            )
-        if not isinstance(self.method, str) or self.method not in METHODS:
-            raise ParameterError(
-                f"{p}method must be one of {', '.join(METHODS)}; got {self.method!r}"
-            )
-        object.__setattr__(self, "rtol", scalar(p + "rtol", self.rtol))
-        object.__setattr__(self, "atol", scalar(p + "atol", self.atol))
-        object.__setattr__(
-            self, "divergence_limit", scalar(p + "divergence_limit", self.divergence_limit)
-        )
-        if (
-            isinstance(self.max_evaluations, bool)
-            or not isinstance(self.max_evaluations, int)
-            or self.max_evaluations <= 0
-        ):
-            raise ParameterError(
-                f"{p}max_evaluations must be a positive integer; got {self.max_evaluations!r}"
-            )
 
 
 class _BudgetExceededError(Exception):
@@ -91,16 +29,16 @@ class _BudgetExceededError(Exception):
         self.t = t
 
 
-def simulate(
+def simulate_reference(
     plant: Plant,
     controller: Controller,
     x0: FloatArray,
     *,
     duration: float,
-    output_interval: float = 0.01,
-    options: SolverOptions | None = None,
+    output_interval: float,
+    options: SolverOptions,
 ) -> Trajectory:
-    """Simulate the closed loop eq. (1)-(2) with ``controller`` from ``x0``.
+    """Simulate the closed loop eq. (1)-(2) with ``controller`` from ``x0`` on SciPy.
 
     Parameters
     ----------
@@ -114,8 +52,8 @@ def simulate(
         Simulated time [s], > 0.
     output_interval : float
         Sampling period of the returned trajectory [s], 0 < output_interval ≤ duration.
-    options : SolverOptions, optional
-        Integrator settings (defaults: LSODA, rtol 1e-8, atol 1e-10).
+    options : SolverOptions
+        Integrator settings (method, tolerances, budget, divergence limit).
 
     Returns
     -------
@@ -127,7 +65,7 @@ def simulate(
     SimulationError
         The solver failed, the state diverged, or the evaluation budget ran out.
     """
-    opts = options if options is not None else SolverOptions()
+    opts = options
     n = plant.n
     if controller.n != n:
         raise ParameterError(f"controller drives {controller.n} joints but the plant has {n}")
@@ -152,19 +90,15 @@ def simulate(
             events=diverged,
         )
     except _BudgetExceededError as exc:
-        raise SimulationError(
-            f"the solver used up simulation.max_evaluations = {opts.max_evaluations} "
-            f"right-hand-side evaluations by t = {exc.t:.4g} s; loosen simulation.rtol/atol "
-            "or raise simulation.max_evaluations"
-        ) from None
+        raise failure(Failure.BUDGET, t=exc.t, path="reference", options=opts) from None
     if sol.status == 1:
-        t_div = float(sol.t_events[0][0])
-        raise SimulationError(
-            f"the closed loop diverged at t = {t_div:.4g} s (a state exceeded "
-            f"{opts.divergence_limit:g}); check the gains with the design conditions"
-        )
+        raise failure(Failure.DIVERGED, t=float(sol.t_events[0][0]), path="reference", options=opts)
     if sol.status != 0 or not np.all(np.isfinite(sol.y)):
-        raise SimulationError(f"the solver ({opts.method}) failed: {sol.message}")
+        t_fail = float(sol.t[-1]) if sol.t.size else float("nan")
+        raise failure(
+            Failure.INTEGRATOR, t=t_fail, path="reference", options=opts,
+            detail=f"{opts.method}: {sol.message}",
+        )  # fmt: skip
     y = sol.y.T
     q, dq, xc = y[:, n : 2 * n], y[:, 2 * n : 3 * n], y[:, 3 * n :]
     u = np.array(
@@ -174,29 +108,18 @@ def simulate(
         ]
     ).reshape(len(sol.t), n)
     stats = SolverStats(
-        opts.method, opts.rtol, opts.atol, int(sol.nfev), int(sol.njev), int(sol.nlu)
-    )
+        solver="reference", method=opts.method, rtol=opts.rtol, atol=opts.atol,
+        nfev=int(sol.nfev), njev=int(sol.njev), nlu=int(sol.nlu),
+    )  # fmt: skip
     return Trajectory(
         t=sol.t,
         q=q,
         dq=dq,
         current=y[:, :n],
         voltage=u,
-        controller_states=MappingProxyType(dict(controller.named_states(xc))),
-        solver=stats,
+        controller_states=dict(controller.named_states(xc)),
+        stats=stats,
     )
-
-
-def output_times(duration: float, output_interval: float) -> FloatArray:
-    """Validated output grid 0, Δ, 2Δ, … ≤ duration [s], shape (T,)."""
-    duration = scalar("simulation.duration", duration)
-    dt = scalar("simulation.output_interval", output_interval)
-    if dt > duration:
-        raise ParameterError(
-            f"simulation.output_interval must not exceed simulation.duration ({duration} s); "
-            f"got {dt}"
-        )
-    return np.asarray(dt * np.arange(int(np.floor(duration / dt * (1 + 1e-12))) + 1.0))
 
 
 def closed_loop(

@@ -1,58 +1,61 @@
-"""Simulation results: the immutable :class:`Trajectory`, its metrics and its files.
+"""Simulation results: the immutable :class:`Trajectory` of one run and :class:`Batch` of many.
 
-Metrics follow the usual definitions for a set-point response:
-
-* final error: |q_j(T) − q_dj| at the last sample [rad];
-* 2 % settling time: the first sample time after which |q_j − q_dj| stays within
-  2 % of the joint's step |q_dj − q_j(0)| until the end of the run (a joint with no
-  step uses 2 % of the largest step of the run); ``inf`` when it never settles;
-* peaks: max_t |u_j| [V] and max_t |i_j| [A];
-* overshoot: how far q_j goes past q_dj, in % of the joint's step (0 if never);
-* electrical energy: ∫ u_j i_j dt [J] delivered to armature j (trapezoidal rule on the
-  samples; negative when the motor regenerates);
-* converged: every joint settled within the run.
-
-Files are written atomically (a temporary file in the same folder, then
-``os.replace``), so an interrupted run never leaves a half-written file.
+Every array of a result is read-only (``flags.writeable`` is False): a result is a
+record of what was simulated, not a buffer to edit.
 """
 
 from __future__ import annotations
 
-import json
-import math
-import os
-import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
-from typing import IO, Any
+from types import MappingProxyType
 
 import numpy as np
 
+from rled.core.errors import SimulationError
 from rled.core.validation import FloatArray
 
-#: Relative band of the settling time (the paper's "approximately 30 seconds" is
-#: read as the 2 % settling time).
-SETTLING_BAND = 0.02
+#: Paths a run can take (``SolverStats.solver``).
+PATHS = ("compiled", "reference", "sampled")
 
 
-@dataclass(frozen=True)
+def _read_only(arr: FloatArray) -> FloatArray:
+    """A read-only view of ``arr`` (the caller's array keeps its own flags)."""
+    view = np.asarray(arr).view()
+    view.setflags(write=False)
+    return view
+
+
+@dataclass(frozen=True, kw_only=True)
 class SolverStats:
-    """What the solver did: method, tolerances and work counters."""
+    """What the solver did.
 
+    Parameters
+    ----------
+    solver : {"compiled", "reference", "sampled"}
+        The path that actually ran (:func:`rled.simulate` chooses it).
+    method : str
+        The integrator, in words ("LSODA (odeint, compiled)", "Radau", ...).
+    rtol, atol : float
+        Its tolerances.
+    nfev, njev, nlu : int
+        Right-hand-side and Jacobian evaluations, LU decompositions (0 where not counted).
+    """
+
+    solver: str
     method: str
     rtol: float
     atol: float
     nfev: int
-    njev: int
-    nlu: int
+    njev: int = 0
+    nlu: int = 0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Trajectory:
-    """A closed-loop run sampled on a uniform grid.
+    """A closed-loop run sampled on a uniform grid (read-only arrays).
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (T,)
         Sample times [s].
@@ -66,8 +69,8 @@ class Trajectory:
     controller_states : Mapping[str, ndarray]
         The controller's named state blocks, each shape (T, k) (for Proposition 1:
         ``vartheta`` and ``theta_hat``).
-    solver : SolverStats
-        How the run was computed.
+    stats : SolverStats
+        How the run was computed, and on which path.
     """
 
     t: FloatArray
@@ -76,7 +79,13 @@ class Trajectory:
     current: FloatArray
     voltage: FloatArray
     controller_states: Mapping[str, FloatArray]
-    solver: SolverStats
+    stats: SolverStats
+
+    def __post_init__(self) -> None:
+        for key in ("t", "q", "dq", "current", "voltage"):
+            object.__setattr__(self, key, _read_only(getattr(self, key)))
+        states = {k: _read_only(v) for k, v in self.controller_states.items()}
+        object.__setattr__(self, "controller_states", MappingProxyType(states))
 
     @property
     def n(self) -> int:
@@ -84,194 +93,63 @@ class Trajectory:
         return int(self.q.shape[1])
 
 
-@dataclass(frozen=True)
-class Metrics:
-    """Per-joint set-point metrics of a run (see the module docstring)."""
-
-    final_error: FloatArray
-    settling_time: FloatArray
-    peak_voltage: FloatArray
-    peak_current: FloatArray
-    converged: bool
-    overshoot: FloatArray
-    electrical_energy: FloatArray
-
-
-def settling_time(t: FloatArray, error: FloatArray, band: FloatArray) -> FloatArray:
-    """First time after which |error_j| ≤ band_j to the end, per joint.
+@dataclass(frozen=True, kw_only=True)
+class Batch:
+    """S runs on one time grid (from :func:`rled.sim.api.simulate_many`), read-only arrays.
 
     Parameters
     ----------
     t : ndarray, shape (T,)
         Sample times [s].
-    error : ndarray, shape (..., T, n)
-        Position errors q − q_d [rad] (any leading batch axes).
-    band : ndarray, shape (..., n)
-        Allowed |error| per joint [rad].
-
-    Returns
-    -------
-    ndarray, shape (..., n)
-        Settling time [s]; ``inf`` for a joint outside its band at the last sample.
+    q, dq, current, voltage : ndarray, shape (S, T, n)
+        As in :class:`Trajectory`, per run; a failed run holds its last good state (or
+        zeros where its path keeps none).
+    controller_states : Mapping[str, ndarray]
+        Named controller states, each shape (S, T, k).
+    errors : tuple of (SimulationError or None), length S
+        What stopped each run, or ``None``.
+    stats : SolverStats
+        The solver's work (shared by the runs of one compiled batch).
     """
-    return _settling(t, _time_last(error), np.asarray(band))
 
+    t: FloatArray
+    q: FloatArray
+    dq: FloatArray
+    current: FloatArray
+    voltage: FloatArray
+    controller_states: Mapping[str, FloatArray]
+    errors: tuple[SimulationError | None, ...]
+    stats: SolverStats
 
-def _time_last(a: FloatArray) -> FloatArray:
-    """(..., T, n) → contiguous (..., n, T): numpy reduces a contiguous last axis fastest
-    (measured 30× faster than over the middle axis of (S, T, 2))."""
-    return np.ascontiguousarray(np.swapaxes(a, -1, -2))
+    def __post_init__(self) -> None:
+        for key in ("t", "q", "dq", "current", "voltage"):
+            object.__setattr__(self, key, _read_only(getattr(self, key)))
+        states = {k: _read_only(v) for k, v in self.controller_states.items()}
+        object.__setattr__(self, "controller_states", MappingProxyType(states))
 
+    @property
+    def size(self) -> int:
+        """Number of runs S."""
+        return len(self.errors)
 
-def _settling(t: FloatArray, error: FloatArray, band: FloatArray) -> FloatArray:
-    """:func:`settling_time` of errors laid out (..., n, T)."""
-    outside = np.abs(error) > band[..., None]
-    # index of the first sample after the last one outside the band (0: never outside)
-    last = t.size - np.argmax(outside[..., ::-1], axis=-1)
-    first_inside = np.where(outside.any(axis=-1), last, 0)
-    return np.where(first_inside >= t.size, math.inf, t[np.minimum(first_inside, t.size - 1)])
+    def trajectory(self, s: int) -> Trajectory:
+        """Run s as a :class:`Trajectory`.
 
-
-def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_BAND) -> Metrics:
-    """Set-point metrics of ``traj`` towards ``q_desired`` (module docstring).
-
-    Parameters
-    ----------
-    traj : Trajectory
-        The run.
-    q_desired : ndarray, shape (n,)
-        Desired positions [rad].
-    band : float
-        Relative settling band (0.02 for the 2 % settling time).
-    """
-    (m,) = batch_metrics(
-        traj.t, traj.q[None], traj.current[None], traj.voltage[None], q_desired, band=band
-    )
-    return m
-
-
-def batch_metrics(
-    t: FloatArray,
-    q: FloatArray,
-    current: FloatArray,
-    voltage: FloatArray,
-    q_desired: FloatArray,
-    *,
-    band: float = SETTLING_BAND,
-) -> list[Metrics]:
-    """:func:`metrics` of S runs on one time grid at once (the Monte Carlo's batches).
-
-    Parameters
-    ----------
-    t : ndarray, shape (T,)
-        Sample times [s].
-    q, current, voltage : ndarray, shape (S, T, n)
-        Positions [rad], currents [A] and applied voltages [V] of each run.
-    q_desired : ndarray, shape (n,)
-        Desired positions [rad].
-    band : float
-        Relative settling band.
-    """
-    q_d = np.asarray(q_desired)[None, :, None]
-    error = _time_last(q) - q_d  # (S, n, T) from here on
-    current, voltage = _time_last(current), _time_last(voltage)
-    step = np.abs(q_d[..., 0] - q[:, 0])  # (S, n)
-    largest = step.max(axis=1, keepdims=True)
-    fallback = np.where(largest > 0, largest, 1.0)
-    widths = band * np.where(step > 0, step, fallback)
-    ts = _settling(t, error, widths)
-    direction = np.sign(q_d[..., 0] - q[:, 0])
-    past = np.max(error * direction[..., None], axis=-1)
-    overshoot = np.where(
-        (direction != 0) & (past > 0), 100.0 * past / np.where(step > 0, step, 1.0), 0.0
-    )
-    power = voltage * current
-    energy = np.sum(0.5 * (power[..., 1:] + power[..., :-1]) * np.diff(t), axis=-1)
-    final = np.abs(error[..., -1])
-    peak_u, peak_i = np.abs(voltage).max(axis=-1), np.abs(current).max(axis=-1)
-    return [
-        Metrics(
-            final_error=final[s],
-            settling_time=ts[s],
-            peak_voltage=peak_u[s],
-            peak_current=peak_i[s],
-            converged=bool(np.all(np.isfinite(ts[s]))),
-            overshoot=overshoot[s],
-            electrical_energy=energy[s],
+        Parameters
+        ----------
+        s : int
+            Index of the run, 0 ≤ s < S.
+        """
+        return Trajectory(
+            t=self.t,
+            q=self.q[s],
+            dq=self.dq[s],
+            current=self.current[s],
+            voltage=self.voltage[s],
+            controller_states={k: v[s] for k, v in self.controller_states.items()},
+            stats=self.stats,
         )
-        for s in range(q.shape[0])
-    ]
 
-
-def saturation_fraction(traj: Trajectory, limit: FloatArray) -> FloatArray:
-    """Fraction of samples, per joint, at which the applied voltage sits at ±limit."""
-    return np.asarray(np.mean(np.abs(traj.voltage) >= limit * (1.0 - 1e-9), axis=0))
-
-
-def csv_columns(
-    traj: Trajectory, extra: Mapping[str, FloatArray] | None = None
-) -> tuple[list[str], FloatArray]:
-    """Header and data of ``trajectory.csv``.
-
-    Columns: ``t, q1..qn, dq1..dqn, i1..in, u1..un``, then ``theta_hat1..theta_hatm``
-    when the controller adapts parameters, then the ``extra`` series (each shape (T,))
-    under their own names (``W``, ``dW``, ``bound27`` with ``rled run --lyapunov``).
-    """
-    n = traj.n
-    names = ["t"]
-    blocks: list[FloatArray] = [traj.t[:, None]]
-    for prefix, arr in (("q", traj.q), ("dq", traj.dq), ("i", traj.current), ("u", traj.voltage)):
-        names += [f"{prefix}{j + 1}" for j in range(n)]
-        blocks.append(arr)
-    if "theta_hat" in traj.controller_states:
-        arr = traj.controller_states["theta_hat"]
-        names += [f"theta_hat{j + 1}" for j in range(arr.shape[1])]
-        blocks.append(arr)
-    for key, series in (extra or {}).items():
-        names.append(key)
-        blocks.append(np.asarray(series)[:, None])
-    return names, np.hstack(blocks)
-
-
-def write_csv(traj: Trajectory, path: Path, extra: Mapping[str, FloatArray] | None = None) -> None:
-    """Write ``trajectory.csv`` (SI units, q in rad) atomically (see :func:`csv_columns`)."""
-    names, data = csv_columns(traj, extra)
-
-    def dump(f: IO[str]) -> None:
-        f.write(",".join(names) + "\n")
-        np.savetxt(f, data, delimiter=",", fmt="%.10g")
-
-    atomic_write(path, dump)
-
-
-def summary_dict(m: Metrics) -> dict[str, Any]:
-    """``summary.json`` content; a settling time of ``inf`` (never settled) becomes null."""
-    return {
-        "final_error": m.final_error.tolist(),
-        "settling_time": [None if not math.isfinite(v) else float(v) for v in m.settling_time],
-        "peak_voltage": m.peak_voltage.tolist(),
-        "peak_current": m.peak_current.tolist(),
-        "converged": m.converged,
-    }
-
-
-def write_summary(m: Metrics, path: Path) -> None:
-    """Write ``summary.json`` atomically."""
-    text = json.dumps(summary_dict(m), indent=2) + "\n"
-    atomic_write(path, lambda f: f.write(text))
-
-
-def atomic_write(path: Path, dump: Callable[[IO[Any]], Any], *, binary: bool = False) -> None:
-    """Call ``dump(file)`` on a temporary file next to ``path``, then rename it into place.
-
-    ``binary`` opens the temporary file in binary mode (for images).
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="") as f:
-            dump(f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    def outcomes(self) -> list[Trajectory | SimulationError]:
+        """Each run's trajectory, or the error that stopped it."""
+        return [e if e is not None else self.trajectory(s) for s, e in enumerate(self.errors)]

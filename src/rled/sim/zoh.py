@@ -1,5 +1,8 @@
 """Sampled-data closed loop: a discrete regulator, zero-order-hold voltage, continuous plant.
 
+Any :class:`~rled.control.protocol.DiscreteController` runs here (:func:`rled.simulate`
+sends every controller with a sample time to this loop).
+
 At each sample t_k = kT the regulator reads (q, q̇)(t_k) through the sensor model,
 returns u_k, and the plant (1)-(2) is integrated over [t_k, t_{k+1}] with u held
 constant (zero-order hold) by ODEPACK's LSODA (``scipy.integrate.odeint``: the same
@@ -13,29 +16,28 @@ run once per sample.
 from __future__ import annotations
 
 from collections.abc import Callable
-from types import MappingProxyType
 
 import numpy as np
 from scipy.integrate import odeint
 
-from rled.control.sampled import SampledProposition1
-from rled.core.errors import ParameterError, SimulationError
-from rled.model.plant import Plant
-from rled.sim.trajectory import SolverStats, Trajectory
-from rled.model.sensors import Sensors
-from rled.sim.compiled import held_plant
-from rled.sim.reference import SolverOptions
+from rled.control.protocol import DiscreteController
+from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, scalar, vector
+from rled.model.plant import Plant
+from rled.model.sensors import Sensors
+from rled.sim.failures import Failure, failure
+from rled.sim.options import SolverOptions
+from rled.sim.trajectory import SolverStats, Trajectory
 
 
 def simulate_sampled(
     plant: Plant,
-    regulator: SampledProposition1,
+    regulator: DiscreteController,
     x0: FloatArray,
     *,
     duration: float,
-    output_interval: float = 0.01,
-    options: SolverOptions | None = None,
+    output_interval: float,
+    options: SolverOptions,
     sensors: Sensors | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
@@ -45,7 +47,7 @@ def simulate_sampled(
     ----------
     plant : Plant
         The continuous plant.
-    regulator : SampledProposition1
+    regulator : DiscreteController
         The discrete regulator; its sample time T sets the loop rate.
     x0 : array_like, shape (3n,)
         Initial plant state (i, q, q̇).
@@ -53,8 +55,9 @@ def simulate_sampled(
         Simulated time [s].
     output_interval : float
         Sampling of the returned trajectory [s]; a whole multiple of T.
-    options : SolverOptions, optional
-        rtol, atol of each interval's integration (method is always LSODA here).
+    options : SolverOptions
+        Path of the plant between samples ("compiled" or "reference"), rtol and atol of
+        each interval's integration (LSODA here), budget and divergence limit.
     sensors : Sensors, optional
         Encoder quantization and noise (ideal sensors when omitted).
     progress : callable, optional
@@ -64,10 +67,13 @@ def simulate_sampled(
     -------
     Trajectory
         Samples every ``output_interval``; ``voltage`` is the held u_k after the
-        drivers' limits, ``controller_states["theta_hat"]`` the regulator's θ̂_k.
+        drivers' limits, ``controller_states`` the regulator's recorded states
+        (``theta_hat``: θ̂_k for Proposition 1); ``stats.solver`` is "sampled".
     """
-    opts = options if options is not None else SolverOptions()
+    opts = options
     n = plant.n
+    if regulator.n != n:
+        raise ParameterError(f"controller drives {regulator.n} joints but the plant has {n}")
     x = vector("initial state", x0, length=3 * n, sign="finite", per="(i, q, dq)").copy()
     duration = scalar("simulation.duration", duration)
     T = regulator.sample_time
@@ -83,12 +89,17 @@ def simulate_sampled(
     if sensors is not None:
         sensors.reset()
     u = np.zeros(n)
-    advance = held_plant(plant, opts) if opts.solver == "compiled" else _held_reference(plant, opts)
+    if opts.solver == "compiled":
+        from rled.sim.compiled import held_plant
+
+        advance = held_plant(plant, opts)
+    else:
+        advance = _held_reference(plant, opts)
 
     keep = list(range(0, steps + 1, stride))
     out_x = np.empty((len(keep), 3 * n))
     out_u = np.empty((len(keep), n))
-    out_theta = np.empty((len(keep), regulator.regulator.m))
+    recorded: list[dict[str, FloatArray]] = []
     nfev = 0
     row = 0
     report_every = max(1, -(-steps // 200))  # ceiling: at most about 200 reports
@@ -102,24 +113,24 @@ def simulate_sampled(
         if row < len(keep) and keep[row] == k:
             out_x[row] = x
             out_u[row] = plant.applied_voltage(x, u)
-            out_theta[row] = regulator.theta_hat
+            recorded.append({k: np.array(v) for k, v in regulator.recorded_states().items()})
             row += 1
         if k == steps:
             break
         x, evaluations, message = advance(x, u, T)
         if message:
-            raise SimulationError(f"the solver (LSODA) failed at t = {k * T:.6g} s: {message}")
+            raise failure(
+                Failure.INTEGRATOR,
+                t=k * T,
+                path="sampled",
+                options=opts,
+                detail=f"LSODA: {message}",
+            )
         nfev += evaluations
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > opts.divergence_limit:
-            raise SimulationError(
-                f"the closed loop diverged at t = {(k + 1) * T:.4g} s (a state exceeded "
-                f"{opts.divergence_limit:g}); try a shorter controller.sample_time"
-            )
+            raise failure(Failure.DIVERGED, t=(k + 1) * T, path="sampled", options=opts)
         if nfev > opts.max_evaluations:
-            raise SimulationError(
-                f"the solver used up simulation.max_evaluations = {opts.max_evaluations} "
-                f"right-hand-side evaluations by t = {k * T:.4g} s"
-            )
+            raise failure(Failure.BUDGET, t=k * T, path="sampled", options=opts)
     t = T * np.array(keep, dtype=float)
     return Trajectory(
         t=t,
@@ -127,15 +138,14 @@ def simulate_sampled(
         dq=out_x[:, 2 * n :],
         current=out_x[:, :n],
         voltage=out_u,
-        controller_states=MappingProxyType({"theta_hat": out_theta}),
-        solver=SolverStats(
-            f"LSODA (odeint{', compiled' if opts.solver == 'compiled' else ''}), ZOH at "
+        controller_states={k: np.array([r[k] for r in recorded]) for k in recorded[0]},
+        stats=SolverStats(
+            solver="sampled",
+            method=f"LSODA (odeint{', compiled' if opts.solver == 'compiled' else ''}), ZOH at "
             f"T = {T:g} s",
-            opts.rtol,
-            opts.atol,
-            nfev,
-            0,
-            0,
+            rtol=opts.rtol,
+            atol=opts.atol,
+            nfev=nfev,
         ),
     )
 

@@ -1,5 +1,2 @@
-"""Gain design: parameter uncertainty (and, later, the stability conditions)."""
-
-from rled.analysis.certify.uncertainty import Uncertainty
-
-__all__ = ["Uncertainty"]
+"""The certificate: parameter uncertainty, Remark 2, the conditions of Proposition 1, the
+check report, and the Lyapunov function of the proof."""

@@ -26,20 +26,25 @@ means the weaker, necessary statement ‖x(0)‖ < certified radius.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rled.control.proposition1 import Proposition1
 from rled.analysis.certify.conditions import CONDITIONS, certified_radius, evaluate
-from rled.analysis.certify.remark2 import PIECES, Derived, Gains, derive
+from rled.analysis.certify.remark2 import PIECES, Derived, Gains, derive, proof_voltage
 from rled.analysis.certify.uncertainty import MotorBox, Uncertainty
+from rled.control.proposition1 import Proposition1, psi
 from rled.core.interval import Interval
-from rled.model.plant import Plant
-from rled.model.robots.protocol import RobotBounds
+
+if TYPE_CHECKING:
+    from rled.io.scenario import Scenario
+from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray
+from rled.model.plant import Plant, adapted_parameters
+from rled.model.robots.protocol import RobotBounds
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ConditionResult:
     """One row of the check table (worst case over the box)."""
 
@@ -55,7 +60,7 @@ class ConditionResult:
         return self.lhs / self.rhs if self.rhs != 0 else None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class InitialState:
     """Norms of the proof's initial error state x(0) (module docstring)."""
 
@@ -65,7 +70,7 @@ class InitialState:
     theta_bar: FloatArray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class CheckReport:
     """Everything ``rled check`` reports."""
 
@@ -126,7 +131,11 @@ def check(
     values = evaluate(gains, derived, box, bounds, radius)
     rows = tuple(
         ConditionResult(
-            cid, words, float(values.lhs[cid]), float(values.rhs[cid]), bool(values.holds(cid))
+            id=cid,
+            words=words,
+            lhs=float(values.lhs[cid]),
+            rhs=float(values.rhs[cid]),
+            holds=bool(values.holds(cid)),
         )
         for cid, words in CONDITIONS
     )
@@ -156,8 +165,9 @@ def reachable_parameters(c: Proposition1, theta_star: FloatArray) -> FloatArray:
     Least squares, so a singular Ψ still gives the least-norm correction.
     """
     theta_hat0 = c.initial_state()[c.n :]
-    psi = c.phi_desired @ np.diag(c.Gamma) @ c.phi_desired.T
-    z = np.linalg.lstsq(psi, c.phi_desired @ (theta_star - theta_hat0), rcond=None)[0]
+    z = np.linalg.lstsq(
+        psi(c.phi_desired, c.Gamma), c.phi_desired @ (theta_star - theta_hat0), rcond=None
+    )[0]
     return np.asarray(theta_hat0 + np.diag(c.Gamma) @ c.phi_desired.T @ z)
 
 
@@ -177,7 +187,9 @@ def _initial_state(
 
     # nominal plant: the proof's gains at the box centre
     nominal = derive(Gains.of(c), c.phi_desired, MotorBox.around(plant.drives, 0.0), pieces=1)
-    u_c = -nominal.KP_low.lo * q_err - nominal.KD_low.lo * vartheta0 + c.phi_desired @ theta_hat0
+    u_c = proof_voltage(
+        nominal.KP_low.lo, nominal.KD_low.lo, q_err, vartheta0, c.phi_desired, theta_hat0
+    )
     xi = i0 - u_c / r
     theta_star = plant.theta_star
     # exact also for a singular Ψ (a joint that gravity does not load): Φθ* lies in
@@ -186,13 +198,11 @@ def _initial_state(
     # worst case over the box: |θ*| and |ξ(0)| at their largest
     box = MotorBox.around(plant.drives, unc.motors)
     pi_lo, pi_hi = plant.robot.gravity_parameter_range(unc.robot)
-    joints = [i for i, _ in plant.columns]
-    cols = [j for _, j in plant.columns]
-    theta_worst = box.kmr.reciprocal()[joints] * Interval(pi_lo[cols], pi_hi[cols])
+    theta_worst = adapted_parameters(box.kmr.reciprocal(), Interval(pi_lo, pi_hi), plant.columns)
     theta_err_worst = Interval(theta_hat0) - theta_worst
     xi_worst = (
         Interval(i0)
-        - (-(derived.KP_low * q_err) - derived.KD_low * vartheta0 + c.phi_desired @ theta_hat0)
+        - proof_voltage(derived.KP_low, derived.KD_low, q_err, vartheta0, c.phi_desired, theta_hat0)
         / box.resistance
     )
     return InitialState(
@@ -216,11 +226,11 @@ def _assumption_violations(plant: Plant, c: Proposition1) -> tuple[str, ...]:
     if np.any(rows_per_col > 1):
         bad = [int(k) + 1 for k in np.flatnonzero(rows_per_col > 1)]
         out.append(f"Assumption 3: columns {bad} of Φ(q_d) are non-zero in more than one row")
-    psi = phi @ np.diag(c.Gamma) @ phi.T
-    off = psi - np.diag(np.diag(psi))
-    if np.abs(off).max(initial=0.0) > 1e-12 * max(1.0, float(np.abs(psi).max())):
+    psi_d = psi(phi, c.Gamma)
+    off = psi_d - np.diag(np.diag(psi_d))
+    if np.abs(off).max(initial=0.0) > 1e-12 * max(1.0, float(np.abs(psi_d).max())):
         out.append("Assumption 3: Ψ = Φ(q_d)ΓΦᵀ(q_d) is not diagonal")
-    if np.any(np.diag(psi) < 0):
+    if np.any(np.diag(psi_d) < 0):
         out.append("Assumption 3: Ψ is not positive semidefinite")
     d = plant.drives
     if not np.allclose(d.Kb, d.Km, rtol=1e-12):
@@ -277,3 +287,49 @@ def report_dict(report: CheckReport) -> dict[str, object]:
         },
         "violations": list(report.violations),
     }
+
+
+def check_scenario(sc: Scenario) -> tuple[CheckReport, tuple[str, ...]]:
+    """:func:`check` of a scenario's regulator over its box, and what the proof leaves out.
+
+    The notes say where the certificate does not reach the scenario as it runs: a
+    sampled regulator (the proof is for continuous time) and a voltage limit that the
+    scenario's own run saturates (measured by simulating it).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario (``controller.kind`` must be "proposition1").
+
+    Returns
+    -------
+    report : CheckReport
+        The check.
+    notes : tuple of str
+        One line per caveat.
+    """
+    from rled.analysis.metrics import saturation_fraction
+
+    if sc.kind != "proposition1":
+        raise ParameterError(
+            f"the check is for Proposition 1; the scenario has controller.kind = {sc.kind!r}"
+        )
+    rep = check(
+        sc.plant, sc.controller, sc.initial_state, uncertainty=sc.uncertainty, radius=sc.radius,
+        bound_norm=sc.bound_norm,
+    )  # fmt: skip
+    notes = []
+    if sc.sample_time is not None:
+        notes.append(
+            "the certificate is for the continuous-time regulator; the sampled loop "
+            "(controller.sample_time) is not covered by the proof"
+        )
+    if sc.plant.voltage_limit is not None:
+        fraction = saturation_fraction(sc.simulate(), sc.plant.voltage_limit)
+        notes += [
+            f"the scenario's run saturates motors.voltage_limit on joint {j + 1} "
+            f"({100 * fraction[j]:.2g} % of the samples); the proof of Proposition 1 "
+            "does not cover saturation"
+            for j in np.flatnonzero(fraction > 0)
+        ]
+    return rep, tuple(notes)

@@ -17,8 +17,8 @@ import numpy as np
 from rled.analysis.certify.remark2 import Derived, Gains
 from rled.analysis.certify.uncertainty import MotorBox
 from rled.core.interval import Interval
-from rled.model.robots.protocol import RobotBounds
 from rled.core.validation import FloatArray
+from rled.model.robots.protocol import RobotBounds
 
 #: (id, the condition in words), in the order they are reported.
 CONDITIONS: tuple[tuple[str, str], ...] = (

@@ -20,13 +20,13 @@ from types import MappingProxyType
 
 import numpy as np
 
-from rled.control.proposition1 import Proposition1
-from rled.analysis.certify.remark2 import Derived, Gains, derive
+from rled.analysis.certify.remark2 import Derived, Gains, derive, proof_voltage
 from rled.analysis.certify.uncertainty import MotorBox
-from rled.model.plant import Plant
-from rled.sim.trajectory import Trajectory
-from rled.model.robots.protocol import RobotBounds
+from rled.control.proposition1 import Proposition1
 from rled.core.validation import FloatArray
+from rled.model.plant import Plant
+from rled.model.robots.protocol import RobotBounds
+from rled.sim.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,7 @@ def with_proof_states(plant: Plant, controller: Proposition1, x0: FloatArray) ->
     n = plant.n
     xc0 = controller.initial_state()
     xi0 = lyap.xi(x0[:n], x0[n : 2 * n], xc0[:n], xc0[n:])
-    return ProofStates(controller, plant, 0.5 * xi0)
+    return ProofStates(inner=controller, plant=plant, rho0=0.5 * xi0)
 
 
 @dataclass(frozen=True)
@@ -88,7 +88,7 @@ class LyapunovValues:
     bound27: FloatArray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Lyapunov:
     """W (24) and (27) for one plant and regulator (the proof's gains at that plant)."""
 
@@ -108,15 +108,17 @@ class Lyapunov:
             pieces=1,
         )
         bounds = plant.robot.bounds(plant.drives.reflected_inertia, 0.0, bound_norm)
-        return cls(plant, controller, derived, bounds)
+        return cls(plant=plant, controller=controller, derived=derived, bounds=bounds)
 
     def xi(
         self, i: FloatArray, q: FloatArray, vartheta: FloatArray, theta_hat: FloatArray
     ) -> FloatArray:
         """ξ = i − R⁻¹u_c, u_c = −K̲_P q̃ − K̲_D ϑ + Φ(q_d)θ̂."""
         c, d = self.controller, self.derived
-        u_c = -d.KP_low.lo * (q - c.q_desired) - d.KD_low.lo * vartheta + c.phi_desired @ theta_hat
-        return i - u_c / self.plant.drives.resistance
+        u_c = proof_voltage(
+            d.KP_low.lo, d.KD_low.lo, q - c.q_desired, vartheta, c.phi_desired, theta_hat
+        )
+        return np.asarray(i - u_c / self.plant.drives.resistance)
 
     def at(
         self,
@@ -169,7 +171,7 @@ class Lyapunov:
         ctrl_dot = c.derivative(0.0, xc, q, dq)
         dvartheta, dtheta = ctrl_dot[: p.n], ctrl_dot[p.n :]
         drho = (-R * rho - Kb * (dq + eps * (q_err - vartheta))) / L
-        du_c = -kpl * dq - kdl * dvartheta + c.phi_desired @ dtheta
+        du_c = proof_voltage(kpl, kdl, dq, dvartheta, c.phi_desired, dtheta)  # u_c is linear
         dsigma = di - du_c / R - drho
         Dddq = D @ ddq
 
@@ -244,3 +246,43 @@ class Lyapunov:
             ]
         ).reshape(-1, 3)
         return LyapunovValues(W=vals[:, 0], dW=vals[:, 1], bound27=vals[:, 2])
+
+
+@dataclass(frozen=True, kw_only=True)
+class Verdict:
+    """Where the inequality dW ≤ bound27 that the proof rests on fails along a run.
+
+    Parameters
+    ----------
+    samples : int
+        Samples checked.
+    violations : int
+        Samples with dW > bound27.
+    first : int or None
+        Index of the first such sample (``None``: it holds everywhere).
+    """
+
+    samples: int
+    violations: int
+    first: int | None
+
+    @property
+    def holds(self) -> bool:
+        """dW ≤ bound27 at every sample."""
+        return self.violations == 0
+
+
+def verdict(values: LyapunovValues) -> Verdict:
+    """Check dW ≤ bound27 (27) at every sample.
+
+    Parameters
+    ----------
+    values : LyapunovValues
+        From :meth:`Lyapunov.along`.
+    """
+    bad = np.flatnonzero(values.dW > values.bound27)
+    return Verdict(
+        samples=int(values.W.size),
+        violations=int(bad.size),
+        first=int(bad[0]) if bad.size else None,
+    )

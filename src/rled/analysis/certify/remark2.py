@@ -25,11 +25,12 @@ K_m R⁻¹ multiplies last, as an independent factor.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from rled.control.proposition1 import Proposition1
 from rled.analysis.certify.uncertainty import MotorBox
+from rled.control.proposition1 import Proposition1, psi
 from rled.core.interval import Interval
 from rled.core.validation import FloatArray
 
@@ -37,7 +38,7 @@ from rled.core.validation import FloatArray
 PIECES = 16
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Gains:
     """Proposition 1's gains as arrays with a leading batch shape (...).
 
@@ -62,14 +63,17 @@ class Gains:
     @classmethod
     def of(cls, c: Proposition1) -> Gains:
         """The gains of one controller (batch shape ())."""
-        return cls(c.KP, c.KD, c.KV, c.Gamma, c.A, c.B, np.asarray(c.epsilon))
+        return cls(
+            KP=c.KP, KD=c.KD, KV=c.KV, Gamma=c.Gamma, A=c.A, B=c.B, epsilon=np.asarray(c.epsilon)
+        )
 
     def psi(self, phi_desired: FloatArray) -> FloatArray:
-        """diag Ψ = diag(Φ(q_d) Γ Φᵀ(q_d)), shape (..., n) (Ψ is diagonal under Assumption 3)."""
-        return np.asarray(np.einsum("ic,...c->...i", phi_desired**2, self.Gamma))
+        """diag Ψ (:func:`rled.control.proposition1.psi`), shape (..., n) (Ψ is diagonal
+        under Assumption 3)."""
+        return np.asarray(np.diagonal(psi(phi_desired, self.Gamma), axis1=-2, axis2=-1))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Derived:
     """The proof's matrices (diagonals), each an Interval of shape (..., n)."""
 
@@ -176,11 +180,32 @@ def _with_piece_axis(g: Gains) -> Gains:
     """Insert the pieces axis before the joint axis (ε gets both trailing axes)."""
     eps = np.asarray(g.epsilon)[..., None, None]
     return Gains(
-        g.KP[..., None, :],
-        g.KD[..., None, :],
-        g.KV[..., None, :],
-        g.Gamma[..., None, :],
-        g.A[..., None, :],
-        g.B[..., None, :],
-        eps,
+        KP=g.KP[..., None, :],
+        KD=g.KD[..., None, :],
+        KV=g.KV[..., None, :],
+        Gamma=g.Gamma[..., None, :],
+        A=g.A[..., None, :],
+        B=g.B[..., None, :],
+        epsilon=eps,
     )
+
+
+def proof_voltage(
+    KP_low: Any, KD_low: Any, q_err: Any, vartheta: Any, phi_desired: FloatArray, theta_hat: Any
+) -> Any:
+    """u_c = −K̲_P q̃ − K̲_D ϑ + Φ(q_d) θ̂, the voltage of the proof's ξ = i − R⁻¹u_c (before (17)).
+
+    u_c is linear, so the same function of the rates (q̇, ϑ̇, dθ̂/dt) gives u̇_c.
+
+    Parameters
+    ----------
+    KP_low, KD_low : ndarray or Interval, shape (n,)
+        The proof's gains K̲_P, K̲_D (intervals over a box).
+    q_err, vartheta : ndarray, shape (n,)
+        q̃ [rad] and ϑ [rad] (or their rates).
+    phi_desired : ndarray, shape (n, m)
+        Φ(q_d).
+    theta_hat : ndarray, shape (m,)
+        θ̂ [V] (or its rate).
+    """
+    return -(KP_low * q_err) - KD_low * vartheta + phi_desired @ theta_hat

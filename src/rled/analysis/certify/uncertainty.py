@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rled.model.drives import Drives
 from rled.core.errors import ParameterError
 from rled.core.interval import Interval
 from rled.core.validation import scalar
+from rled.model.drives import Drives
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class Uncertainty:
             object.__setattr__(self, key, value)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class MotorBox:
     """Per-joint ranges of the lumped motor quantities Remark 2 works with.
 

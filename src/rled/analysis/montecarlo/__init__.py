@@ -1,1 +1,1 @@
-"""analysis/montecarlo."""
+"""Monte Carlo robustness over the uncertainty box: sampling, running, the files."""

@@ -1,4 +1,4 @@
-"""Baseline regulators the paper argues against, on the same voltage-driven plant.
+"""What every baseline shares: the static motor model and the one stated gain procedure.
 
 Each is designed at **torque level**, as its own theory assumes (no actuator
 dynamics), and applied through the static motor model that neglects L (the paper's
@@ -6,7 +6,8 @@ point, after Tarn et al. [2], is that this neglect costs performance):
 
     u = R̂ K̂_m⁻¹ τ + K̂_b q̇                     (steady state of (1), L = 0)
 
-with the nominal motor constants (hats) the designer knows.  The laws, q̃ = q − q_d:
+with the nominal motor constants (hats) the designer knows.  The laws, q̃ = q − q_d,
+one module each in this package:
 
 * ``pd_gravity``  — PD plus gravity compensation (Takegaki & Arimoto 1981):
   τ = −K_p q̃ − K_d q̇ + ĝ(q), ĝ the nominal gravity model.  Globally asymptotically
@@ -44,18 +45,23 @@ from types import MappingProxyType
 import numpy as np
 
 from rled.control.proposition1 import Proposition1
-from rled.core.errors import ParameterError
-from rled.model.plant import Plant
-from rled.model.robots.protocol import Robot
 from rled.core.validation import FloatArray
-
-#: Controller kinds a scenario can name (``controller.kind``).
-KINDS = ("proposition1", "pd_gravity", "pid", "pi2d", "adaptive_pd")
+from rled.model.plant import Plant
 
 
 @dataclass(frozen=True)
 class StaticMotorModel:
-    """u = R̂ K̂_m⁻¹ τ + K̂_b q̇, the motor with its inductance neglected (nominal values)."""
+    """u = R̂ K̂_m⁻¹ τ + K̂_b q̇, the motor with its inductance neglected (nominal values).
+
+    Parameters
+    ----------
+    resistance : ndarray, shape (n,)
+        R̂ [Ω].
+    Km : ndarray, shape (n,)
+        K̂_m [N m/A].
+    Kb : ndarray, shape (n,)
+        K̂_b [V s/rad].
+    """
 
     resistance: FloatArray
     Km: FloatArray
@@ -63,56 +69,85 @@ class StaticMotorModel:
 
     @classmethod
     def of(cls, plant: Plant) -> StaticMotorModel:
-        """The nominal constants of ``plant``'s drives."""
+        """The nominal constants of ``plant``'s drives.
+
+        Parameters
+        ----------
+        plant : Plant
+            The nominal plant.
+        """
         d = plant.drives
         return cls(d.resistance, d.Km, d.Kb)
 
     def voltage(self, tau: FloatArray, dq: FloatArray) -> FloatArray:
-        """Armature voltage [V] for link torque τ [N m] at rate q̇ [rad/s]."""
+        """Armature voltage [V] for link torque τ [N m] at rate q̇ [rad/s].
+
+        Parameters
+        ----------
+        tau : ndarray, shape (n,)
+            Link torque [N m].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         return self.resistance / self.Km * tau + self.Kb * dq
 
 
-@dataclass(frozen=True)
-class TorqueBaseline:
-    """One of the torque-level laws of the module docstring behind the static motor model.
+@dataclass(frozen=True, kw_only=True)
+class TorqueGains:
+    """Torque-level gains by the stated procedure (module docstring).
 
-    Attributes
+    Parameters
     ----------
-    kind : str
-        "pd_gravity", "pid", "pi2d" or "adaptive_pd".
     Kp, Kd, Ki : ndarray, shape (n,)
-        Torque gains [N m/rad, N m s/rad or N m/rad (pi2d), N m/(rad s)].
-    A, B : ndarray, shape (n,)
-        Filter of ``pi2d``.
-    epsilon : float
-        ε of ``adaptive_pd`` [1/s].
+        K̂_mR̂⁻¹K̄_P, K̂_mR̂⁻¹K̄_V (K̂_mR̂⁻¹K̄_D with ``filtered``), εK_p.
     Gamma : ndarray, shape (p,)
-        Γ_τ of ``adaptive_pd``.
-    q_desired : ndarray, shape (n,)
-        q_d [rad].
-    robot : Robot
-        Nominal robot (gravity model and regressor for pd_gravity and adaptive_pd).
+        Γ_τ per gravity parameter.
     motor : StaticMotorModel
         The static map τ → u.
     """
 
-    kind: str
     Kp: FloatArray
     Kd: FloatArray
     Ki: FloatArray
-    A: FloatArray
-    B: FloatArray
-    epsilon: float
     Gamma: FloatArray
-    q_desired: FloatArray
-    robot: Robot
     motor: StaticMotorModel
 
-    def __post_init__(self) -> None:
-        if self.kind not in KINDS[1:]:
-            raise ParameterError(
-                f"controller.kind must be one of {', '.join(map(repr, KINDS))}; got {self.kind!r}"
-            )
+    @classmethod
+    def of(cls, plant: Plant, c: Proposition1, *, filtered: bool = False) -> TorqueGains:
+        """The procedure applied to Proposition 1's gains ``c`` on the nominal ``plant``.
+
+        Parameters
+        ----------
+        plant : Plant
+            The nominal plant (what the designer knows).
+        c : Proposition1
+            Proposition 1's gains.
+        filtered : bool
+            K_d from K̄_D (a law that damps with the filter ϑ) instead of K̄_V.
+        """
+        motor = StaticMotorModel.of(plant)
+        kmr = motor.Km / motor.resistance
+        kp = kmr * c.KP
+        kd = kmr * (c.KD if filtered else c.KV)
+        # Γ_τ per gravity parameter j: Proposition 1's Γ of the column (i, j) times K_m/R of
+        # joint i; a parameter shared by several joints takes the largest such rate
+        p = plant.robot.gravity_parameters.size
+        gamma = np.zeros(p)
+        for col, (i, j) in enumerate(plant.columns):
+            gamma[j] = max(gamma[j], kmr[i] * c.Gamma[col])
+        return cls(Kp=kp, Kd=kd, Ki=c.epsilon * kp, Gamma=gamma, motor=motor)
+
+
+class TorqueLaw:
+    """Mixin of a torque-level law behind the static motor model.
+
+    A subclass (a frozen dataclass) has ``q_desired`` and ``motor`` fields, ``n_states``,
+    and defines ``torque(xc, q, dq)`` and ``derivative``; this supplies the rest of the
+    :class:`~rled.control.protocol.Controller` protocol.
+    """
+
+    q_desired: FloatArray
+    motor: StaticMotorModel
 
     @property
     def n(self) -> int:
@@ -121,80 +156,25 @@ class TorqueBaseline:
 
     @property
     def n_states(self) -> int:
-        """pid: ∫q̃; pi2d: ϑ and ∫(q̃ − ϑ); adaptive_pd: π̂; pd_gravity: none."""
-        return {
-            "pd_gravity": 0,
-            "pid": self.n,
-            "pi2d": 2 * self.n,
-            "adaptive_pd": int(self.Gamma.size),
-        }[self.kind]
+        """Dimension of the law's own state (none by default)."""
+        return 0
 
     def initial_state(self) -> FloatArray:
-        """Integrators, filter and estimates start at zero."""
+        """Integrators, filters and estimates start at zero."""
         return np.zeros(self.n_states)
 
-    def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """ẋ_c of the law."""
-        q_err = q - self.q_desired
-        if self.kind == "pid":
-            return q_err
-        if self.kind == "pi2d":
-            vartheta = xc[: self.n]
-            return np.concatenate((-self.A * vartheta + self.B * dq, q_err - vartheta))
-        if self.kind == "adaptive_pd":
-            drive = -dq - self.epsilon * q_err / (1.0 + np.linalg.norm(q_err))
-            return self.Gamma * (self.robot.gravity_regressor(q).T @ drive)
-        return np.zeros(0)
-
     def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """τ of the law [N m]."""
-        q_err = q - self.q_desired
-        if self.kind == "pd_gravity":
-            return -self.Kp * q_err - self.Kd * dq + self.robot.gravity(q)
-        if self.kind == "pid":
-            return -self.Kp * q_err - self.Kd * dq - self.Ki * xc
-        if self.kind == "pi2d":
-            return -self.Kp * q_err - self.Kd * xc[: self.n] - self.Ki * xc[self.n :]
-        return -self.Kp * q_err - self.Kd * dq + self.robot.gravity_regressor(q) @ xc
+        """τ of the law [N m]; defined by each law."""
+        raise NotImplementedError
+
+    def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """ẋ_c of the law (empty for a static law)."""
+        return np.zeros(0)
 
     def voltage(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
         """u = R̂ K̂_m⁻¹ τ + K̂_b q̇ [V]."""
         return self.motor.voltage(self.torque(xc, q, dq), dq)
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """``integral``, ``vartheta`` or ``pi_hat`` blocks."""
-        n = self.n
-        if self.kind == "pid":
-            return MappingProxyType({"integral": xc})
-        if self.kind == "pi2d":
-            return MappingProxyType({"vartheta": xc[..., :n], "integral": xc[..., n:]})
-        if self.kind == "adaptive_pd":
-            return MappingProxyType({"pi_hat": xc})
+        """The law's state blocks by name (none by default)."""
         return MappingProxyType({})
-
-    @classmethod
-    def from_proposition1(cls, kind: str, plant: Plant, c: Proposition1) -> TorqueBaseline:
-        """Gains by the stated procedure of the module docstring (nominal ``plant``)."""
-        motor = StaticMotorModel.of(plant)
-        kmr = motor.Km / motor.resistance
-        kp = kmr * c.KP
-        kd = kmr * (c.KD if kind == "pi2d" else c.KV)
-        # Γ_τ per gravity parameter j: Proposition 1's Γ of the column (i, j) times K_m/R of
-        # joint i; a parameter shared by several joints takes the largest such rate
-        p = plant.robot.gravity_parameters.size
-        gamma = np.zeros(p)
-        for col, (i, j) in enumerate(plant.columns):
-            gamma[j] = max(gamma[j], kmr[i] * c.Gamma[col])
-        return cls(
-            kind=kind,
-            Kp=kp,
-            Kd=kd,
-            Ki=c.epsilon * kp,
-            A=c.A,
-            B=c.B,
-            epsilon=c.epsilon,
-            Gamma=gamma,
-            q_desired=c.q_desired,
-            robot=plant.robot,
-            motor=motor,
-        )

@@ -1,1 +1,20 @@
-"""io/scenario."""
+"""Scenarios: the schema of a scenario file, building the model objects from it, the
+:class:`Scenario` record, and writing a modified copy back."""
+
+from rled.io.scenario.build import (
+    DEFAULT_SCENARIO,
+    embedded_scenarios,
+    load_scenario,
+    parse_scenario,
+)
+from rled.io.scenario.scenario import Scenario
+from rled.io.scenario.write import scenario_toml
+
+__all__ = [
+    "DEFAULT_SCENARIO",
+    "Scenario",
+    "embedded_scenarios",
+    "load_scenario",
+    "parse_scenario",
+    "scenario_toml",
+]

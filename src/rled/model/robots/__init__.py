@@ -1,6 +1,2 @@
-"""Rigid-body robot models: the :class:`Robot` protocol and its implementations."""
-
-from rled.model.robots.protocol import Robot
-from rled.model.robots.planar2 import PlanarTwoLink
-
-__all__ = ["PlanarTwoLink", "Robot"]
+"""Rigid-body robot models: the :class:`~rled.model.robots.protocol.Robot` protocol, the
+closed-form two-link arm, URDF robots (Pinocchio), and the registry of models."""

@@ -15,20 +15,23 @@ Springer 2005 (the paper's [10]), Chapter 5, whose Pelican arm has this structur
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 from functools import cached_property
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from rled.core.errors import ScenarioError
 from rled.core.interval import Interval
-from rled.model.robots.protocol import RobotBounds, check_norm
+from rled.core.validation import FloatArray, frozen, required, scalar, vector
 from rled.model.rigid_body import fourier_coefficients
-from rled.core.validation import FloatArray, frozen, scalar, vector
+from rled.model.robots.protocol import RobotBounds, check_norm
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PlanarTwoLink:
     """Two-link arm in a vertical plane (satisfies :class:`rled.model.robots.Robot`).
 
@@ -42,8 +45,10 @@ class PlanarTwoLink:
         Distances lc1, lc2 from each joint to its link's centre of mass [m].
     inertias : array_like, shape (2,)
         Link inertias I1, I2 about their centres of mass [kg m²].
-    gravity : float
-        Gravitational acceleration g0 [m/s²].
+    gravity_acceleration : float
+        Gravitational acceleration g0 [m/s²] (scenario key ``robot.gravity``).
+    name : str
+        Names the robot in messages.
     """
 
     masses: FloatArray
@@ -106,7 +111,45 @@ class PlanarTwoLink:
             gravity_acceleration=9.81,
         )
 
+    @classmethod
+    def from_table(cls, t: Mapping[str, Any], base_dir: Path) -> PlanarTwoLink:
+        """The arm of a scenario's ``[robot]`` table (``model = "planar2"``).
+
+        Parameters
+        ----------
+        t : Mapping
+            The table: masses, lengths, com, inertias, gravity (9.81).
+        base_dir : Path
+            Unused (the closed form reads no file).
+        """
+        for key in ("path", "joints", "locked"):
+            if key in t:
+                raise ScenarioError(f"robot.{key} applies to robot.model = 'urdf' only")
+        v = {
+            k: vector(f"robot.{k}", required(t, "robot", k), length=2)
+            for k in ("masses", "lengths", "com", "inertias")
+        }
+        return cls(
+            masses=v["masses"],
+            lengths=v["lengths"],
+            com=v["com"],
+            inertias=v["inertias"],
+            gravity_acceleration=t.get("gravity", 9.81),
+        )
+
     # -- Robot protocol ---------------------------------------------------------------
+    def friction(self) -> None:
+        """No friction of its own (the scenario's ``motors.*_friction`` adds any)."""
+        return None
+
+    def box_parameters(self) -> Mapping[str, FloatArray]:
+        """``masses``, ``com`` and ``inertias``, the parameters :meth:`bounds` boxes."""
+        return {"masses": self.masses, "com": self.com, "inertias": self.inertias}
+
+    def with_parameters(self, values: Mapping[str, FloatArray]) -> PlanarTwoLink:
+        """A copy with ``values`` (keys of :meth:`box_parameters`) in place."""
+        return replace(self, **values)  # type: ignore[arg-type]
+
     @cached_property
     def fourier_coefficients(self) -> tuple[Any, Any]:
         """M(q) and g(q) as trigonometric-polynomial coefficients (:mod:`rled.model.rigid_body`)."""
@@ -243,13 +286,7 @@ class PlanarTwoLink:
     def gravity_parameter_range(self, relative: float = 0.0) -> tuple[FloatArray, FloatArray]:
         """(a, b) are increasing in every mass and distance: the box corners bound them."""
         scaled = [
-            PlanarTwoLink(
-                self.masses * f,
-                self.lengths,
-                self.com * f,
-                self.inertias,
-                self.gravity_acceleration,
-            ).gravity_parameters
+            replace(self, masses=self.masses * f, com=self.com * f).gravity_parameters
             for f in (1.0 - relative, 1.0 + relative)
         ]
         return scaled[0], scaled[1]

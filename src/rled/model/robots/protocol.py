@@ -9,13 +9,17 @@ regressor Φ(q) and parameter vector θ* of Assumption 1, eq. (7).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rled.core.errors import ParameterError
+
+if TYPE_CHECKING:
+    from rled.model.friction import Friction
 
 FloatArray = NDArray[np.float64]
 
@@ -80,6 +84,19 @@ class Robot(Protocol):
         """Lower and upper bounds of π over the same box, each shape (p,)."""
         ...
 
+    def friction(self) -> Friction | None:
+        """The robot's own joint friction (a URDF's ``<dynamics>``), or ``None``."""
+        ...
+
+    def box_parameters(self) -> Mapping[str, FloatArray]:
+        """The per-link parameters a robot uncertainty box varies, by scenario key
+        (``masses``, ``com``, ``inertias``; empty where the box is not modelled)."""
+        ...
+
+    def with_parameters(self, values: Mapping[str, FloatArray]) -> Robot:
+        """A copy with some :meth:`box_parameters` replaced (a Monte Carlo sample)."""
+        ...
+
     @property
     def fourier_coefficients(self) -> tuple[Any, Any]:
         """M(q) and g(q) as exact trigonometric-polynomial coefficients, computed once
@@ -108,7 +125,7 @@ def check_norm(norm: object, name: str = "norm") -> None:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class RobotBounds:
     """Configuration-space constants of the robot-plus-rotor inertia D(q) = M(q) + N J N.
 

@@ -27,15 +27,15 @@ rigid-body dynamics.
   d_m, d_M are the extreme eigenvalues on a uniform grid widened by a Lipschitz
   margin, Σ_k (h/2) max‖∂D/∂q_k‖_F, the latter again bounded by coefficients, then
   tightened by branch and bound on the cells whose margin reaches past the best value
-  (:func:`_refined_minimum`, within a budget of evaluations); d_m is at least min N J N
-  (Weyl, M(q) ⪰ 0).  Without robot uncertainty only (the box of a URDF's parameters is
-  not modelled).
+  (:func:`rled.model.robots.extremes.refined_minimum`, within a budget of evaluations);
+  d_m is at least min N J N (Weyl, M(q) ⪰ 0).  Without robot uncertainty only (the box
+  of a URDF's parameters is not modelled).
 """
 
 from __future__ import annotations
 
-import itertools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -45,14 +45,15 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import qr
 
-from rled.core.errors import ParameterError, RLEDError
+from rled.core.errors import ParameterError, RLEDError, ScenarioError
+from rled.core.validation import FloatArray, frozen, required
 from rled.model.friction import Friction
-from rled.model.robots.protocol import RobotBounds, check_norm
 from rled.model.rigid_body import fourier_coefficients, frequency_grid, trig_coefficients
-from rled.core.validation import FloatArray, frozen
+from rled.model.robots.extremes import grid_eigenvalues, refined_minimum
+from rled.model.robots.protocol import RobotBounds, check_norm
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class URDFRobot:
     """A revolute-joint robot read from a URDF file (satisfies :class:`rled.model.robots.Robot`).
 
@@ -152,7 +153,48 @@ class URDFRobot:
         return pin.buildReducedModel(model, lock_ids, reference)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return (URDFRobot, (self.path, self.joints, self.locked, self.name))
+        return (_rebuild, (self.path, self.joints, self.locked, self.name))
+
+    @classmethod
+    def from_table(cls, t: Mapping[str, Any], base_dir: Path) -> URDFRobot:
+        """The robot of a scenario's ``[robot]`` table (``model = "urdf"``).
+
+        Parameters
+        ----------
+        t : Mapping
+            The table: path (relative to ``base_dir``), joints, locked.
+        base_dir : Path
+            The folder relative paths start from (the scenario file's).
+        """
+        for key in t:
+            if key not in ("model", "path", "joints", "locked"):
+                raise ScenarioError(
+                    f"robot.{key} does not apply to robot.model = 'urdf' (the URDF "
+                    "file holds the robot's parameters)"
+                )
+        path = required(t, "robot", "path")
+        if not isinstance(path, str):
+            raise ScenarioError(f"robot.path must be a file path string; got {path!r}")
+        joints = t.get("joints")
+        if joints is not None and (
+            not isinstance(joints, list)
+            or not joints
+            or not all(isinstance(j, str) for j in joints)
+        ):
+            raise ScenarioError(f"robot.joints must be a list of URDF joint names; got {joints!r}")
+        locked = t.get("locked", {})
+        if not isinstance(locked, dict) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in locked.values()
+        ):
+            raise ScenarioError(
+                f"robot.locked must be a table of joint angles in rad; got {locked!r}"
+            )
+        return cls(
+            path=base_dir / path,
+            joints=None if joints is None else tuple(joints),
+            locked=tuple((str(k), float(v)) for k, v in locked.items()),
+        )
 
     # -- configuration ----------------------------------------------------------------
     @property
@@ -271,6 +313,19 @@ class URDFRobot:
         _no_robot_box(self.name, relative)
         return self._pi, self._pi
 
+    def box_parameters(self) -> Mapping[str, FloatArray]:
+        """None: the box of a URDF's parameters is not modelled."""
+        return {}
+
+    def with_parameters(self, values: Mapping[str, FloatArray]) -> URDFRobot:
+        """Only the empty change (see :meth:`box_parameters`)."""
+        if values:
+            raise ParameterError(
+                f"uncertainty.robot: the parameter box of a URDF robot is not modelled; "
+                f"cannot set {sorted(values)}"
+            )
+        return self
+
     def friction(self) -> Friction | None:
         """The URDF's ``<dynamics damping friction>`` as link-side friction, if any is set."""
         damping = np.array(self._model.damping, dtype=float)
@@ -363,7 +418,7 @@ class URDFRobot:
         lip = self._derivative_bounds[2]
         points = max(8, int(2e5 ** (1.0 / n)))
         h = 2 * np.pi / points
-        eig = self._grid_eigenvalues(d_coef, freqs, points)
+        eig = grid_eigenvalues(d_coef, freqs, points)
         margin = 0.5 * h * float(lip.sum())
         # The branch and bound evaluates D from its significant coefficients only (91 of
         # 5⁶ for the UR5; the rest are FFT rounding, ~1e-14).  What is dropped moves any
@@ -386,10 +441,10 @@ class URDFRobot:
 
         centers: FloatArray = h * np.indices((points,) * n).reshape(n, -1).T.astype(float)
         grid_low = (
-            _refined_minimum(eig[..., 0], centers, 0.5 * h, lip, lambda q: extreme(q, 1)) - dropped
+            refined_minimum(eig[..., 0], centers, 0.5 * h, lip, lambda q: extreme(q, 1)) - dropped
         )
         grid_high = (
-            -_refined_minimum(-eig[..., -1], centers, 0.5 * h, lip, lambda q: extreme(q, -1))
+            -refined_minimum(-eig[..., -1], centers, 0.5 * h, lip, lambda q: extreme(q, -1))
             + dropped
         )
         # Weyl: M(q) ⪰ 0 (kinetic energy), so λ_m(M + diag(J)) ≥ min J, whatever the grid
@@ -406,79 +461,6 @@ class URDFRobot:
         """FFT coefficients of a matrix-valued trig polynomial and their frequencies."""
         return trig_coefficients(fn, self.n, degree, f"{self.name}: {str(self.path)!r}")
 
-    def _grid_eigenvalues(self, coef: Any, freqs: NDArray[np.int_], points: int) -> FloatArray:
-        """Eigenvalues of D on a uniform grid, from the coefficients (zero-padded inverse FFT)."""
-        n = self.n
-        padded = np.zeros((points,) * n + coef.shape[n:], dtype=complex)
-        for idx in itertools.product(range(coef.shape[0]), repeat=n):
-            target = tuple(int(f) % points for f in freqs[idx])
-            padded[target] = coef[idx]
-        grid = np.fft.ifftn(padded, axes=tuple(range(n))).real * points**n
-        return np.linalg.eigvalsh(grid.reshape(-1, *coef.shape[n:]))
-
-
-def _refined_minimum(
-    values: FloatArray,
-    centers: FloatArray,
-    half_width: float,
-    lip: FloatArray,
-    evaluate: Any,
-    *,
-    budget: int = 400_000,
-    rtol: float = 1e-7,
-    batch: int = 4096,
-) -> float:
-    """A sound lower bound of min_q f(q) over the torus, by best-first branch and bound.
-
-    ``values`` = f at the ``centers`` (K, n) of cells of half-width ``half_width`` in every
-    axis that tile the torus; |f(q) − f(c)| ≤ Σ_k |q_k − c_k| lip_k, so a cell of
-    half-widths r has the lower bound f(c) − Σ_k r_k lip_k.  Cells whose bound is not
-    below the best value seen cannot hold the minimum and are set aside (their bounds
-    kept).  Each round halves the ``batch`` cells of lowest bound, each along its axis of
-    largest r_k lip_k (the one that tightens its bound most; axes with lip_k at rounding
-    level, on which f does not depend, are never split), until the lowest bound is within
-    ``rtol`` of the best value or ``budget`` evaluations of ``evaluate`` (points → f) are
-    spent.  A halved cell's two children cover it, so every point of the torus stays in
-    some cell, and the minimum of the cells' bounds, returned, is below f everywhere.
-    """
-    weight = np.where(lip > 1e-9 * float(lip.max()), lip, 0.0)
-    radii = np.full(centers.shape, half_width)
-    lower = values - radii @ lip
-    best = float(values.min())
-    set_aside = np.inf
-    while True:
-        keep = lower < best
-        if not keep.all():
-            set_aside = min(set_aside, float(lower[~keep].min()))
-            centers, radii, lower = centers[keep], radii[keep], lower[keep]
-        if lower.size == 0:
-            return set_aside
-        low = float(lower.min())
-        k = min(batch, lower.size, budget // 2)
-        if best - low <= rtol * max(abs(best), 1e-300) or k == 0:
-            return min(set_aside, low)
-        pick = np.argpartition(lower, k - 1)[:k]
-        gain = radii[pick] * weight
-        axis = np.argmax(gain, axis=1)
-        rows = np.arange(k)
-        if not gain[rows, axis].max() > 0.0:
-            return min(set_aside, low)  # nothing left to split
-        half = radii[pick]
-        half[rows, axis] *= 0.5
-        lo, hi = centers[pick], centers[pick]
-        lo[rows, axis] -= half[rows, axis]
-        hi[rows, axis] += half[rows, axis]
-        child_centers = np.concatenate((lo, hi))
-        child_radii = np.concatenate((half, half))
-        child_values = evaluate(child_centers)
-        budget -= 2 * k
-        best = min(best, float(child_values.min()))
-        rest = np.ones(lower.size, dtype=bool)
-        rest[pick] = False
-        centers = np.concatenate((centers[rest], child_centers))
-        radii = np.concatenate((radii[rest], child_radii))
-        lower = np.concatenate((lower[rest], child_values - child_radii @ lip))
-
 
 def _no_robot_box(name: str, relative: float) -> None:
     if relative != 0.0:
@@ -486,3 +468,8 @@ def _no_robot_box(name: str, relative: float) -> None:
             "uncertainty.robot must be 0 for a URDF robot (its parameter box "
             f"is not modelled); got {relative!r}"
         )
+
+
+def _rebuild(path: Path, joints: Any, locked: Any, name: str) -> URDFRobot:
+    """Unpickle a :class:`URDFRobot` (Pinocchio models do not pickle; rebuild from the file)."""
+    return URDFRobot(path=path, joints=joints, locked=locked, name=name)

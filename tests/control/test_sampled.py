@@ -10,19 +10,18 @@ import pytest
 
 import rled
 from rled.control.sampled import SampledProposition1
-from rled.sim.zoh import simulate_sampled
 
 
 def test_follows_the_continuous_loop_at_1ms(paper: rled.Scenario) -> None:
     cont = rled.simulate(
-        paper.plant, paper.controller, paper.initial_state, duration=10.0, options=paper.solver
+        paper.plant, paper.controller, paper.initial_state, duration=10.0, solver=paper.solver
     )
-    samp = simulate_sampled(
+    samp = rled.simulate(
         paper.plant,
         SampledProposition1(paper.controller, 1e-3),
         paper.initial_state,
         duration=10.0,
-        options=paper.solver,
+        solver=paper.solver,
     )
     np.testing.assert_allclose(samp.t, cont.t, atol=1e-12)
     assert np.abs(samp.q - cont.q).max() < 1e-3
@@ -30,16 +29,16 @@ def test_follows_the_continuous_loop_at_1ms(paper: rled.Scenario) -> None:
 
 def test_error_shrinks_with_the_sample_time(paper: rled.Scenario) -> None:
     cont = rled.simulate(
-        paper.plant, paper.controller, paper.initial_state, duration=2.0, options=paper.solver
+        paper.plant, paper.controller, paper.initial_state, duration=2.0, solver=paper.solver
     )
     errs = [
         np.abs(
-            simulate_sampled(
+            rled.simulate(
                 paper.plant,
                 SampledProposition1(paper.controller, T),
                 paper.initial_state,
                 duration=2.0,
-                options=paper.solver,
+                solver=paper.solver,
             ).q
             - cont.q
         ).max()
@@ -104,12 +103,12 @@ def test_step_allocates_nothing(paper: rled.Scenario, velocity: str) -> None:
 
 def test_diverges_cleanly_when_too_slow(paper: rled.Scenario) -> None:
     with pytest.raises(rled.SimulationError, match=r"diverged .* shorter controller\.sample_time"):
-        simulate_sampled(
+        rled.simulate(
             paper.plant,
             SampledProposition1(paper.controller, 5e-3),
             paper.initial_state,
             duration=5.0,
-            options=paper.solver,
+            solver=paper.solver,
         )
 
 
@@ -124,7 +123,7 @@ def test_scenario_runs_sampled(paper: rled.Scenario) -> None:
     sc = rled.parse_scenario(text)
     assert sc.sample_time == 0.0005 and sc.velocity == "difference"
     traj = sc.simulate()
-    assert "ZOH at T = 0.0005" in traj.solver.method and traj.t[-1] == pytest.approx(0.5)
+    assert "ZOH at T = 0.0005" in traj.stats.method and traj.t[-1] == pytest.approx(0.5)
 
 
 def test_filter_velocity_is_read_off_vartheta(paper: rled.Scenario) -> None:
@@ -159,12 +158,12 @@ def test_bad_sampling_values(extra: str, message: str) -> None:
 
 def test_progress_reports_every_interval_once_done(paper: rled.Scenario) -> None:
     seen: list[tuple[int, int]] = []
-    simulate_sampled(
+    rled.simulate(
         paper.plant,
         SampledProposition1(paper.controller, 1e-3),
         paper.initial_state,
         duration=0.5,
-        options=paper.solver,
+        solver=paper.solver,
         progress=lambda done, total: seen.append((done, total)),
     )
     assert seen[0] == (0, 500) and seen[-1] == (500, 500)

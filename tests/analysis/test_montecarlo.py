@@ -12,8 +12,9 @@ import pytest
 
 import rled
 import rled.analysis.montecarlo.runner
+from rled.analysis.montecarlo.runner import montecarlo
+from rled.analysis.montecarlo.sampling import draw, uncertain_parameters
 from rled.cli import main
-from rled.analysis.montecarlo.runner import draw, montecarlo, uncertain_parameters
 
 SHORT = (
     rled.embedded_scenarios()["paper"]
@@ -79,8 +80,8 @@ def test_each_row_is_its_own_plant(short: rled.Scenario, reference: bytes) -> No
     d = short.plant.drives
     ka = np.array(row[1:3])
     plant = rled.Plant(
-        short.plant.robot,
-        rled.Drives(
+        robot=short.plant.robot,
+        drives=rled.Drives(
             torque_constant=ka,
             resistance=np.array(row[3:5]),
             inductance=np.array(row[5:7]),
@@ -94,7 +95,7 @@ def test_each_row_is_its_own_plant(short: rled.Scenario, reference: bytes) -> No
         short.initial_state,
         duration=20.0,
         output_interval=0.1,
-        options=short.solver,
+        solver=short.solver,
     )
     m = rled.metrics(traj, short.controller.q_desired)
     np.testing.assert_allclose(row[cols.index("peak_current_1")], m.peak_current[0], rtol=1e-6)

@@ -11,7 +11,8 @@ import pytest
 
 import rled
 from rled.cli import main
-from rled.control.baselines.torque import KINDS, StaticMotorModel, TorqueBaseline
+from rled.control.baselines.torque import StaticMotorModel
+from rled.control.registry import KINDS
 from rled.sim.trajectory import SolverStats, Trajectory
 
 FAST = rled.SolverOptions(rtol=1e-7, atol=1e-9)
@@ -22,8 +23,8 @@ def ideal_arm(paper: rled.Scenario) -> rled.Plant:
     where the static motor model u = R K_m⁻¹ τ + K_b q̇ applies the designed torque."""
     d = paper.plant.drives
     return rled.Plant(
-        paper.plant.robot,
-        rled.Drives(
+        robot=paper.plant.robot,
+        drives=rled.Drives(
             torque_constant=d.torque_constant,
             resistance=d.resistance,
             inductance=d.inductance * 1e-2,
@@ -35,9 +36,9 @@ def ideal_arm(paper: rled.Scenario) -> rled.Plant:
 
 @pytest.mark.parametrize("kind", KINDS[1:])
 def test_baseline_reaches_qd_on_the_torque_driven_arm(paper: rled.Scenario, kind: str) -> None:
-    c = TorqueBaseline.from_proposition1(kind, paper.plant, paper.controller)
+    c = rled.controller(kind, paper.plant, paper.controller)
     traj = rled.simulate(
-        ideal_arm(paper), c, paper.initial_state, duration=40.0, output_interval=0.05, options=FAST
+        ideal_arm(paper), c, paper.initial_state, duration=40.0, output_interval=0.05, solver=FAST
     )
     err = np.linalg.norm(traj.q - paper.controller.q_desired, axis=1)
     assert err[-1] < 2e-3
@@ -45,9 +46,9 @@ def test_baseline_reaches_qd_on_the_torque_driven_arm(paper: rled.Scenario, kind
 
 
 def test_static_motor_model_applies_the_torque_on_the_ideal_arm(paper: rled.Scenario) -> None:
-    c = TorqueBaseline.from_proposition1("pd_gravity", paper.plant, paper.controller)
+    c = rled.controller("pd_gravity", paper.plant, paper.controller)
     plant = ideal_arm(paper)
-    traj = rled.simulate(plant, c, paper.initial_state, duration=2.0, options=FAST)
+    traj = rled.simulate(plant, c, paper.initial_state, duration=2.0, solver=FAST)
     k = traj.t.size // 2
     tau = c.torque(np.zeros(0), traj.q[k], traj.dq[k])
     np.testing.assert_allclose(plant.drives.Km * traj.current[k], tau, rtol=2e-3, atol=1e-2)
@@ -56,22 +57,22 @@ def test_static_motor_model_applies_the_torque_on_the_ideal_arm(paper: rled.Scen
 def test_pi2d_needs_the_ideal_actuator(paper: rled.Scenario) -> None:
     """With these gains PI²D converges on the torque-driven arm and diverges once the motor
     inductance is back: the degradation Tarn et al. [2] warn of, in its strongest form."""
-    c = TorqueBaseline.from_proposition1("pi2d", paper.plant, paper.controller)
-    rled.simulate(ideal_arm(paper), c, paper.initial_state, duration=10.0, options=FAST)
+    c = rled.controller("pi2d", paper.plant, paper.controller)
+    rled.simulate(ideal_arm(paper), c, paper.initial_state, duration=10.0, solver=FAST)
     with pytest.raises(rled.SimulationError, match="diverged"):
-        rled.simulate(paper.plant, c, paper.initial_state, duration=10.0, options=FAST)
+        rled.simulate(paper.plant, c, paper.initial_state, duration=10.0, solver=FAST)
 
 
 def test_gains_follow_the_stated_procedure(paper: rled.Scenario) -> None:
     c = paper.controller
     kmr = np.array([15 * 0.573 / 2.3, 15 * 0.382 / 1.2])
-    pid = TorqueBaseline.from_proposition1("pid", paper.plant, c)
+    pid = rled.controller("pid", paper.plant, c)
     np.testing.assert_allclose(pid.Kp, kmr * 200)
     np.testing.assert_allclose(pid.Kd, kmr * 90)
     np.testing.assert_allclose(pid.Ki, 0.27 * kmr * 200)
-    pi2d = TorqueBaseline.from_proposition1("pi2d", paper.plant, c)
+    pi2d = rled.controller("pi2d", paper.plant, c)
     np.testing.assert_allclose(pi2d.Kd, kmr * 250)
-    apd = TorqueBaseline.from_proposition1("adaptive_pd", paper.plant, c)
+    apd = rled.controller("adaptive_pd", paper.plant, c)
     # π = (a, b): a only in joint 1's block, b in both (largest rate taken)
     np.testing.assert_allclose(apd.Gamma, [kmr[0] * 500, max(kmr) * 500])
     motor = StaticMotorModel.of(paper.plant)
@@ -87,7 +88,7 @@ def _synthetic(q: np.ndarray, u: np.ndarray, i: np.ndarray) -> Trajectory:
         current=i,
         voltage=u,
         controller_states=MappingProxyType({}),
-        solver=SolverStats("none", 1.0, 1.0, 0, 0, 0),
+        stats=SolverStats(solver="reference", method="none", rtol=1.0, atol=1.0, nfev=0),
     )
 
 

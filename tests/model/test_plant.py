@@ -11,7 +11,7 @@ import pytest
 from rled import Drives, ParameterError, PlanarTwoLink, Plant, RLEDWarning
 
 ARM = PlanarTwoLink.reyes_kelly_2001()
-PLANT = Plant(ARM, Drives.baldor_mt4060())
+PLANT = Plant(robot=ARM, drives=Drives.baldor_mt4060())
 
 
 def test_drive_constants_of_section_4() -> None:
@@ -66,8 +66,8 @@ def test_drives_reject_bad_values() -> None:
         )
     with pytest.raises(ParameterError, match=r"motors\.torque_constant must have 2"):
         Plant(
-            ARM,
-            Drives(
+            robot=ARM,
+            drives=Drives(
                 torque_constant=[1.0],
                 resistance=[1],
                 inductance=[1],
@@ -111,5 +111,5 @@ def test_power_balance_breaks_when_kb_differs_from_km(power_balance: Callable[..
             gear_ratio=d.gear_ratio,
             back_emf_constant=1.2 * d.torque_constant,
         )
-    off = power_balance(Plant(ARM, bad), X0, 1e-9)
+    off = power_balance(Plant(robot=ARM, drives=bad), X0, 1e-9)
     assert off.residual > 1e-3 * off.initial_energy

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 import rled
+from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
 from rled.cli import main
-from rled.analysis.montecarlo.runner import draw, sample_scenario, uncertain_parameters
 from rled.model.rigid_body import FourierDynamics
 from rled.model.robots.urdf import URDFRobot
-from rled.sim.compiled import simulate_batch, simulate_compiled
-from rled.sim.reference import SolverOptions
+from rled.sim.compiled import run_batch
+from rled.sim.options import SolverOptions
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parent.parent / "data"
 THREE = """
 title = "synthetic three-joint arm"
 [robot]
@@ -56,10 +56,10 @@ def three() -> rled.Scenario:
     "robot",
     [
         rled.PlanarTwoLink.reyes_kelly_2001(),
-        URDFRobot(Path(rled.__file__).parent / "scenarios" / "reyes_kelly_2001.urdf"),
-        URDFRobot(DATA / "three_link.urdf"),
-        URDFRobot(Path(rled.__file__).parent / "scenarios" / "ur5_robot.urdf"),
-        URDFRobot(Path(rled.__file__).parent / "scenarios" / "puma560.urdf"),
+        URDFRobot(path=Path(rled.__file__).parent / "scenarios" / "reyes_kelly_2001.urdf"),
+        URDFRobot(path=DATA / "three_link.urdf"),
+        URDFRobot(path=Path(rled.__file__).parent / "scenarios" / "ur5_robot.urdf"),
+        URDFRobot(path=Path(rled.__file__).parent / "scenarios" / "puma560.urdf"),
     ],
     ids=["closed-form", "urdf-2", "urdf-3", "ur5", "puma560"],
 )
@@ -79,8 +79,9 @@ def test_generated_rigid_body_terms_equal_the_robot(
 def test_nominal_paper_run_matches_the_reference(paper: rled.Scenario) -> None:
     ours = paper.simulate()
     theirs = reference(paper).simulate()
-    assert ours.solver.method.startswith("LSODA (odeint, compiled)")
-    assert theirs.solver.method == "LSODA"
+    assert ours.stats.method.startswith("LSODA (odeint, compiled)")
+    assert theirs.stats.method == "LSODA"
+    assert (ours.stats.solver, theirs.stats.solver) == ("compiled", "reference")
     assert np.abs(ours.q - theirs.q).max() < 1e-7
     assert np.abs(ours.current - theirs.current).max() < 1e-5
     assert np.abs(ours.voltage - theirs.voltage).max() < 1e-5
@@ -94,22 +95,22 @@ def test_perturbed_batch_matches_each_reference_run(paper: rled.Scenario) -> Non
     params = uncertain_parameters(paper)
     samples = [sample_scenario(paper, params, v) for v in draw(params, 6, seed=11)]
     short = SolverOptions(rtol=1e-8, atol=1e-10)
-    runs = simulate_batch(
+    runs = rled.simulate_many(
         [s.plant for s in samples], [paper.controller] * 6, paper.initial_state,
-        duration=10.0, output_interval=0.01, options=short,
-    )  # fmt: skip
+        duration=10.0, output_interval=0.01, solver=short,
+    ).outcomes()  # fmt: skip
     tight = SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)
     for s, run in zip(samples, runs, strict=True):
         assert isinstance(run, rled.Trajectory)
         ref = rled.simulate(
-            s.plant, paper.controller, paper.initial_state, duration=10.0, options=tight
+            s.plant, paper.controller, paper.initial_state, duration=10.0, solver=tight
         )
         assert np.abs(run.q - ref.q).max() < 1e-7
 
 
 def test_three_joint_robot_matches_the_reference(three: rled.Scenario) -> None:
     ours, theirs = three.simulate(), reference(three).simulate()
-    assert ours.n == 3 and ours.solver.method.startswith("LSODA (odeint, compiled)")
+    assert ours.n == 3 and ours.stats.method.startswith("LSODA (odeint, compiled)")
     assert np.abs(ours.q - theirs.q).max() < 1e-7
     assert np.abs(ours.voltage - theirs.voltage).max() < 1e-4
 
@@ -140,43 +141,44 @@ def test_limits_friction_and_anti_windup_match_the_reference(paper: rled.Scenari
 
 def test_a_diverging_plant_is_reported_and_spares_its_batch(paper: rled.Scenario) -> None:
     bad = replace(paper.controller, KD=np.array([-5000.0, -5000.0]))
-    runs = simulate_batch(
+    runs = rled.simulate_many(
         [paper.plant, paper.plant], [bad, paper.controller], paper.initial_state,
         duration=5.0, output_interval=0.01,
-    )  # fmt: skip
+    ).outcomes()  # fmt: skip
     assert isinstance(runs[0], rled.SimulationError) and "diverged" in str(runs[0])
-    alone = simulate_compiled(paper.plant, paper.controller, paper.initial_state, duration=5.0)
-    assert isinstance(runs[1], rled.Trajectory)
+    alone = rled.simulate(paper.plant, paper.controller, paper.initial_state, duration=5.0)
+    assert isinstance(runs[1], rled.Trajectory) and runs[1].stats.solver == "compiled"
     assert np.abs(runs[1].q - alone.q).max() < 1e-7
     with pytest.raises(rled.SimulationError, match="diverged"):
-        simulate_compiled(paper.plant, bad, paper.initial_state, duration=5.0)
+        rled.simulate(paper.plant, bad, paper.initial_state, duration=5.0)
 
 
 def test_evaluation_budget_and_wrong_controller(paper: rled.Scenario) -> None:
-    with pytest.raises(rled.SimulationError, match="max_evaluations = 100 "):
-        simulate_compiled(
+    with pytest.raises(rled.SimulationError, match=r"max_evaluations = 100 .*compiled path"):
+        rled.simulate(
             paper.plant, paper.controller, paper.initial_state, duration=5.0,
-            options=SolverOptions(max_evaluations=100),
+            solver=SolverOptions(max_evaluations=100),
         )  # fmt: skip
     pd = paper.regulator("pd_gravity")
-    with pytest.raises(rled.ParameterError, match="Proposition 1 only"):
-        simulate_batch([paper.plant], [pd], paper.initial_state, duration=1.0)  # type: ignore[list-item]
+    with pytest.raises(rled.ParameterError, match="compiled_rows"):
+        run_batch([paper.plant], [pd], paper.initial_state, duration=1.0, options=SolverOptions())
     # a baseline in a scenario runs on the reference path by itself
-    assert paper.simulate(pd).solver.method == "LSODA"
+    assert paper.simulate(pd).stats.method == "LSODA"
+    assert paper.simulate(pd).stats.solver == "reference"
 
 
 def test_an_lsoda_failure_holds_the_last_reached_state(paper: rled.Scenario) -> None:
     from rled.sim.compiled import CompiledModel, _integrate
 
-    model = CompiledModel.pack([paper.plant] * 2, [paper.controller] * 2)
+    model = CompiledModel.pack([paper.plant] * 2, [paper.controller.compiled_rows()] * 2)
     w = model.width
     y0 = np.zeros((2, w))
     y0[:, : paper.initial_state.size] = paper.initial_state
     limits = np.array([1e6, 1e9, 0.0])  # the evaluation budget is not what stops it
     args = (model.params, model.ints, np.zeros((2, 2)), limits, np.empty(2 * w))
     t = np.linspace(0.0, 1.0, 11)
-    Y, message = _integrate(y0.ravel(), t, args, w, SolverOptions(max_evaluations=5))
-    assert message.startswith("LSODA stopped at t = ") and Y.shape == (2, 11, w)
+    Y, message, t_stop = _integrate(y0.ravel(), t, args, w, SolverOptions(max_evaluations=5))
+    assert message.startswith("LSODA: ") and Y.shape == (2, 11, w) and 0.0 < t_stop < 1.0
     assert np.all(np.isfinite(Y))
     # odeint leaves the rows it never reached unset; ours repeat the last state reached
     moved = np.flatnonzero(np.any(Y[0, 1:] != Y[0, :-1], axis=1))
@@ -190,7 +192,7 @@ def test_cli_solver_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert "compiled path ready in" in out and "LSODA (odeint, compiled)" in out
     assert main(["run", "--no-figure", "--solver", "reference", "--out", str(tmp_path / "r")]) == 0
     out = capsys.readouterr().out
-    assert "compiled path ready" not in out and "(LSODA, rtol" in out
+    assert "compiled path ready" not in out and "(reference path: LSODA, rtol" in out
     ours = np.loadtxt(tmp_path / "c" / "trajectory.csv", delimiter=",", skiprows=1)
     theirs = np.loadtxt(tmp_path / "r" / "trajectory.csv", delimiter=",", skiprows=1)
     assert np.abs(ours[:, 1:3] - theirs[:, 1:3]).max() < 1e-7
@@ -218,6 +220,6 @@ def test_sampled_loop_on_the_compiled_plant_matches_the_reference(
     text = sampled_paper_text.replace("duration = 50.0", "duration = 2.0")
     sc = rled.parse_scenario(text, name="sampled")
     ours, theirs = sc.simulate(), reference(sc).simulate()
-    assert "compiled" in ours.solver.method and "compiled" not in theirs.solver.method
+    assert "compiled" in ours.stats.method and "compiled" not in theirs.stats.method
     assert np.abs(ours.q - theirs.q).max() < 1e-10
     assert np.abs(ours.voltage - theirs.voltage).max() < 1e-8

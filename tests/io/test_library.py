@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import rled
-from rled.cli import main
 from rled.analysis.certify.check import check, reachable_parameters
+from rled.cli import main
 
 
 def test_pelican_scenario_is_the_cited_arm() -> None:

@@ -20,7 +20,7 @@ def _run(sc: rled.Scenario, rtol: float, method: str = "LSODA") -> rled.Trajecto
         sc.initial_state,
         duration=20.0,
         output_interval=0.05,
-        options=SolverOptions(method=method, rtol=rtol, atol=rtol * 1e-2),
+        solver=SolverOptions(method=method, rtol=rtol, atol=rtol * 1e-2),
     )
 
 
@@ -66,7 +66,7 @@ def test_divergence_raises(paper: rled.Scenario) -> None:
             _PositiveFeedback(),
             np.zeros(6),
             duration=10.0,
-            options=SolverOptions(divergence_limit=1e3),
+            solver=SolverOptions(divergence_limit=1e3),
         )
 
 
@@ -77,7 +77,7 @@ def test_evaluation_budget_raises(paper: rled.Scenario) -> None:
             paper.controller,
             paper.initial_state,
             duration=50.0,
-            options=SolverOptions(max_evaluations=50),
+            solver=SolverOptions(max_evaluations=50),
         )
 
 

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import rled
-from rled.cli import main
 from rled.analysis.certify.check import check
-from rled.analysis.tune import TuneSettings, decay_rate, tune
+from rled.analysis.linearize import decay_rate
+from rled.analysis.tune import TuneSettings, tune
+from rled.cli import main
 
 SMALL = {"generations": 40, "population": 8, "simulate_best": 4, "refine_steps": 4}
 
@@ -45,13 +46,13 @@ def test_winner_respects_umax_and_beats_the_paper(
     paper: rled.Scenario, tuned: rled.analysis.tune.TuneResult
 ) -> None:
     run = rled.simulate(
-        paper.plant, tuned.controller, paper.initial_state, duration=30.0, options=paper.solver
+        paper.plant, tuned.controller, paper.initial_state, duration=30.0, solver=paper.solver
     )
     m = rled.metrics(run, paper.controller.q_desired)
     assert m.peak_voltage.max() <= 160.0 + 1e-9
     paper_m = rled.metrics(
         rled.simulate(
-            paper.plant, paper.controller, paper.initial_state, duration=30.0, options=paper.solver
+            paper.plant, paper.controller, paper.initial_state, duration=30.0, solver=paper.solver
         ),
         paper.controller.q_desired,
     )
@@ -85,7 +86,7 @@ def test_decay_rate_matches_the_run(paper: rled.Scenario) -> None:
         paper.initial_state,
         duration=120.0,
         output_interval=0.5,
-        options=rled.SolverOptions(rtol=1e-11, atol=1e-14),
+        solver=rled.SolverOptions(rtol=1e-11, atol=1e-14),
     )
     err = np.linalg.norm(run.q - paper.controller.q_desired, axis=1)
     late = (run.t > 90) & (run.t < 115)  # once the slowest mode dominates

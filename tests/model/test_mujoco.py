@@ -81,7 +81,7 @@ def test_mujoco_dcmotor_converges_to_rled(paper: rled.Scenario) -> None:
         np.zeros(6),
         duration=DURATION,
         output_interval=EVERY,
-        options=rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13),
+        solver=rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13),
     )
     assert np.abs(ref.q).max() > 5.0  # the links really move
     errors = {}

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import rled
-from rled.cli import main
 from rled.analysis.certify.lyapunov import Lyapunov, with_proof_states
+from rled.cli import main
 
 
 def run_with_w(
@@ -21,17 +21,15 @@ def run_with_w(
     duration: float = 20.0,
 ) -> tuple[rled.Trajectory, object]:
     ctrl = with_proof_states(plant, controller, x0)
-    traj = rled.simulate(
-        plant, ctrl, x0, duration=duration, output_interval=0.01, options=sc.solver
-    )
+    traj = rled.simulate(plant, ctrl, x0, duration=duration, output_interval=0.01, solver=sc.solver)
     return traj, Lyapunov.of(plant, controller).along(traj)
 
 
 def corner_plant(sc: rled.Scenario, f: list[float]) -> rled.Plant:
     d = sc.plant.drives
     return rled.Plant(
-        sc.plant.robot,
-        rled.Drives(
+        robot=sc.plant.robot,
+        drives=rled.Drives(
             torque_constant=d.torque_constant * f[:2],
             resistance=d.resistance * f[2:4],
             inductance=d.inductance * f[4:],
@@ -125,7 +123,10 @@ def test_the_check_sees_kb_differing_from_km(
             gear_ratio=d.gear_ratio,
             back_emf_constant=1.5 * d.torque_constant,
         )
-    assert _electrical_probe(rled.Plant(paper.plant.robot, off), paper.controller, rng) > 10
+    assert (
+        _electrical_probe(rled.Plant(robot=paper.plant.robot, drives=off), paper.controller, rng)
+        > 10
+    )
 
 
 def test_cli_lyapunov_columns(tmp_path: object, capsys: pytest.CaptureFixture[str]) -> None:

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import rled
-from rled.sim.trajectory import SolverStats, batch_metrics, settling_time
+from rled.analysis.metrics import batch_metrics, settling_time
+from rled.sim.trajectory import SolverStats
 
 T = np.linspace(0.0, 10.0, 101)  # 0.1 s grid
 
@@ -16,7 +17,8 @@ T = np.linspace(0.0, 10.0, 101)  # 0.1 s grid
 def trajectory(q: np.ndarray, current: np.ndarray, voltage: np.ndarray) -> rled.Trajectory:
     return rled.Trajectory(
         t=T, q=q, dq=np.zeros_like(q), current=current, voltage=voltage,
-        controller_states={}, solver=SolverStats("hand-made", 0.0, 0.0, 0, 0, 0),
+        controller_states={},
+        stats=SolverStats(solver="reference", method="hand-made", rtol=0.0, atol=0.0, nfev=0),
     )  # fmt: skip
 
 

@@ -14,27 +14,26 @@ from rled import Plant
 from rled.cli import main
 from rled.control.sampled import SampledProposition1
 from rled.model.friction import Friction
-from rled.sim.zoh import simulate_sampled
 
 PAPER = rled.embedded_scenarios()["paper"]
 
 
 def limited(paper: rled.Scenario, **limits: object) -> Plant:
-    return Plant(paper.plant.robot, paper.plant.drives, **limits)  # type: ignore[arg-type]
+    return Plant(robot=paper.plant.robot, drives=paper.plant.drives, **limits)  # type: ignore[arg-type]
 
 
 def test_voltage_limit_respected_at_every_sample(paper: rled.Scenario) -> None:
     plant = limited(paper, voltage_limit=np.array([24.0, 12.0]))
     for traj in (
         rled.simulate(
-            plant, paper.controller, paper.initial_state, duration=3.0, options=paper.solver
+            plant, paper.controller, paper.initial_state, duration=3.0, solver=paper.solver
         ),
-        simulate_sampled(
+        rled.simulate(
             plant,
             SampledProposition1(paper.controller, 1e-3),
             paper.initial_state,
             duration=3.0,
-            options=paper.solver,
+            solver=paper.solver,
         ),
     ):
         assert np.all(np.abs(traj.voltage) <= np.array([24.0, 12.0]) + 1e-12)
@@ -43,21 +42,21 @@ def test_voltage_limit_respected_at_every_sample(paper: rled.Scenario) -> None:
 
 def test_saturation_changes_the_run_only_when_reached(paper: rled.Scenario) -> None:
     free = rled.simulate(
-        paper.plant, paper.controller, paper.initial_state, duration=2.0, options=paper.solver
+        paper.plant, paper.controller, paper.initial_state, duration=2.0, solver=paper.solver
     )
     wide = rled.simulate(
         limited(paper, voltage_limit=np.array([1e3, 1e3])),
         paper.controller,
         paper.initial_state,
         duration=2.0,
-        options=paper.solver,
+        solver=paper.solver,
     )
     tight = rled.simulate(
         limited(paper, voltage_limit=np.array([24.0, 24.0])),
         paper.controller,
         paper.initial_state,
         duration=2.0,
-        options=paper.solver,
+        solver=paper.solver,
     )
     np.testing.assert_allclose(wide.q, free.q, atol=1e-9)
     assert np.abs(tight.q - free.q).max() > 1e-2
@@ -66,7 +65,7 @@ def test_saturation_changes_the_run_only_when_reached(paper: rled.Scenario) -> N
 def test_current_limit_holds(paper: rled.Scenario) -> None:
     plant = limited(paper, current_limit=np.array([10.0, 3.0]))
     traj = rled.simulate(
-        plant, paper.controller, paper.initial_state, duration=2.0, options=paper.solver
+        plant, paper.controller, paper.initial_state, duration=2.0, solver=paper.solver
     )
     assert np.all(np.abs(traj.current) <= np.array([10.0, 3.0]) * (1 + 1e-6))
     assert np.abs(traj.current[:, 0]).max() > 9.99  # the limit was reached
@@ -92,7 +91,7 @@ def test_anti_windup_shortens_settling_under_a_tight_limit(paper: rled.Scenario)
     settle = {}
     for aw in (False, True):
         c = replace(paper.controller, voltage_limit=plant.voltage_limit, anti_windup=aw)
-        traj = rled.simulate(plant, c, paper.initial_state, duration=40.0, options=paper.solver)
+        traj = rled.simulate(plant, c, paper.initial_state, duration=40.0, solver=paper.solver)
         settle[aw] = rled.metrics(traj, c.q_desired).settling_time
     assert settle[True][0] < settle[False][0] - 0.3
     assert np.all(np.isfinite(settle[True]))
@@ -109,7 +108,7 @@ def test_friction_dissipates(
     )
     for dq in rng.normal(size=(200, 2)) * 2:
         assert dq @ fr.link_torque(dq, paper.plant.drives.gear_ratio) >= 0
-    plant = Plant(paper.plant.robot, paper.plant.drives, friction=fr)
+    plant = Plant(robot=paper.plant.robot, drives=paper.plant.drives, friction=fr)
     balance = power_balance(plant, np.array([0.0, 0.0, 1.0, -0.5, 0.0, 0.0]), 1e-9)
     assert balance.residual < 1e-7 * balance.initial_energy
     assert balance.friction > 1e-3 * balance.initial_energy  # friction took a real share

@@ -11,7 +11,7 @@ import rled
 from rled.cli import main
 from rled.model.robots.urdf import URDFRobot
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parent.parent / "data"
 URDF = Path(rled.__file__).parent / "scenarios" / "reyes_kelly_2001.urdf"
 ARM = rled.PlanarTwoLink.reyes_kelly_2001()
 REFLECTED = np.array([225 * 12.43e-4] * 2)
@@ -19,7 +19,7 @@ REFLECTED = np.array([225 * 12.43e-4] * 2)
 
 @pytest.fixture(scope="module")
 def robot() -> URDFRobot:
-    return URDFRobot(URDF)
+    return URDFRobot(path=URDF)
 
 
 def urdf_scenario(tmp_path: Path, duration: float = 50.0) -> Path:
@@ -50,7 +50,7 @@ def test_same_dynamics_as_the_closed_form(robot: URDFRobot, rng: np.random.Gener
 def test_automatic_phi_is_exactly_33(robot: URDFRobot, rng: np.random.Generator) -> None:
     """From the URDF alone: the same columns, the same π = (a, b), so the same Φ and θ*."""
     drives = rled.Drives.baldor_mt4060()
-    auto, closed = rled.Plant(robot, drives), rled.Plant(ARM, drives)
+    auto, closed = rled.Plant(robot=robot, drives=drives), rled.Plant(robot=ARM, drives=drives)
     assert auto.columns == closed.columns == ((0, 0), (0, 1), (1, 1))
     np.testing.assert_allclose(auto.theta_star, closed.theta_star, rtol=1e-10)
     for q in rng.uniform(-np.pi, np.pi, size=(20, 2)):
@@ -77,7 +77,7 @@ def test_bounds_agree_with_the_closed_form_and_are_sound(robot: URDFRobot) -> No
 
 def test_refined_minimum_is_a_sound_and_tight_lower_bound() -> None:
     """f(q) = cos q1 + ½ cos 2q2 + 0 · q3 has min −1.5; |∂f/∂q| ≤ (1, 1, 0)."""
-    from rled.model.robots.urdf import _refined_minimum
+    from rled.model.robots.extremes import refined_minimum as _refined_minimum
 
     def f(q: np.ndarray) -> np.ndarray:
         return np.cos(q[:, 0]) + 0.5 * np.cos(2 * q[:, 1])
@@ -131,7 +131,7 @@ def test_bad_urdf(tmp_path: Path, change: object, message: str) -> None:
     path = tmp_path / "bad.urdf"
     path.write_text(change(URDF.read_text()))  # type: ignore[operator]
     with pytest.raises(rled.ParameterError, match=message):
-        URDFRobot(path)
+        URDFRobot(path=path)
 
 
 def test_scenario_errors_name_the_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -170,11 +170,11 @@ def test_urdf_dynamics_tags_become_link_friction(tmp_path: Path) -> None:
     explicit = rled.parse_scenario(text, base_dir=tmp_path)
     assert explicit.plant.friction is not None  # the scenario's own keys win
     np.testing.assert_allclose(explicit.plant.friction.viscous, [0.1, 0.1])
-    assert URDFRobot(URDF).friction() is None  # the test arm itself has none
+    assert URDFRobot(path=URDF).friction() is None  # the test arm itself has none
 
 
 def test_locked_joint_gives_the_reduced_arm(rng: np.random.Generator) -> None:
-    one = URDFRobot(URDF, joints=("joint1",), locked=(("joint2", 0.3),))
+    one = URDFRobot(path=URDF, joints=("joint1",), locked=(("joint2", 0.3),))
     assert one.n == 1
     for q1 in rng.uniform(-np.pi, np.pi, 10):
         q = np.array([q1, 0.3])
@@ -194,7 +194,7 @@ def test_locked_joint_gives_the_reduced_arm(rng: np.random.Generator) -> None:
 )
 def test_bad_joint_selection(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(rled.ParameterError, match=message):
-        URDFRobot(URDF, **kwargs)  # type: ignore[arg-type]
+        URDFRobot(path=URDF, **kwargs)  # type: ignore[arg-type]
 
 
 def test_joint_keys_in_scenarios(tmp_path: Path) -> None:

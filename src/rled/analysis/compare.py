@@ -1,0 +1,101 @@
+"""Proposition 1 and the baselines on the same plant from the same state (``rled compare``)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from rled.analysis.metrics import Metrics, metrics, summary_dict
+from rled.control.registry import KINDS
+from rled.core.errors import ParameterError, SimulationError
+from rled.sim.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from rled.io.scenario import Scenario
+
+
+@dataclass(frozen=True, kw_only=True)
+class LawRun:
+    """One law's run, or the error that stopped it.
+
+    Parameters
+    ----------
+    kind : str
+        The controller kind.
+    trajectory : Trajectory or None
+        Its run (``None`` when it failed).
+    metrics : Metrics or None
+        Its metrics (``None`` when it failed).
+    error : SimulationError or None
+        What stopped it.
+    """
+
+    kind: str
+    trajectory: Trajectory | None
+    metrics: Metrics | None
+    error: SimulationError | None
+
+
+def parse_kinds(text: str) -> list[str]:
+    """Controller kinds from a comma-separated list, each checked against the registry.
+
+    Parameters
+    ----------
+    text : str
+        For example "proposition1,pid".
+    """
+    kinds = [k.strip() for k in text.split(",") if k.strip()]
+    for k in kinds:
+        if k not in KINDS:
+            raise ParameterError(f"--controllers: unknown kind {k!r}; known: {', '.join(KINDS)}")
+    if not kinds:
+        raise ParameterError(f"--controllers must name at least one of {', '.join(KINDS)}")
+    return kinds
+
+
+def compare(sc: Scenario, kinds: Sequence[str]) -> list[LawRun]:
+    """Run each law of ``kinds`` in continuous time on the scenario's plant and state.
+
+    Baselines are designed for the nominal plant by the stated procedure of
+    :mod:`rled.control.baselines.torque`; a law that diverges or fails is reported, not
+    raised.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    kinds : sequence of str
+        Controller kinds (:data:`rled.control.registry.KINDS`).
+    """
+    out = []
+    for kind in kinds:
+        try:
+            traj = sc.simulate(sc.regulator(kind))
+        except SimulationError as exc:
+            out.append(LawRun(kind=kind, trajectory=None, metrics=None, error=exc))
+            continue
+        m = metrics(traj, sc.controller.q_desired)
+        out.append(LawRun(kind=kind, trajectory=traj, metrics=m, error=None))
+    return out
+
+
+def comparison_dict(runs: Sequence[LawRun]) -> dict[str, Any]:
+    """``comparison.json``: per kind, the summary, overshoot and energy, or why it failed.
+
+    Parameters
+    ----------
+    runs : sequence of LawRun
+        From :func:`compare`.
+    """
+    rows: dict[str, Any] = {}
+    for r in runs:
+        if r.metrics is None:
+            rows[r.kind] = {"diverged": str(r.error)}
+        else:
+            rows[r.kind] = {
+                **summary_dict(r.metrics),
+                "overshoot": r.metrics.overshoot.tolist(),
+                "electrical_energy": r.metrics.electrical_energy.tolist(),
+            }
+    return rows

@@ -1,0 +1,52 @@
+"""The closed loop linearised at its equilibrium: its slowest decay rate.
+
+Used by the gain search (:mod:`rled.analysis.tune`) as a fast proxy of settling time:
+the slowest closed-loop mode of Proposition 1 is about −ε.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rled.analysis.certify.check import reachable_parameters
+from rled.control.proposition1 import Proposition1
+from rled.model.plant import Plant
+from rled.sim.reference import closed_loop
+
+
+def decay_rate(plant: Plant, controller: Proposition1) -> float:
+    """Slowest non-zero decay rate [1/s] of the closed loop linearised at its equilibrium.
+
+    The equilibrium is q = q_d, q̇ = 0, i = K_m⁻¹ g(q_d), ϑ = 0, θ̂ = θ̄ (the reachable
+    parameter point, see :mod:`rled.analysis.certify.check`).  The m − n directions in
+    which θ̂ cannot move give zero eigenvalues and are left out.  The Jacobian is by
+    central differences of the plant's and the regulator's own right-hand side.
+
+    Parameters
+    ----------
+    plant : Plant
+        The nominal plant.
+    controller : Proposition1
+        The regulator.
+    """
+    c = controller
+    theta_bar = reachable_parameters(c, plant.theta_star)
+    y = np.concatenate(
+        (
+            plant.robot.gravity(c.q_desired) / plant.drives.Km,
+            c.q_desired,
+            np.zeros(plant.n),
+            np.zeros(plant.n),
+            theta_bar,
+        )
+    )
+    f = closed_loop(plant, c)
+    jac = np.empty((y.size, y.size))
+    for k in range(y.size):
+        h = 1e-6 * max(1.0, abs(y[k]))
+        e = np.zeros(y.size)
+        e[k] = h
+        jac[:, k] = (f(0.0, y + e) - f(0.0, y - e)) / (2 * h)
+    eig = np.linalg.eigvals(jac)
+    eig = eig[np.abs(eig) > 1e-7 * np.abs(eig).max()]
+    return float(-eig.real.max())

@@ -1,0 +1,170 @@
+"""Set-point metrics of a run, for one trajectory or a batch at once.
+
+Metrics follow the usual definitions for a set-point response:
+
+* final error: |q_j(T) − q_dj| at the last sample [rad];
+* 2 % settling time: the first sample time after which |q_j − q_dj| stays within
+  2 % of the joint's step |q_dj − q_j(0)| until the end of the run (a joint with no
+  step uses 2 % of the largest step of the run); ``inf`` when it never settles;
+* peaks: max_t |u_j| [V] and max_t |i_j| [A];
+* overshoot: how far q_j goes past q_dj, in % of the joint's step (0 if never);
+* electrical energy: ∫ u_j i_j dt [J] delivered to armature j (trapezoidal rule on the
+  samples; negative when the motor regenerates);
+* converged: every joint settled within the run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rled.core.validation import FloatArray
+from rled.sim.trajectory import Trajectory
+
+#: Relative band of the settling time (the paper's "approximately 30 seconds" is
+#: read as the 2 % settling time).
+SETTLING_BAND = 0.02
+
+
+@dataclass(frozen=True, kw_only=True)
+class Metrics:
+    """Per-joint set-point metrics of a run (see the module docstring)."""
+
+    final_error: FloatArray
+    settling_time: FloatArray
+    peak_voltage: FloatArray
+    peak_current: FloatArray
+    converged: bool
+    overshoot: FloatArray
+    electrical_energy: FloatArray
+
+
+def settling_time(t: FloatArray, error: FloatArray, band: FloatArray) -> FloatArray:
+    """First time after which |error_j| ≤ band_j to the end, per joint.
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Sample times [s].
+    error : ndarray, shape (..., T, n)
+        Position errors q − q_d [rad] (any leading batch axes).
+    band : ndarray, shape (..., n)
+        Allowed |error| per joint [rad].
+
+    Returns
+    -------
+    ndarray, shape (..., n)
+        Settling time [s]; ``inf`` for a joint outside its band at the last sample.
+    """
+    return _settling(t, _time_last(error), np.asarray(band))
+
+
+def _time_last(a: FloatArray) -> FloatArray:
+    """(..., T, n) → contiguous (..., n, T): numpy reduces a contiguous last axis fastest
+    (measured 30× faster than over the middle axis of (S, T, 2))."""
+    return np.ascontiguousarray(np.swapaxes(a, -1, -2))
+
+
+def _settling(t: FloatArray, error: FloatArray, band: FloatArray) -> FloatArray:
+    """:func:`settling_time` of errors laid out (..., n, T)."""
+    outside = np.abs(error) > band[..., None]
+    # index of the first sample after the last one outside the band (0: never outside)
+    last = t.size - np.argmax(outside[..., ::-1], axis=-1)
+    first_inside = np.where(outside.any(axis=-1), last, 0)
+    return np.where(first_inside >= t.size, math.inf, t[np.minimum(first_inside, t.size - 1)])
+
+
+def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_BAND) -> Metrics:
+    """Set-point metrics of ``traj`` towards ``q_desired`` (module docstring).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The run.
+    q_desired : ndarray, shape (n,)
+        Desired positions [rad].
+    band : float
+        Relative settling band (0.02 for the 2 % settling time).
+    """
+    (m,) = batch_metrics(
+        traj.t, traj.q[None], traj.current[None], traj.voltage[None], q_desired, band=band
+    )
+    return m
+
+
+def batch_metrics(
+    t: FloatArray,
+    q: FloatArray,
+    current: FloatArray,
+    voltage: FloatArray,
+    q_desired: FloatArray,
+    *,
+    band: float = SETTLING_BAND,
+) -> list[Metrics]:
+    """:func:`metrics` of S runs on one time grid at once (the Monte Carlo's batches).
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Sample times [s].
+    q, current, voltage : ndarray, shape (S, T, n)
+        Positions [rad], currents [A] and applied voltages [V] of each run.
+    q_desired : ndarray, shape (n,)
+        Desired positions [rad].
+    band : float
+        Relative settling band.
+    """
+    q_d = np.asarray(q_desired)[None, :, None]
+    error = _time_last(q) - q_d  # (S, n, T) from here on
+    current, voltage = _time_last(current), _time_last(voltage)
+    step = np.abs(q_d[..., 0] - q[:, 0])  # (S, n)
+    largest = step.max(axis=1, keepdims=True)
+    fallback = np.where(largest > 0, largest, 1.0)
+    widths = band * np.where(step > 0, step, fallback)
+    ts = _settling(t, error, widths)
+    direction = np.sign(q_d[..., 0] - q[:, 0])
+    past = np.max(error * direction[..., None], axis=-1)
+    overshoot = np.where(
+        (direction != 0) & (past > 0), 100.0 * past / np.where(step > 0, step, 1.0), 0.0
+    )
+    power = voltage * current
+    energy = np.sum(0.5 * (power[..., 1:] + power[..., :-1]) * np.diff(t), axis=-1)
+    final = np.abs(error[..., -1])
+    peak_u, peak_i = np.abs(voltage).max(axis=-1), np.abs(current).max(axis=-1)
+    return [
+        Metrics(
+            final_error=final[s],
+            settling_time=ts[s],
+            peak_voltage=peak_u[s],
+            peak_current=peak_i[s],
+            converged=bool(np.all(np.isfinite(ts[s]))),
+            overshoot=overshoot[s],
+            electrical_energy=energy[s],
+        )
+        for s in range(q.shape[0])
+    ]
+
+
+def saturation_fraction(traj: Trajectory, limit: FloatArray) -> FloatArray:
+    """Fraction of samples, per joint, at which the applied voltage sits at ±limit."""
+    return np.asarray(np.mean(np.abs(traj.voltage) >= limit * (1.0 - 1e-9), axis=0))
+
+
+def summary_dict(m: Metrics) -> dict[str, Any]:
+    """``summary.json`` content; a settling time of ``inf`` (never settled) becomes null.
+
+    Parameters
+    ----------
+    m : Metrics
+        The metrics of a run.
+    """
+    return {
+        "final_error": m.final_error.tolist(),
+        "settling_time": [None if not math.isfinite(v) else float(v) for v in m.settling_time],
+        "peak_voltage": m.peak_voltage.tolist(),
+        "peak_current": m.peak_current.tolist(),
+        "converged": m.converged,
+    }

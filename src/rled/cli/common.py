@@ -1,0 +1,65 @@
+"""What every command shares: the one-line argparse errors, the scenario and solver
+arguments, loading the scenario, and the output folder."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+from pathlib import Path
+from typing import NoReturn
+
+from rled.core.errors import RLEDError
+from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
+from rled.sim.options import SOLVERS
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error in one line (exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``message`` in one line and exit with status 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def add_scenario(parser: argparse.ArgumentParser) -> None:
+    """The positional SCENARIO argument."""
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default=DEFAULT_SCENARIO,
+        help=f"TOML file or embedded scenario name (default: {DEFAULT_SCENARIO})",
+    )
+
+
+def add_solver(parser: argparse.ArgumentParser) -> None:
+    """The --solver option."""
+    parser.add_argument(
+        "--solver",
+        choices=SOLVERS,
+        default=None,
+        help="simulation path for Proposition 1's loop, continuous or sampled "
+        "(default: the scenario's simulation.solver, itself 'compiled' by default)",
+    )
+
+
+def load(args: argparse.Namespace) -> Scenario:
+    """The scenario named on the command line, with ``--solver`` applied and the
+    compiled kernels made ready (their compile or cache-load time reported apart)."""
+    sc = load_scenario(args.scenario)
+    if getattr(args, "solver", None) is not None:
+        sc = replace(sc, solver=replace(sc.solver, solver=args.solver))
+    if sc.solver.path == "compiled":
+        from rled.sim.compiled import compile_kernels
+
+        print(f"compiled path ready in {compile_kernels():.2f} s (numba, cached on disk)")
+    return sc
+
+
+def output_folder(out: Path | None, default: Path) -> Path:
+    """``out`` (or ``default``), created; an :class:`RLEDError` naming --out if it cannot be."""
+    folder = out if out is not None else default
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RLEDError(f"--out {folder}: cannot create the folder ({exc.strerror})") from None
+    return folder

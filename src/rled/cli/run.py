@@ -1,0 +1,124 @@
+"""``rled run [SCENARIO]``: simulate a scenario, print its metrics, write its files."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from rled.analysis.metrics import metrics
+from rled.cli.common import add_scenario, add_solver, load, output_folder
+from rled.core.errors import RLEDError
+from rled.core.validation import FloatArray
+from rled.io.files import atomic_write, write_csv, write_summary
+from rled.io.scenario import Scenario
+from rled.sim.trajectory import Trajectory
+
+
+def add(sub: Any) -> None:
+    """Register the command's parser."""
+    run = sub.add_parser("run", help="simulate a scenario and write its results")
+    add_scenario(run)
+    add_solver(run)
+    run.add_argument(
+        "--out", type=Path, default=None, help="output folder (default: rled-out/<scenario>/)"
+    )
+    run.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    run.add_argument(
+        "--lyapunov",
+        action="store_true",
+        help="add W (24), dW and bound27 (27) columns and check dW <= bound27",
+    )
+
+
+def command(args: argparse.Namespace) -> int:
+    """Simulate, print, write."""
+    sc = load(args)
+    if args.lyapunov and (sc.kind != "proposition1" or sc.sample_time is not None):
+        raise RLEDError(
+            "--lyapunov needs the continuous-time regulator of Proposition 1; the scenario has "
+            f"controller.kind = {sc.kind!r}"
+            + ("" if sc.sample_time is None else " and sets controller.sample_time")
+        )
+    out = output_folder(args.out, Path("rled-out") / sc.name)
+    q_d = sc.controller.q_desired
+    start = time.perf_counter()
+    if args.lyapunov:
+        from rled.analysis.certify.lyapunov import with_proof_states
+
+        traj = sc.simulate(with_proof_states(sc.plant, sc.controller, sc.initial_state))
+    else:
+        traj = _simulate(sc)
+    elapsed = time.perf_counter() - start
+    m = metrics(traj, q_d)
+    st = traj.stats
+    print(f"{sc.title}")
+    print(
+        f"simulated {sc.duration:g} s in {elapsed:.2f} s "
+        f"({st.solver} path: {st.method}, rtol {st.rtol:g}, {st.nfev} evaluations)"
+    )
+    print(
+        f"{'joint':>5} {'final |error| [rad]':>20} {'2% settling [s]':>16} "
+        f"{'peak |u| [V]':>13} {'peak |i| [A]':>13}"
+    )
+    for j in range(traj.n):
+        ts = m.settling_time[j]
+        ts_text = f"{ts:.2f}" if ts != float("inf") else "not settled"
+        print(
+            f"{j + 1:>5} {m.final_error[j]:>20.3e} {ts_text:>16} "
+            f"{m.peak_voltage[j]:>13.2f} {m.peak_current[j]:>13.2f}"
+        )
+    print(f"converged: {'yes' if m.converged else 'no'}")
+    extra = _lyapunov_columns(sc, traj) if args.lyapunov else None
+    write_csv(traj, out / "trajectory.csv", extra)
+    write_summary(m, out / "summary.json")
+    written = ["trajectory.csv", "summary.json"]
+    if not args.no_figure:
+        from rled.io.plots import response_figure
+
+        fig = response_figure(traj, q_d, title=sc.title)
+        atomic_write(
+            out / "figure.png", lambda f: fig.savefig(f, format="png", dpi=110), binary=True
+        )
+        written.append("figure.png")
+    print(f"wrote {', '.join(str(out / w) for w in written)}")
+    return 0
+
+
+def _simulate(sc: Scenario) -> Trajectory:
+    """The scenario's own run, with a progress bar when it is a (long) sampled one."""
+    if sc.sample_time is None:
+        return sc.simulate()
+    from tqdm import tqdm
+
+    with tqdm(total=1, desc="simulate", unit="step", file=sys.stderr, disable=None) as bar:
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(done - bar.n)
+
+        return sc.simulate(progress=progress)
+
+
+def _lyapunov_columns(sc: Scenario, traj: Trajectory) -> dict[str, FloatArray]:
+    """W, dW, bound27 along the run, with the verdict on dW ≤ bound27 printed."""
+    from rled.analysis.certify.lyapunov import Lyapunov, verdict
+
+    v = Lyapunov.of(sc.plant, sc.controller, sc.bound_norm).along(traj)
+    found = verdict(v)
+    if found.first is None:
+        print(
+            f"Lyapunov: dW <= bound27 (27) at all {found.samples} samples; "
+            f"W from {v.W[0]:.4g} to {v.W[-1]:.4g}"
+        )
+    else:
+        k = found.first
+        print(
+            f"Lyapunov: dW > bound27 at {found.violations} of {found.samples} samples; first at "
+            f"t = {traj.t[k]:g} s: dW = {v.dW[k]:.6g}, bound27 = {v.bound27[k]:.6g}, "
+            f"q = {traj.q[k].tolist()}, dq = {traj.dq[k].tolist()}, "
+            f"i = {traj.current[k].tolist()}"
+        )
+    return {"W": v.W, "dW": v.dW, "bound27": v.bound27}

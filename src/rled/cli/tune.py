@@ -1,0 +1,121 @@
+"""``rled tune [SCENARIO]``: search certified gains that settle fastest within umax."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+from rled.analysis.tune import settling_comparison, tune_scenario
+from rled.cli.check import print_report
+from rled.cli.common import add_scenario, add_solver, load, output_folder
+from rled.control.proposition1 import GAIN_NAMES
+from rled.core.errors import RLEDWarning
+from rled.io.files import atomic_write
+from rled.io.scenario import scenario_toml
+
+
+def add(sub: Any) -> None:
+    """Register the command's parser."""
+    tun = sub.add_parser(
+        "tune",
+        help="search gains certified over the uncertainty box that "
+        "settle fastest within a voltage limit",
+    )
+    add_scenario(tun)
+    add_solver(tun)
+    tun.add_argument(
+        "--radius",
+        type=float,
+        default=None,
+        help="radius r of condition (30) (default: the scenario's design.radius)",
+    )
+    tun.add_argument(
+        "--umax",
+        type=float,
+        default=None,
+        help="largest peak |u| [V] (default: the peak of the scenario's own gains)",
+    )
+    tun.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    tun.add_argument(
+        "--generations",
+        type=int,
+        default=300,
+        help="differential-evolution generations of the search (default 300)",
+    )
+    tun.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="where to write the tuned scenario (default: rled-out/<scenario>/tuned.toml)",
+    )
+
+
+def command(args: argparse.Namespace) -> int:
+    """Search, write the tuned scenario, print the check and the comparison."""
+    from tqdm import tqdm
+
+    sc = load(args)
+    if sc.sample_time is not None:
+        warnings.warn(
+            "rled tune designs and simulates the continuous-time regulator; the "
+            "scenario's controller.sample_time is kept in the written file but not "
+            "used by the search",
+            RLEDWarning,
+            stacklevel=1,
+        )
+    out = args.out if args.out is not None else Path("rled-out") / sc.name / "tuned.toml"
+    bars: dict[str, tqdm] = {}  # type: ignore[type-arg]
+
+    def progress(stage: str, done: int, total: int) -> None:
+        if stage not in bars:
+            bars[stage] = tqdm(
+                total=total, desc=f"{stage:<8}", unit="step", leave=True, file=sys.stderr,
+                disable=None,
+            )  # fmt: skip
+        bars[stage].update(done - bars[stage].n)
+
+    start = time.perf_counter()
+    try:
+        found = tune_scenario(
+            sc, umax=args.umax, radius=args.radius, seed=args.seed,
+            generations=args.generations, progress=progress,
+        )  # fmt: skip
+    finally:
+        for bar in bars.values():
+            bar.close()
+    elapsed = time.perf_counter() - start
+    res, c = found.result, found.result.controller
+    title = (
+        f"{sc.title} [gains from rled tune, seed {found.settings.seed}, "
+        f"umax {found.settings.umax:g} V]"
+    )
+    text = scenario_toml(sc, controller=c, title=title)
+    output_folder(out.parent, out.parent)
+    atomic_write(out, lambda f: f.write(text))
+    print(title)
+    print_report(found.report, sc.uncertainty)
+    print(
+        f"\nsearch: {elapsed:.1f} s, {res.candidates_checked} candidate gain sets checked, "
+        f"{res.simulations} simulated; slowest linearised decay rate {res.decay_rate:.4g} 1/s"
+    )
+    fmt = "  ".join
+    print(f"{'':<10} {'2% settling [s]':>24} {'peak |u| [V]':>24}")
+    for name, mm in (("original", found.original), ("tuned", found.tuned)):
+        print(
+            f"{name:<10} {fmt(f'{v:.2f}' for v in mm.settling_time):>24} "
+            f"{fmt(f'{v:.1f}' for v in mm.peak_voltage):>24}"
+        )
+    print(
+        settling_comparison(
+            float(found.original.settling_time.max()), float(found.tuned.settling_time.max())
+        )
+    )
+    for key in GAIN_NAMES:
+        print(f"  {key:<6} {[round(float(v), 4) for v in getattr(c, key)]}")
+    print(f"  epsilon {c.epsilon:.6g}")
+    print(f"wrote {out}")
+    return 0 if found.report.all_hold else 1

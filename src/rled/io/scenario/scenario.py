@@ -1,0 +1,138 @@
+"""The validated study a scenario file describes, and how it runs.
+
+A :class:`Scenario` holds the model objects (plant, Proposition 1's gains, the initial
+state) and the settings of a study; :meth:`Scenario.simulate` hands them to
+:func:`rled.simulate`, the one place a simulation path is chosen.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from rled.analysis.certify.uncertainty import Uncertainty
+from rled.control.proposition1 import Proposition1
+from rled.control.protocol import Controller, DiscreteController
+from rled.control.registry import controller as registered_controller
+from rled.control.sampled import SampledProposition1
+from rled.core.validation import FloatArray
+from rled.model.plant import Plant
+from rled.model.sensors import Sensors
+from rled.sim.api import simulate, simulate_many
+from rled.sim.options import SolverOptions
+from rled.sim.trajectory import Batch, Trajectory
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A validated study: plant, controller, initial state and settings.
+
+    Parameters
+    ----------
+    name : str
+        Short name (embedded name or file stem), used for the output folder.
+    title : str
+        Human-readable description.
+    plant : Plant
+        Robot and drives.
+    controller : Proposition1
+        The regulator with its gains and Φ(q_d).
+    initial_state : ndarray, shape (3n,)
+        (i(0) [A], q(0) [rad], q̇(0) [rad/s]).
+    duration : float
+        Simulated time [s].
+    output_interval : float
+        Sampling period of the saved trajectory [s].
+    solver : SolverOptions
+        Integrator settings.
+    uncertainty : Uncertainty
+        Relative half-widths of the parameter box.
+    radius : float
+        Design radius r of condition (30), the paper's ‖x‖ < 1.
+    bound_norm : str
+        ``design.bounds``: the form of k_g and k_c
+        (:data:`rled.model.robots.protocol.BOUND_NORMS`).
+    kind : str
+        ``controller.kind``: a kind of :data:`rled.control.registry.KINDS`
+        (a baseline's gains follow from the scenario's Proposition 1 gains).
+    sample_time : float or None
+        Sample time T of a sampled-data regulator [s]; ``None``: continuous time.
+    velocity : str
+        Velocity source of the sampled regulator ("measured", "difference", "filter").
+    sensors : Sensors or None
+        Encoder and noise model of the sampled loop.
+    document : Mapping
+        The parsed TOML document it was built from (for writing a modified copy).
+    """
+
+    name: str
+    title: str
+    plant: Plant
+    controller: Proposition1
+    initial_state: FloatArray
+    duration: float
+    output_interval: float
+    solver: SolverOptions
+    uncertainty: Uncertainty
+    radius: float
+    bound_norm: str = "paper"
+    kind: str = "proposition1"
+    sample_time: float | None = None
+    velocity: str = "measured"
+    sensors: Sensors | None = None
+    document: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def regulator(self, kind: str) -> Controller:
+        """The continuous controller of ``kind`` designed for this scenario's nominal plant.
+
+        Parameters
+        ----------
+        kind : str
+            A kind of :data:`rled.control.registry.KINDS`.
+        """
+        return registered_controller(kind, self.plant, self.controller)
+
+    def law(self) -> Controller | DiscreteController:
+        """The scenario's own regulator: ``controller.kind``, sampled when
+        ``controller.sample_time`` is set (a new one each call: a sampled one has state)."""
+        if self.sample_time is not None:
+            return SampledProposition1(self.controller, self.sample_time, velocity=self.velocity)
+        return self.regulator(self.kind)
+
+    def simulate(
+        self,
+        controller: Controller | None = None,
+        *,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> Trajectory:
+        """Run the scenario (its duration, sampling, solver and sensors) with its own
+        regulator, or with ``controller`` in its place (in continuous time, ideal sensors).
+
+        Parameters
+        ----------
+        controller : Controller, optional
+            A law to run instead of :meth:`law`.
+        progress : callable, optional
+            ``progress(done, total)``, as in :func:`rled.simulate`.
+        """
+        law = controller if controller is not None else self.law()
+        return simulate(
+            self.plant, law, self.initial_state, duration=self.duration,
+            output_interval=self.output_interval, solver=self.solver,
+            sensors=self.sensors if controller is None else None, progress=progress,
+        )  # fmt: skip
+
+    def simulate_plants(self, plants: Sequence[Plant]) -> Batch:
+        """The scenario's own regulator, designed for the nominal plant, on each of
+        ``plants`` (a Monte Carlo block), through :func:`rled.sim.api.simulate_many`.
+
+        Parameters
+        ----------
+        plants : sequence of Plant
+            Plants of the same structure as the scenario's (sampled in its box).
+        """
+        return simulate_many(
+            plants, [self.law() for _ in plants], self.initial_state, duration=self.duration,
+            output_interval=self.output_interval, solver=self.solver, sensors=self.sensors,
+        )  # fmt: skip

@@ -1,0 +1,201 @@
+"""The compiled closed loop: the model's own kernels, compiled by numba.
+
+Nothing here re-types an equation.  The electrical equation (1), the drive limits,
+friction, eq. (2) (D = M + N J N and its Cholesky solve) and Proposition 1's (8)-(9)
+are the loop-form kernels of :mod:`rled.model.plant`, :mod:`rled.model.friction`,
+:mod:`rled.core.linalg` and :mod:`rled.control.proposition1`, which the reference path
+runs in Python; here they are registered with numba (``register_jitable``: the same
+function objects, compiled where a compiled caller uses them).  The rigid-body terms
+M(q), C(q, q̇)q̇, g(q) are the robot's own, as exact trigonometric polynomials
+(:mod:`rled.model.rigid_body`).
+
+A loop's parameters are one row of numbers whose per-joint block holds :data:`ROWS`,
+by name: the plant's rows (:data:`PLANT_ROWS`), then the law's (:data:`LAW_ROWS`, which
+a controller declares in its ``compiled_rows()``); the kernels read them through the
+named indices below.  numba caches the machine code on disk (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+from numpy.typing import NDArray
+
+from rled.control.proposition1 import regulator_rate, regulator_voltage
+from rled.core.linalg import cholesky_solve
+from rled.core.validation import FloatArray
+from rled.model.friction import friction_torque
+from rled.model.plant import add_reflected_inertia, armature_rate, drive_voltage, link_acceleration
+from rled.model.rigid_body import rigid_body_terms
+
+IntArray = NDArray[np.int64]
+
+for _kernel in (
+    cholesky_solve, add_reflected_inertia, link_acceleration, armature_rate, drive_voltage,
+    friction_torque, regulator_voltage, regulator_rate, rigid_body_terms,
+):  # fmt: skip
+    register_jitable(inline="always", error_model="numpy")(_kernel)
+
+#: Per-joint rows the plant supplies (drives, friction, driver limits).
+PLANT_ROWS = (
+    "resistance", "inductance", "Kb", "Km", "reflected_inertia", "viscous_friction",
+    "coulomb_friction", "friction_ratio", "current_limit", "voltage_limit",
+)  # fmt: skip
+#: Per-joint rows the control law supplies (``compiled_rows()`` of a controller), besides
+#: its scalars and matrices :data:`LAW_EXTRAS`.
+LAW_ROWS = ("KP", "KD", "KV", "A", "B", "q_desired", "windup_limit")
+#: The law's other entries: ε [1/s], Γ (m,), Φ(q_d) (n, m).
+LAW_EXTRAS = ("epsilon", "Gamma", "phi_desired")
+#: Every per-joint row, in the order of a parameter row.
+ROWS = PLANT_ROWS + LAW_ROWS
+(_R, _L, _KB, _KM, _JR, _FV, _FC, _RATIO, _ILIM, _VLIM,
+ _KP, _KD, _KV, _A, _B, _QD, _WINDUP) = range(len(ROWS))  # fmt: skip
+_NR = len(ROWS)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _row_blocks(
+    p: FloatArray, n: int, m: int, nk: int, ng: int
+) -> tuple[FloatArray, float, float, FloatArray, FloatArray, FloatArray, FloatArray,
+           FloatArray, FloatArray]:  # fmt: skip
+    """The blocks of one parameter row (the layout :meth:`rled.sim.compiled.CompiledModel.
+    pack` writes): per-joint rows (:data:`ROWS`, n), ε, friction width, Γ (m,), Φ(q_d)
+    (n, m), then the rigid-body coefficients m_a, m_b (nk,) and g_a, g_b (ng,)."""
+    vec = p[: _NR * n].reshape((_NR, n))
+    o = _NR * n
+    eps, width = p[o], p[o + 1]
+    o += 2
+    gamma = p[o : o + m]
+    o += m
+    phi = p[o : o + n * m].reshape((n, m))
+    o += n * m
+    m_a, m_b = p[o : o + nk], p[o + nk : o + 2 * nk]
+    o += 2 * nk
+    return vec, eps, width, gamma, phi, m_a, m_b, p[o : o + ng], p[o + ng : o + 2 * ng]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _loop_voltage(
+    y: FloatArray, vec: FloatArray, phi: FloatArray, n: int, u: FloatArray, ua: FloatArray
+) -> None:
+    """u of (8) into ``u`` and the voltage the drivers apply into ``ua``, state y."""
+    q, dq = y[n : 2 * n], y[2 * n : 3 * n]
+    regulator_voltage(q, dq, y[3 * n :], vec[_KP], vec[_KD], vec[_KV], vec[_QD], phi, u)
+    drive_voltage(u, y[:n], dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], ua)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def sample_rhs(
+    y: FloatArray, p: FloatArray, ints: IntArray, work: FloatArray, mass: FloatArray,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """ẏ of one closed loop y = (i, q, q̇, ϑ, θ̂) for the parameter row ``p``."""
+    n, m, nk, ng, nf = ints[0], ints[1], ints[2], ints[3], ints[4]
+    o = 5
+    freqs = ints[o : o + nf * n].reshape((nf, n))
+    o += nf * n
+    m_term, m_row, m_col = (
+        ints[o : o + nk],
+        ints[o + nk : o + 2 * nk],
+        ints[o + 2 * nk : o + 3 * nk],
+    )
+    o += 3 * nk
+    g_term, g_row = ints[o : o + ng], ints[o + ng : o + 2 * ng]
+    vec, eps, width, gamma, phi, m_a, m_b, g_a, g_b = _row_blocks(p, n, m, nk, ng)
+    i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
+    u, ua, tmp = work[:n], work[n : 2 * n], work[2 * n : 3 * n]
+    h, g, f = work[3 * n : 4 * n], work[4 * n : 5 * n], work[5 * n : 6 * n]
+    _loop_voltage(y, vec, phi, n, u, ua)
+    armature_rate(ua, i, dq, vec[_R], vec[_KB], vec[_L], out[:n])
+    rigid_body_terms(
+        q, dq, freqs, m_term, m_row, m_col, m_a, m_b, g_term, g_row, g_a, g_b,
+        work[6 * n :], mass, h, g,
+    )  # fmt: skip
+    friction_torque(dq, vec[_FV], vec[_FC], width, vec[_RATIO], f)
+    for j in range(n):
+        out[n + j] = dq[j]
+    link_acceleration(vec[_KM], i, h, g, f, vec[_JR], mass, tmp, out[2 * n : 3 * n])
+    regulator_rate(
+        q, dq, xc, u, vec[_A], vec[_B], eps, vec[_QD], gamma, phi, vec[_WINDUP], tmp,
+        out[3 * n :],
+    )  # fmt: skip
+
+
+@numba.njit(cache=True, error_model="numpy")
+def batch_rhs(
+    y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
+    limits: FloatArray, out: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """ẏ of S stacked closed loops (odeint's argument order); frozen ones stay put.
+
+    ``status[s] = (kind, t)``: 0 running, 1 diverged, 2 budget used up.  ``limits`` =
+    (divergence limit, evaluation budget, evaluations so far).
+    """
+    n, nf = ints[0], ints[4]
+    S = P.shape[0]
+    w = y.shape[0] // S
+    limits[2] += 1.0
+    if limits[2] > limits[1]:
+        for s in range(S):
+            if status[s, 0] == 0.0:
+                status[s, 0], status[s, 1] = 2.0, t
+    work = np.empty(12 * n + 3 * nf)
+    mass = np.empty((n, n))
+    for s in range(S):
+        ys, outs = y[s * w : (s + 1) * w], out[s * w : (s + 1) * w]
+        if status[s, 0] == 0.0:
+            big = 0.0
+            for k in range(w):
+                big = max(big, abs(ys[k]))
+            if not big <= limits[0]:  # also catches NaN
+                status[s, 0], status[s, 1] = 1.0, t
+        if status[s, 0] != 0.0:
+            outs[:] = 0.0
+            continue
+        sample_rhs(ys, P[s], ints, work, mass, outs)
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def batch_jacobian(
+    y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
+    limits: FloatArray, out: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """∂ẏ/∂y of the S stacked loops by forward differences, one plant's block at a time,
+    in LSODA's banded storage: ``jac[i − j + w − 1, j] = ∂f_i/∂y_j`` (block diagonal, so
+    half-bandwidth w − 1).  The same kernels as :func:`batch_rhs`; one call replaces
+    the 2w − 1 calls LSODA would make to difference the band itself."""
+    n, nf = ints[0], ints[4]
+    S = P.shape[0]
+    w = y.shape[0] // S
+    limits[2] += w + 1.0
+    jac = np.zeros((2 * w - 1, y.shape[0]))
+    work = np.empty(12 * n + 3 * nf)
+    mass = np.empty((n, n))
+    f0, f1, yp = np.empty(w), np.empty(w), np.empty(w)
+    for s in range(S):
+        if status[s, 0] != 0.0:
+            continue
+        ys = y[s * w : (s + 1) * w]
+        sample_rhs(ys, P[s], ints, work, mass, f0)
+        yp[:] = ys
+        for k in range(w):
+            h = 1.4901161193847656e-08 * max(abs(ys[k]), 1.0)  # √(machine ε) scaled
+            yp[k] = ys[k] + h
+            sample_rhs(yp, P[s], ints, work, mass, f1)
+            yp[k] = ys[k]
+            for i in range(w):
+                jac[w - 1 + i - k, s * w + k] = (f1[i] - f0[i]) / h
+    return jac
+
+
+@numba.njit(cache=True, error_model="numpy")
+def applied_voltages(Y: FloatArray, P: FloatArray, ints: IntArray, U: FloatArray) -> None:
+    """Applied voltages U (S, T, n) of the states Y (S, T, w), by the kernels of (8)."""
+    n, m, nk, ng = ints[0], ints[1], ints[2], ints[3]
+    u = np.empty(n)
+    for s in range(P.shape[0]):
+        vec, _, _, _, phi, _, _, _, _ = _row_blocks(P[s], n, m, nk, ng)
+        for k in range(Y.shape[1]):
+            _loop_voltage(Y[s, k], vec, phi, n, u, U[s, k])

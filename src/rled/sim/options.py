@@ -1,0 +1,121 @@
+"""Integrator settings and the output grid, shared by every simulation path."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rled.core.errors import ParameterError
+from rled.core.validation import FloatArray, positive_integer, scalar
+
+#: ``scipy.integrate.solve_ivp`` methods of the reference path: all handle stiff problems.
+METHODS = ("Radau", "BDF", "LSODA")
+
+#: Simulation paths (``simulation.solver``, ``--solver``).
+SOLVERS = ("compiled", "reference")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SolverOptions:
+    """Which path integrates the loop, and how (the "solver object" of :func:`rled.simulate`).
+
+    Parameters
+    ----------
+    solver : {"compiled", "reference"}, optional
+        The compiled path (:mod:`rled.sim.compiled`: numba kernels under ODEPACK's LSODA)
+        or the plain SciPy one (:mod:`rled.sim.reference`, the cross-check).  A
+        controller without a compiled form (no ``compiled_rows()``: the
+        baselines, the Lyapunov wrapper) runs on the reference path either way, and the
+        trajectory's ``stats.solver`` says which path ran.  Default: "compiled", or
+        "reference" when ``method`` is not LSODA.
+    method : {"Radau", "BDF", "LSODA"}
+        ``scipy.integrate.solve_ivp`` method of the reference path; the compiled path
+        is LSODA only, so another method with ``solver = "compiled"`` is refused.
+    rtol, atol : float
+        Relative and absolute tolerances (> 0).
+    max_evaluations : int
+        Budget of right-hand-side evaluations; exceeding it raises
+        :class:`~rled.core.errors.SimulationError` instead of running on for ever.
+    divergence_limit : float
+        A state component larger than this in magnitude stops the run with
+        :class:`~rled.core.errors.SimulationError` (the closed loop diverged).
+    prefix : str
+        Name used in error messages ("simulation.").
+    """
+
+    solver: str | None = None
+    method: str = "LSODA"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_evaluations: int = 2_000_000
+    divergence_limit: float = 1e6
+    prefix: str = "simulation."
+
+    def __post_init__(self) -> None:
+        p = self.prefix
+        if not isinstance(self.method, str) or self.method not in METHODS:
+            raise ParameterError(
+                f"{p}method must be one of {', '.join(METHODS)}; got {self.method!r}"
+            )
+        if self.solver is None:
+            object.__setattr__(
+                self, "solver", "compiled" if self.method == "LSODA" else "reference"
+            )
+        if not isinstance(self.solver, str) or self.solver not in SOLVERS:
+            raise ParameterError(
+                f"{p}solver must be one of {', '.join(SOLVERS)}; got {self.solver!r}"
+            )
+        if self.solver == "compiled" and self.method != "LSODA":
+            raise ParameterError(
+                f"{p}method = {self.method!r} runs on the reference path only (the compiled "
+                f"path is LSODA); set {p}solver = 'reference'"
+            )
+        object.__setattr__(self, "rtol", scalar(p + "rtol", self.rtol))
+        object.__setattr__(self, "atol", scalar(p + "atol", self.atol))
+        object.__setattr__(
+            self, "divergence_limit", scalar(p + "divergence_limit", self.divergence_limit)
+        )
+        positive_integer(p + "max_evaluations", self.max_evaluations)
+
+    @property
+    def path(self) -> str:
+        """The requested path, "compiled" or "reference" (``solver``, resolved)."""
+        return str(self.solver)
+
+
+def solver_options(solver: str | SolverOptions) -> SolverOptions:
+    """``solver`` of :func:`rled.simulate` as options: a path name gets default tolerances.
+
+    Parameters
+    ----------
+    solver : {"compiled", "reference"} or SolverOptions
+        A path name, or the options themselves.
+    """
+    if isinstance(solver, SolverOptions):
+        return solver
+    if not isinstance(solver, str) or solver not in SOLVERS:
+        raise ParameterError(
+            f"solver must be one of {', '.join(SOLVERS)} or a SolverOptions; got {solver!r}"
+        )
+    return SolverOptions(solver=solver)
+
+
+def output_times(duration: float, output_interval: float) -> FloatArray:
+    """Validated output grid 0, Δ, 2Δ, … ≤ duration [s], shape (T,).
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time [s], > 0.
+    output_interval : float
+        Grid step Δ [s], 0 < Δ ≤ duration.
+    """
+    duration = scalar("simulation.duration", duration)
+    dt = scalar("simulation.output_interval", output_interval)
+    if dt > duration:
+        raise ParameterError(
+            f"simulation.output_interval must not exceed simulation.duration ({duration} s); "
+            f"got {dt}"
+        )
+    return np.asarray(dt * np.arange(int(np.floor(duration / dt * (1 + 1e-12))) + 1.0))
