@@ -77,7 +77,7 @@ def test_bounds_agree_with_the_closed_form_and_are_sound(robot: URDFRobot) -> No
 
 def test_refined_minimum_is_a_sound_and_tight_lower_bound() -> None:
     """f(q) = cos q1 + ½ cos 2q2 + 0 · q3 has min −1.5; |∂f/∂q| ≤ (1, 1, 0)."""
-    from rled.model.robots.extremes import refined_minimum as _refined_minimum
+    from rled.model.robots.trig_bounds import refined_minimum as _refined_minimum
 
     def f(q: np.ndarray) -> np.ndarray:
         return np.cos(q[:, 0]) + 0.5 * np.cos(2 * q[:, 1])

@@ -31,7 +31,23 @@ SETTLING_BAND = 0.02
 
 @dataclass(frozen=True, kw_only=True)
 class Metrics:
-    """Per-joint set-point metrics of a run (see the module docstring)."""
+    """Per-joint set-point metrics of a run (see the module docstring).
+
+    Parameters
+    ----------
+    final_error : ndarray, shape (n,)
+        |q(T) − q_d| [rad].
+    settling_time : ndarray, shape (n,)
+        2 % settling time [s] (``inf``: not settled).
+    peak_voltage, peak_current : ndarray, shape (n,)
+        max |u| [V] and max |i| [A].
+    converged : bool
+        Every joint settled within the run.
+    overshoot : ndarray, shape (n,)
+        How far q went past q_d [% of the step].
+    electrical_energy : ndarray, shape (n,)
+        ∫ u i dt per armature [J].
+    """
 
     final_error: FloatArray
     settling_time: FloatArray

@@ -40,15 +40,45 @@ class OpenLoop:
         return np.zeros(0)
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """Empty derivative."""
+        """Empty derivative.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        xc : ndarray, shape (..., n_states)
+            The controller's own state.
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         return np.zeros(0)
 
     def voltage(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """u = profile(t), or zeros."""
+        """u = profile(t), or zeros.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        xc : ndarray, shape (..., n_states)
+            The controller's own state.
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         if self.profile is None:
             return np.zeros(self.n)
         return np.asarray(self.profile(t), dtype=float)
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """No named states."""
+        """No named states.
+
+        Parameters
+        ----------
+        xc : ndarray, shape (..., n_states)
+            The controller's own state.
+        """
         return MappingProxyType({})

@@ -141,7 +141,19 @@ class Proposition1:
         return np.full(self.n, np.inf)
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """(ϑ̇, dθ̂/dt) from (9) and the integrand of θ̂ in (8)."""
+        """(ϑ̇, dθ̂/dt) from (9) and the integrand of θ̂ in (8).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        xc : ndarray, shape (..., n_states)
+            The controller's own state.
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         out, work = np.empty(self.n_states), np.empty(2 * self.n)
         regulator_voltage(
             q, dq, xc, self.KP, self.KD, self.KV, self.q_desired, self.phi_desired, work
@@ -153,7 +165,19 @@ class Proposition1:
         return out
 
     def voltage(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """u of eq. (8) [V]."""
+        """u of eq. (8) [V].
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        xc : ndarray, shape (..., n_states)
+            The controller's own state.
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         out = np.empty(self.n)
         regulator_voltage(
             q, dq, xc, self.KP, self.KD, self.KV, self.q_desired, self.phi_desired, out
@@ -161,13 +185,29 @@ class Proposition1:
         return out
 
     def saturated(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """Boolean, shape (n,): the command of (8) exceeds the voltage limit."""
+        """Boolean, shape (n,): the command of (8) exceeds the voltage limit.
+
+        Parameters
+        ----------
+        xc : ndarray, shape (..., n_states)
+            The controller's own state.
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         if self.voltage_limit is None:
             return np.zeros(self.n, dtype=bool)
         return np.asarray(np.abs(self.voltage(0.0, xc, q, dq)) > self.voltage_limit)
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """``vartheta`` (..., n) [rad] and ``theta_hat`` (..., m) [V]."""
+        """``vartheta`` (..., n) [rad] and ``theta_hat`` (..., m) [V].
+
+        Parameters
+        ----------
+        xc : ndarray, shape (..., n_states)
+            The controller's own state.
+        """
         return MappingProxyType({"vartheta": xc[..., : self.n], "theta_hat": xc[..., self.n :]})
 
     def compiled_rows(self) -> Mapping[str, Any]:

@@ -103,7 +103,15 @@ class SampledProposition1:
         return self._theta
 
     def step(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """u_k from the samples q_k [rad], q̇_k [rad/s]; returns an internal buffer (n,) [V]."""
+        """u_k from the samples q_k [rad], q̇_k [rad/s]; returns an internal buffer (n,) [V].
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         c = self.regulator
         first = self._first
         if first:  # filter at rest with its input at q_0; the integral starts at z_0 = 0

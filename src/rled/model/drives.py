@@ -117,7 +117,13 @@ class Drives:
         return frozen(self.gear_ratio**2 * self.rotor_inertia)
 
     def check_joints(self, n: int) -> None:
-        """Raise :class:`ParameterError` unless there is one drive per joint of an n-joint robot."""
+        """Raise :class:`ParameterError` unless there is one drive per joint of an n-joint robot.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints of the robot.
+        """
         if self.n != n:
             raise ParameterError(
                 f"{self.prefix}torque_constant must have {n} positive entries, one per joint; "

@@ -63,11 +63,25 @@ class Friction:
             )
 
     def side_ratio(self, gear_ratio: FloatArray) -> FloatArray:
-        """Rate ratio from link to the friction's side, shape (n,): 1 (link) or N (motor)."""
+        """Rate ratio from link to the friction's side, shape (n,): 1 (link) or N (motor).
+
+        Parameters
+        ----------
+        gear_ratio : ndarray, shape (n,)
+            N of the drives.
+        """
         return np.ones(gear_ratio.size) if self.side == "link" else np.asarray(gear_ratio, float)
 
     def link_torque(self, dq: FloatArray, gear_ratio: FloatArray) -> FloatArray:
-        """Friction torque seen at the links, shape (n,) [N m], for link rates q̇."""
+        """Friction torque seen at the links, shape (n,) [N m], for link rates q̇.
+
+        Parameters
+        ----------
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        gear_ratio : ndarray, shape (n,)
+            N of the drives.
+        """
         out = np.empty(dq.size)
         friction_torque(
             dq, self.viscous, self.coulomb, self.width, self.side_ratio(gear_ratio), out

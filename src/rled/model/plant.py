@@ -90,7 +90,13 @@ class Plant:
         return len(self._columns)
 
     def inertia(self, q: FloatArray) -> FloatArray:
-        """D(q) = M(q) + N J N, shape (n, n) [kg m²], eq. (2)."""
+        """D(q) = M(q) + N J N, shape (n, n) [kg m²], eq. (2).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        """
         d = self.robot.mass_matrix(q)
         add_reflected_inertia(d, self.drives.reflected_inertia)
         return d
@@ -142,6 +148,13 @@ class Plant:
 
         First the current limit (hold the current where it would grow past the limit),
         then the supply limit (clip to ±voltage_limit).
+
+        Parameters
+        ----------
+        x : ndarray, shape (3n,)
+            Plant state (i [A], q [rad], q̇ [rad/s]).
+        u : ndarray, shape (n,)
+            Commanded voltage [V].
         """
         n = self.n
         out = np.empty(n)
@@ -155,7 +168,13 @@ class Plant:
         return self._limits
 
     def friction_torque(self, dq: FloatArray) -> FloatArray:
-        """Friction torque at the links, shape (n,) [N m] (zeros without friction)."""
+        """Friction torque at the links, shape (n,) [N m] (zeros without friction).
+
+        Parameters
+        ----------
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         if self.friction is None:
             return np.zeros(self.n)
         return self.friction.link_torque(dq, self.drives.gear_ratio)
@@ -166,6 +185,11 @@ class Plant:
 
         Φ depends only on the robot's structure (which terms appear in g), not on
         any parameter value, so the controller may use it.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
         """
         y = self.robot.gravity_regressor(np.asarray(q, dtype=float))
         phi = np.zeros((self.n, self.m))
@@ -188,7 +212,13 @@ class Plant:
 
     # -- energy (for the power balance of the motor-robot system) ---------------------
     def stored_energy(self, x: FloatArray) -> float:
-        """½ q̇ᵀ D(q) q̇ + U_g(q) + ½ iᵀ L i [J]."""
+        """½ q̇ᵀ D(q) q̇ + U_g(q) + ½ iᵀ L i [J].
+
+        Parameters
+        ----------
+        x : ndarray, shape (3n,)
+            Plant state (i [A], q [rad], q̇ [rad/s]).
+        """
         n = self.n
         i, q, dq = x[:n], x[n : 2 * n], x[2 * n :]
         kinetic = 0.5 * dq @ self.inertia(q) @ dq

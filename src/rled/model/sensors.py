@@ -90,7 +90,15 @@ class Sensors:
         self._rng = np.random.default_rng(self.seed)
 
     def measure(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Measured (q [rad], q̇ [rad/s]) for the true ones, each shape (n,)."""
+        """Measured (q [rad], q̇ [rad/s]) for the true ones, each shape (n,).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         q_m = q + self.noise * self._rng.standard_normal(q.size) if self.noise else q
         dq_m = (
             dq + self.velocity_noise * self._rng.standard_normal(dq.size)

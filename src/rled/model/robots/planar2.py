@@ -147,7 +147,13 @@ class PlanarTwoLink:
         return {"masses": self.masses, "com": self.com, "inertias": self.inertias}
 
     def with_parameters(self, values: Mapping[str, FloatArray]) -> PlanarTwoLink:
-        """A copy with ``values`` (keys of :meth:`box_parameters`) in place."""
+        """A copy with ``values`` (keys of :meth:`box_parameters`) in place.
+
+        Parameters
+        ----------
+        values : Mapping[str, ndarray]
+            Replacement values, by key of :meth:`box_parameters`.
+        """
         return replace(self, **values)  # type: ignore[arg-type]
 
     @cached_property
@@ -171,7 +177,13 @@ class PlanarTwoLink:
         return np.array([[True, True], [False, True]])
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:
-        """M(q), shape (2, 2) [kg m²], link inertia only (no rotors)."""
+        """M(q), shape (2, 2) [kg m²], link inertia only (no rotors).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        """
         m1, m2 = self.masses
         lc1, lc2 = self.com
         l1 = self.lengths[0]
@@ -183,21 +195,47 @@ class PlanarTwoLink:
         return np.array([[m11, m12], [m12, m22]])
 
     def coriolis_matrix(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """C(q, q̇), shape (2, 2) [kg m²/s], Christoffel form (so Ḋ = C + Cᵀ)."""
+        """C(q, q̇), shape (2, 2) [kg m²/s], Christoffel form (so Ḋ = C + Cᵀ).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         h = self._h * math.sin(q[1])
         return np.array([[-h * dq[1], -h * (dq[0] + dq[1])], [h * dq[0], 0.0]])
 
     def gravity(self, q: FloatArray) -> FloatArray:
-        """g(q), shape (2,) [N m], as printed in Section 4."""
+        """g(q), shape (2,) [N m], as printed in Section 4.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        """
         s12 = math.sin(q[0] + q[1])
         return np.array([self._a * math.sin(q[0]) + self._b * s12, self._b * s12])
 
     def potential_energy(self, q: FloatArray) -> float:
-        """U_g(q) = a (1 - cos q1) + b (1 - cos(q1 + q2)) [J], zero hanging down."""
+        """U_g(q) = a (1 - cos q1) + b (1 - cos(q1 + q2)) [J], zero hanging down.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        """
         return self._a * (1.0 - math.cos(q[0])) + self._b * (1.0 - math.cos(q[0] + q[1]))
 
     def gravity_regressor(self, q: FloatArray) -> FloatArray:
-        """Y(q) = [[sin q1, sin(q1+q2)], [0, sin(q1+q2)]]."""
+        """Y(q) = [[sin q1, sin(q1+q2)], [0, sin(q1+q2)]].
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        """
         s12 = math.sin(q[0] + q[1])
         return np.array([[math.sin(q[0]), s12], [0.0, s12]])
 
@@ -284,7 +322,13 @@ class PlanarTwoLink:
         )
 
     def gravity_parameter_range(self, relative: float = 0.0) -> tuple[FloatArray, FloatArray]:
-        """(a, b) are increasing in every mass and distance: the box corners bound them."""
+        """(a, b) are increasing in every mass and distance: the box corners bound them.
+
+        Parameters
+        ----------
+        relative : float
+            Relative half-width of the robot box (masses, centres of mass, inertias).
+        """
         scaled = [
             replace(self, masses=self.masses * f, com=self.com * f).gravity_parameters
             for f in (1.0 - relative, 1.0 + relative)

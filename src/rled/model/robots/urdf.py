@@ -27,7 +27,7 @@ rigid-body dynamics.
   d_m, d_M are the extreme eigenvalues on a uniform grid widened by a Lipschitz
   margin, Σ_k (h/2) max‖∂D/∂q_k‖_F, the latter again bounded by coefficients, then
   tightened by branch and bound on the cells whose margin reaches past the best value
-  (:func:`rled.model.robots.extremes.refined_minimum`, within a budget of evaluations);
+  (:func:`rled.model.robots.trig_bounds.refined_minimum`, within a budget of evaluations);
   d_m is at least min N J N (Weyl, M(q) ⪰ 0).  Without robot uncertainty only (the box
   of a URDF's parameters is not modelled).
 """
@@ -48,9 +48,10 @@ from scipy.linalg import qr
 from rled.core.errors import ParameterError, RLEDError, ScenarioError
 from rled.core.validation import FloatArray, frozen, required
 from rled.model.friction import Friction
-from rled.model.rigid_body import fourier_coefficients, frequency_grid, trig_coefficients
-from rled.model.robots.extremes import grid_eigenvalues, refined_minimum
+from rled.model.rigid_body import fourier_coefficients, trig_coefficients
+from rled.model.robots.pinocchio_model import revolute_model
 from rled.model.robots.protocol import RobotBounds, check_norm
+from rled.model.robots.trig_bounds import derivative_bounds, eigenvalue_bounds
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -82,31 +83,9 @@ class URDFRobot:
     _pattern: NDArray[np.bool_] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        try:
-            import pinocchio as pin
-        except ImportError:
-            raise RLEDError(
-                "robot.model = 'urdf' needs Pinocchio, which is not installed: "
-                "pip install 'rled[urdf]'"
-            ) from None
-
         path = Path(self.path)
         object.__setattr__(self, "path", path)
-        if not path.is_file():
-            raise ParameterError(f"{self.name}: URDF file {str(path)!r} does not exist")
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ParameterError(f"{self.name}: cannot read URDF {str(path)!r} ({first})") from None
-        model = self._reduce(model, str(path))
-        for jid in range(1, model.njoints):
-            kind = model.joints[jid].shortname()
-            if "Revolute" not in kind and not kind.startswith("JointModelR"):
-                raise ParameterError(
-                    f"{self.name}: joint {model.names[jid]!r} in {str(path)!r} is {kind}; the "
-                    "paper's model is for revolute joints only"
-                )
+        model = revolute_model(path, self.joints, dict(self.locked), self.name)
         object.__setattr__(self, "_model", model)
         object.__setattr__(self, "_data", model.createData())
         rng = np.random.default_rng(0)
@@ -118,39 +97,6 @@ class URDFRobot:
                     "(a link with zero mass or inertia?)"
                 )
         self._build_regressor(rng)
-
-    def _reduce(self, model: Any, where: str) -> Any:
-        """Lock every joint outside ``joints`` at its ``locked`` angle (Pinocchio)."""
-        import pinocchio as pin
-
-        names = list(model.names)[1:]
-        locked = dict(self.locked)
-        for name in [*(self.joints or ()), *locked]:
-            if name not in names:
-                raise ParameterError(
-                    f"robot.joints: {where} has no joint {name!r}; its joints: {', '.join(names)}"
-                )
-        if self.joints is None:
-            if locked:
-                raise ParameterError("robot.locked needs robot.joints (the actuated chain)")
-            return model
-        keep = set(self.joints)
-        for name in keep & set(locked):
-            raise ParameterError(f"robot.locked: joint {name!r} is in robot.joints")
-        reference = pin.neutral(model)
-        lock_ids = []
-        for name in names:
-            if name in keep:
-                continue
-            jid = model.getJointId(name)
-            joint = model.joints[jid]
-            angle = float(locked.get(name, 0.0))
-            if joint.nq == 2:
-                reference[joint.idx_q : joint.idx_q + 2] = (math.cos(angle), math.sin(angle))
-            else:
-                reference[joint.idx_q] = angle
-            lock_ids.append(jid)
-        return pin.buildReducedModel(model, lock_ids, reference)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return (_rebuild, (self.path, self.joints, self.locked, self.name))
@@ -219,28 +165,54 @@ class URDFRobot:
 
     # -- Robot protocol -----------------------------------------------------------------
     def mass_matrix(self, q: FloatArray) -> FloatArray:
-        """M(q), shape (n, n) [kg m²] (crba; symmetric)."""
+        """M(q), shape (n, n) [kg m²] (crba; symmetric).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        """
         import pinocchio as pin
 
         m = np.array(pin.crba(self._model, self._data, self._config(q))).reshape(self.n, self.n)
         return np.asarray(np.triu(m) + np.triu(m, 1).T, dtype=float)
 
     def coriolis_matrix(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """C(q, q̇), shape (n, n), with Ḋ = C + Cᵀ."""
+        """C(q, q̇), shape (n, n), with Ḋ = C + Cᵀ.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        dq : ndarray, shape (n,)
+            Link rates [rad/s].
+        """
         import pinocchio as pin
 
         c = pin.computeCoriolisMatrix(self._model, self._data, self._config(q), dq)
         return np.array(c).reshape(self.n, self.n)
 
     def gravity(self, q: FloatArray) -> FloatArray:
-        """g(q), shape (n,) [N m]."""
+        """g(q), shape (n,) [N m].
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        """
         import pinocchio as pin
 
         g = pin.computeGeneralizedGravity(self._model, self._data, self._config(q))
         return np.array(g).reshape(self.n)
 
     def potential_energy(self, q: FloatArray) -> float:
-        """U_g(q) [J] (Pinocchio's zero)."""
+        """U_g(q) [J] (Pinocchio's zero).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        """
         import pinocchio as pin
 
         return float(pin.computePotentialEnergy(self._model, self._data, self._config(q)))
@@ -305,11 +277,23 @@ class URDFRobot:
         return self._pattern.copy()
 
     def gravity_regressor(self, q: FloatArray) -> FloatArray:
-        """Y(q), shape (n, p), each column scaled to unit coefficient sum."""
+        """Y(q), shape (n, p), each column scaled to unit coefficient sum.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        """
         return np.asarray(self._full_regressor(q)[:, self._cols] / self._scale)
 
     def gravity_parameter_range(self, relative: float = 0.0) -> tuple[FloatArray, FloatArray]:
-        """π (the box of a URDF's parameters is not modelled: ``relative`` must be 0)."""
+        """π (the box of a URDF's parameters is not modelled: ``relative`` must be 0).
+
+        Parameters
+        ----------
+        relative : float
+            Relative half-width of the robot box (masses, centres of mass, inertias).
+        """
         _no_robot_box(self.name, relative)
         return self._pi, self._pi
 
@@ -318,7 +302,13 @@ class URDFRobot:
         return {}
 
     def with_parameters(self, values: Mapping[str, FloatArray]) -> URDFRobot:
-        """Only the empty change (see :meth:`box_parameters`)."""
+        """Only the empty change (see :meth:`box_parameters`).
+
+        Parameters
+        ----------
+        values : Mapping[str, ndarray]
+            Replacement values, by key of :meth:`box_parameters`.
+        """
         if values:
             raise ParameterError(
                 f"uncertainty.robot: the parameter box of a URDF robot is not modelled; "
@@ -353,7 +343,17 @@ class URDFRobot:
     ) -> RobotBounds:
         """d_m, d_M, k_g, k_c from trigonometric-polynomial coefficients (module docstring);
         ``norm`` picks the form of k_g, k_c (:data:`~rled.model.robots.protocol.BOUND_NORMS`).  The
-        eigenvalue bounds are computed once per ``reflected_inertia``."""
+        eigenvalue bounds are computed once per ``reflected_inertia``.
+
+        Parameters
+        ----------
+        reflected_inertia : ndarray, shape (n,)
+            Diagonal of N J N [kg m²].
+        relative : float
+            Relative half-width of the robot box (masses, centres of mass, inertias).
+        norm : {"paper", "frobenius"}
+            Form of k_g and k_c (:data:`~rled.model.robots.protocol.BOUND_NORMS`).
+        """
         check_norm(norm)
         _no_robot_box(self.name, relative)
         k_g, k_c = self._gravity_and_coriolis(norm)
@@ -384,22 +384,11 @@ class URDFRobot:
 
     @cached_property
     def _derivative_bounds(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Bounds of max_q |c_ijk(q)|, shape (n, n, n), of max_q |∂g_i/∂q_j|, shape (n, n),
-        and L_k ≥ max_q ‖∂D/∂q_k‖_F, shape (n,): sums of coefficient magnitudes (the rotors
-        only add to D's constant term, so none depends on them)."""
-        n = self.n
-        freqs = frequency_grid(n, 2)
-        grad = 1j * np.stack([freqs[..., k] for k in range(n)], axis=-1)  # (..., n) i·f_k
-        dd = self.fourier_coefficients[0][..., None] * grad[..., None, None, :]  # ∂D_ij/∂q_k
-        # Christoffel symbols c_ijk = ½(∂D_ij/∂q_k + ∂D_ik/∂q_j − ∂D_jk/∂q_i)
-        chris = 0.5 * (dd + np.swapaxes(dd, -1, -2) - np.moveaxis(dd, -1, -3))
+        """:func:`trig_bounds.derivative_bounds` of M(q) and U_g(q), computed once."""
         u_coef, u_freqs = self._coefficients(
             lambda q: np.array([[self.potential_energy(q)]]), degree=1
         )
-        hess = -(u_freqs[..., :, None] * u_freqs[..., None, :]) * u_coef[..., 0, 0, None, None]
-        axes = tuple(range(n))
-        lip = np.sqrt((np.abs(dd).sum(axis=axes) ** 2).sum(axis=(0, 1)))
-        return np.abs(chris).sum(axis=axes), np.abs(hess).sum(axis=axes), lip
+        return derivative_bounds(self.fourier_coefficients[0], u_coef, u_freqs)
 
     @cached_property
     def _eigenvalue_bounds(self) -> dict[bytes, tuple[float, float, str]]:
@@ -407,55 +396,8 @@ class URDFRobot:
         return {}
 
     def _eigenvalue_extremes(self, rotors: FloatArray) -> tuple[float, float, str]:
-        """(d_m, d_M, how) of D = M + diag(rotors): grid, Lipschitz margin, branch and bound
-        (module docstring)."""
-        n = self.n
-        # D = M + diag(N J N): the rotors add to the constant (zero-frequency) coefficient
-        d_coef = self.fourier_coefficients[0].copy()
-        d_coef[(0,) * n] += np.diag(rotors)
-        freqs = frequency_grid(n, 2)
-        # |λ(D(q)) − λ(D(c))| ≤ Σ_k |q_k − c_k| L_k (Weyl)
-        lip = self._derivative_bounds[2]
-        points = max(8, int(2e5 ** (1.0 / n)))
-        h = 2 * np.pi / points
-        eig = grid_eigenvalues(d_coef, freqs, points)
-        margin = 0.5 * h * float(lip.sum())
-        # The branch and bound evaluates D from its significant coefficients only (91 of
-        # 5⁶ for the UR5; the rest are FFT rounding, ~1e-14).  What is dropped moves any
-        # eigenvalue by at most ‖ΔD‖₂ ≤ ‖ΔD‖_F ≤ `dropped` (Weyl), which widens both bounds.
-        flat = d_coef.reshape(-1, n * n)
-        size = np.abs(flat).max(axis=1)
-        significant = size > 1e-12 * float(size.max())
-        coef_nz = flat[significant]
-        freqs_nz = freqs.reshape(-1, n)[significant].astype(float)
-        dropped = float(np.sqrt((np.abs(flat[~significant]).sum(axis=0) ** 2).sum()))
-
-        def extreme(q: FloatArray, sign: int) -> FloatArray:
-            """sign · λ_m (sign 1) or −λ_M (sign −1) of D at the points q, shape (K, n)."""
-            out = np.empty(q.shape[0])
-            for a in range(0, q.shape[0], 20_000):
-                d = (np.exp(1j * (q[a : a + 20_000] @ freqs_nz.T)) @ coef_nz).real
-                eig_d = np.linalg.eigvalsh(d.reshape(-1, n, n))
-                out[a : a + 20_000] = eig_d[:, 0] if sign > 0 else -eig_d[:, -1]
-            return out
-
-        centers: FloatArray = h * np.indices((points,) * n).reshape(n, -1).T.astype(float)
-        grid_low = (
-            refined_minimum(eig[..., 0], centers, 0.5 * h, lip, lambda q: extreme(q, 1)) - dropped
-        )
-        grid_high = (
-            -refined_minimum(-eig[..., -1], centers, 0.5 * h, lip, lambda q: extreme(q, -1))
-            + dropped
-        )
-        # Weyl: M(q) ⪰ 0 (kinetic energy), so λ_m(M + diag(J)) ≥ min J, whatever the grid
-        weyl_low = float(np.min(rotors))
-        how = (
-            f"d_m, d_M on a {points}-point-per-joint grid (Lipschitz margin {margin:.3g} "
-            "kg m²) refined by branch and bound"
-        )
-        if weyl_low > grid_low:
-            how += "; d_m from Weyl's inequality, min of N J N (M(q) ⪰ 0), the larger"
-        return max(grid_low, weyl_low), grid_high, how
+        """(d_m, d_M, how) of D = M + diag(rotors) (:func:`trig_bounds.eigenvalue_bounds`)."""
+        return eigenvalue_bounds(self.fourier_coefficients[0], self._derivative_bounds[2], rotors)
 
     def _coefficients(self, fn: Any, degree: int) -> tuple[Any, NDArray[np.int_]]:
         """FFT coefficients of a matrix-valued trig polynomial and their frequencies."""

@@ -1,0 +1,98 @@
+"""Reading a URDF into a Pinocchio model of the actuated revolute chain.
+
+Pinocchio parses the file; joints outside the actuated chain are locked at their angles
+(``buildReducedModel``), and anything but revolute joints is refused (the paper's model
+is for revolute joints).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from rled.core.errors import ParameterError, RLEDError
+
+
+def revolute_model(
+    path: Path, joints: tuple[str, ...] | None, locked: dict[str, float], name: str
+) -> Any:
+    """The Pinocchio model of the chain ``joints`` of the URDF at ``path``.
+
+    Parameters
+    ----------
+    path : Path
+        The URDF file.
+    joints : tuple of str, optional
+        The actuated chain (all joints when ``None``).
+    locked : dict of str to float
+        Angles [rad] of locked joints (0 when not given).
+    name : str
+        Names the robot in messages ("robot.path").
+
+    Raises
+    ------
+    RLEDError
+        Pinocchio is not installed.
+    ParameterError
+        No such file, a malformed file, an unknown joint name, or a joint that is not
+        revolute.
+    """
+    try:
+        import pinocchio as pin
+    except ImportError:
+        raise RLEDError(
+            "robot.model = 'urdf' needs Pinocchio, which is not installed: pip install 'rled[urdf]'"
+        ) from None
+
+    if not path.is_file():
+        raise ParameterError(f"{name}: URDF file {str(path)!r} does not exist")
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ParameterError(f"{name}: cannot read URDF {str(path)!r} ({first})") from None
+    model = _reduce(model, joints, locked, str(path))
+    for jid in range(1, model.njoints):
+        kind = model.joints[jid].shortname()
+        if "Revolute" not in kind and not kind.startswith("JointModelR"):
+            raise ParameterError(
+                f"{name}: joint {model.names[jid]!r} in {str(path)!r} is {kind}; the "
+                "paper's model is for revolute joints only"
+            )
+    return model
+
+
+def _reduce(
+    model: Any, joints: tuple[str, ...] | None, locked: dict[str, float], where: str
+) -> Any:
+    """Lock every joint outside ``joints`` at its ``locked`` angle (Pinocchio)."""
+    import pinocchio as pin
+
+    names = list(model.names)[1:]
+    for name in [*(joints or ()), *locked]:
+        if name not in names:
+            raise ParameterError(
+                f"robot.joints: {where} has no joint {name!r}; its joints: {', '.join(names)}"
+            )
+    if joints is None:
+        if locked:
+            raise ParameterError("robot.locked needs robot.joints (the actuated chain)")
+        return model
+    keep = set(joints)
+    for name in keep & set(locked):
+        raise ParameterError(f"robot.locked: joint {name!r} is in robot.joints")
+    reference = pin.neutral(model)
+    lock_ids = []
+    for name in names:
+        if name in keep:
+            continue
+        jid = model.getJointId(name)
+        joint = model.joints[jid]
+        angle = float(locked.get(name, 0.0))
+        if joint.nq == 2:
+            reference[joint.idx_q : joint.idx_q + 2] = (math.cos(angle), math.sin(angle))
+        else:
+            reference[joint.idx_q] = angle
+        lock_ids.append(jid)
+    return pin.buildReducedModel(model, lock_ids, reference)
