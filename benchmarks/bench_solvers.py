@@ -11,6 +11,7 @@ import numpy as np
 
 import rled
 from common import best_time, machine
+from rled.sim.options import METHODS
 
 
 def run(sc: rled.Scenario, method: str, rtol: float) -> rled.Trajectory:
@@ -20,7 +21,7 @@ def run(sc: rled.Scenario, method: str, rtol: float) -> rled.Trajectory:
         sc.initial_state,
         duration=sc.duration,
         output_interval=sc.output_interval,
-        solver=rled.SolverOptions(method=method, rtol=rtol, atol=rtol * 1e-2),
+        solver=rled.SolverOptions(solver="reference", method=method, rtol=rtol, atol=rtol * 1e-2),
     )
 
 
@@ -35,7 +36,7 @@ def main() -> None:
     print(f"{'method':<7} {'rtol':>6} {'time [s]':>9} {'vs Radau':>9} {'max|q-q_ref| [rad]':>19}")
     for rtol in (1e-6, 1e-8):
         base = time_run(sc, "Radau", rtol)
-        for method in rled.sim.METHODS:
+        for method in METHODS:
             t = base if method == "Radau" else time_run(sc, method, rtol)
             err = np.abs(run(sc, method, rtol).q - ref.q).max()
             print(f"{method:<7} {rtol:>6.0e} {t:>9.3f} {base / t:>8.2f}x {err:>19.2e}")

@@ -1,7 +1,8 @@
 """Every parameter of rled's public API is documented (numpydoc), as python-control checks.
 
 The public API is ``rled.__all__``: its functions, its classes' constructors, and the
-public methods those classes define.  A parameter counts as documented when the
+public methods those classes define (a method with no docstring of its own is read with
+the docstring it inherits).  A parameter counts as documented when the
 docstring's ``Parameters`` section (``Attributes`` for a record) names it, alone or in a
 group such as ``q, dq : ndarray``.
 """
@@ -64,7 +65,9 @@ def _public_callables() -> Iterator[tuple[str, Callable[..., Any], str | None]]:
                     continue
                 fn = member.__func__ if isinstance(member, classmethod | staticmethod) else member
                 if inspect.isfunction(fn):
-                    yield f"{name}.{attr}", fn, fn.__doc__
+                    # a method without a docstring of its own inherits its base's (as Sphinx's
+                    # autodoc does): inspect.getdoc looks it up along the MRO
+                    yield f"{name}.{attr}", fn, inspect.getdoc(getattr(obj, attr))
 
 
 CASES = sorted(_public_callables(), key=lambda c: c[0])

@@ -25,6 +25,7 @@ _EXPORTS = {
     "Metrics": "rled.analysis.metrics",
     "OpenLoop": "rled.control.open_loop",
     "ParameterError": "rled.core.errors",
+    "PD": "rled.control.baselines.pd",
     "PDGravity": "rled.control.baselines.pd_gravity",
     "PI2D": "rled.control.baselines.pi2d",
     "PID": "rled.control.baselines.pid",
@@ -56,6 +57,7 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "PD",
     "PI2D",
     "PID",
     "AdaptivePD",
@@ -115,6 +117,7 @@ if TYPE_CHECKING:
     from rled.analysis.metrics import Metrics, metrics
     from rled.analysis.tune import tune
     from rled.control.baselines.adaptive_pd import AdaptivePD
+    from rled.control.baselines.pd import PD
     from rled.control.baselines.pd_gravity import PDGravity
     from rled.control.baselines.pi2d import PI2D
     from rled.control.baselines.pid import PID

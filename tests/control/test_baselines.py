@@ -34,7 +34,12 @@ def ideal_arm(paper: rled.Scenario) -> rled.Plant:
     )
 
 
-@pytest.mark.parametrize("kind", KINDS[1:])
+#: The baselines whose theory says they reach q_d on the torque-driven arm (plain PD does
+#: not: it stops at its gravity offset, tested below).
+REACHING = [k for k in KINDS[1:] if k != "pd"]
+
+
+@pytest.mark.parametrize("kind", REACHING)
 def test_baseline_reaches_qd_on_the_torque_driven_arm(paper: rled.Scenario, kind: str) -> None:
     c = rled.controller(kind, paper.plant, paper.controller)
     traj = rled.simulate(
@@ -43,6 +48,19 @@ def test_baseline_reaches_qd_on_the_torque_driven_arm(paper: rled.Scenario, kind
     err = np.linalg.norm(traj.q - paper.controller.q_desired, axis=1)
     assert err[-1] < 2e-3
     assert err[-1] < 0.2 * err[np.searchsorted(traj.t, 10.0)]  # converging, not stalled
+
+
+def test_plain_pd_stops_at_its_gravity_offset(paper: rled.Scenario) -> None:
+    """Plain PD on the torque-driven arm settles where K_p (q_d − q) = g(q) (Kelly et al.
+    2005, Ch. 6), which is not q_d: the equilibrium equation, not the code, is the check."""
+    c = rled.controller("pd", paper.plant, paper.controller)
+    traj = rled.simulate(
+        ideal_arm(paper), c, paper.initial_state, duration=20.0, output_interval=0.05, solver=FAST
+    )
+    q = traj.q[-1]
+    offset = c.Kp * (paper.controller.q_desired - q)
+    np.testing.assert_allclose(offset, paper.plant.robot.gravity(q), rtol=1e-4, atol=1e-4)
+    assert np.abs(q - paper.controller.q_desired).max() > 1e-2
 
 
 def test_static_motor_model_applies_the_torque_on_the_ideal_arm(paper: rled.Scenario) -> None:
@@ -122,7 +140,7 @@ def test_scenario_kind_runs_a_baseline(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("line", "message"),
     [
-        ('kind = "pdi"', r"controller\.kind must be one of .*got 'pdi' \(did you mean 'pid'\?\)"),
+        ('kind = "pidd"', r"controller\.kind must be one of .*got 'pidd' \(did you mean 'pid'\?\)"),
         (
             'kind = "pid"\nsample_time = 0.001',
             r"controller\.sample_time is implemented for controller\.kind = 'proposition1' only",

@@ -16,10 +16,11 @@ The returned ``stats.solver`` names the path that actually ran.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import cast
 
 import numpy as np
 
-from rled.control.protocol import Controller, DiscreteController, compiled_rows
+from rled.control.protocol import Controller, DiscreteController, compiled_rows, is_discrete
 from rled.core.errors import ParameterError, SimulationError
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
@@ -78,7 +79,7 @@ def simulate(
         The solver failed, the state diverged, or the evaluation budget ran out.
     """
     opts = solver_options(solver)
-    if isinstance(controller, DiscreteController):
+    if is_discrete(controller):
         from rled.sim.zoh import simulate_sampled
 
         return simulate_sampled(
@@ -101,8 +102,8 @@ def simulate(
         from rled.sim.reference import simulate_reference
 
         run = simulate_reference(
-            plant, controller, x0, duration=duration, output_interval=output_interval,
-            options=opts,
+            plant, cast(Controller, controller), x0, duration=duration,
+            output_interval=output_interval, options=opts,
         )  # fmt: skip
     if progress is not None:
         progress(1, 1)
@@ -152,7 +153,7 @@ def simulate_many(
             f"simulate_many needs one controller per plant; got {len(plants)} plants and "
             f"{len(controllers)} controllers"
         )
-    continuous = [c for c in controllers if not isinstance(c, DiscreteController)]
+    continuous = [cast(Controller, c) for c in controllers if not is_discrete(c)]
     if sensors is None and stacks(controllers, opts):
         from rled.sim.compiled import run_batch
 

@@ -164,7 +164,28 @@ class TorqueLaw:
         return np.zeros(self.n_states)
 
     def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """τ of the law [N m]; defined by each law."""
+        """τ of the law [N m]; defined by each law.
+
+        Parameters
+        ----------
+        xc : ndarray, shape (n_states,)
+            The law's own state (empty for a static law).
+        q, dq : ndarray, shape (n,)
+            Link positions [rad] and rates [rad/s].
+        """
+        raise NotImplementedError
+
+    @classmethod
+    def from_proposition1(cls, plant: Plant, c: Proposition1) -> TorqueLaw:
+        """The law with gains by the stated procedure (module docstring); defined by each law.
+
+        Parameters
+        ----------
+        plant : Plant
+            The nominal plant (what the designer knows).
+        c : Proposition1
+            Proposition 1's gains, from which the torque gains follow (:class:`TorqueGains`).
+        """
         raise NotImplementedError
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:

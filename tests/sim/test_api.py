@@ -1,0 +1,99 @@
+"""rled.simulate is the one place a path is chosen: the path asked for is the path that ran."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rled
+from rled.sim.failures import Failure
+
+SHORT = 2.0
+
+
+def _run(paper: rled.Scenario, controller: object, **kw: object) -> rled.Trajectory:
+    return rled.simulate(
+        paper.plant,
+        controller,
+        paper.initial_state,
+        duration=SHORT,
+        **kw,  # type: ignore[arg-type]
+    )
+
+
+def test_each_path_asked_for_is_the_path_that_ran(paper: rled.Scenario) -> None:
+    assert _run(paper, paper.controller).stats.solver == "compiled"  # the default
+    assert _run(paper, paper.controller, solver="compiled").stats.solver == "compiled"
+    assert _run(paper, paper.controller, solver="reference").stats.solver == "reference"
+    options = rled.SolverOptions(solver="reference", method="Radau", rtol=1e-6, atol=1e-8)
+    ran = _run(paper, paper.controller, solver=options)
+    assert (ran.stats.solver, ran.stats.method, ran.stats.rtol) == ("reference", "Radau", 1e-6)
+    sampled = _run(paper, rled.SampledProposition1(paper.controller, 1e-3))
+    assert sampled.stats.solver == "sampled" and "compiled" in sampled.stats.method
+    sampled = _run(paper, rled.SampledProposition1(paper.controller, 1e-3), solver="reference")
+    assert sampled.stats.solver == "sampled" and "compiled" not in sampled.stats.method
+
+
+def test_the_paths_agree(paper: rled.Scenario) -> None:
+    compiled = _run(paper, paper.controller, solver="compiled")
+    reference = _run(paper, paper.controller, solver="reference")
+    assert np.abs(compiled.q - reference.q).max() < 1e-7
+
+
+def test_a_law_without_a_compiled_form_runs_on_the_reference_path(paper: rled.Scenario) -> None:
+    for law in (rled.OpenLoop(paper.plant.n), paper.regulator("pid")):
+        assert _run(paper, law, solver="compiled").stats.solver == "reference"
+
+
+def test_options_that_cannot_be_honoured_are_refused(paper: rled.Scenario) -> None:
+    with pytest.raises(rled.ParameterError, match=r"method = 'Radau' runs on the reference"):
+        rled.SolverOptions(solver="compiled", method="Radau")
+    assert rled.SolverOptions(method="BDF").solver == "reference"
+    with pytest.raises(rled.ParameterError, match="sensors are modelled in the sampled loop"):
+        _run(paper, paper.controller, sensors=rled.Sensors(gear_ratio=[15.0, 15.0]))
+    with pytest.raises(rled.ParameterError, match="solver must be one of"):
+        _run(paper, paper.controller, solver="fast")
+
+
+def test_results_are_read_only(paper: rled.Scenario) -> None:
+    traj = _run(paper, paper.controller)
+    for arr in (traj.t, traj.q, traj.dq, traj.current, traj.voltage,
+                *traj.controller_states.values()):  # fmt: skip
+        assert not arr.flags.writeable
+        with pytest.raises(ValueError, match="read-only"):
+            arr[0] = 0.0
+    with pytest.raises(TypeError):
+        traj.controller_states["theta_hat"] = traj.q  # type: ignore[index]
+
+
+def test_frozen_records_of_many_fields_take_keywords_only(paper: rled.Scenario) -> None:
+    with pytest.raises(TypeError):
+        rled.Plant(paper.plant.robot, paper.plant.drives)  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("path", ["compiled", "reference", "sampled"])
+def test_every_path_reports_divergence_from_the_one_table(paper: rled.Scenario, path: str) -> None:
+    from dataclasses import replace
+
+    bad = replace(paper.controller, KD=np.array([-5000.0, -5000.0]))
+    law = rled.SampledProposition1(bad, 1e-3) if path == "sampled" else bad
+    solver = "compiled" if path == "sampled" else path
+    with pytest.raises(rled.SimulationError, match=f"diverged at t = .*{path} path") as exc:
+        _run(paper, law, solver=solver)
+    assert exc.value.kind is Failure.DIVERGED and 0.0 < exc.value.t <= SHORT
+
+
+def test_simulate_many_records_failures_on_every_path(paper: rled.Scenario) -> None:
+    from dataclasses import replace
+
+    bad = replace(paper.controller, KD=np.array([-5000.0, -5000.0]))
+    for solver in ("compiled", "reference"):
+        batch = rled.simulate_many(
+            [paper.plant] * 2, [bad, paper.controller], paper.initial_state,
+            duration=SHORT, solver=solver,
+        )  # fmt: skip
+        assert batch.stats.solver == solver
+        assert batch.errors[0] is not None and batch.errors[0].kind is Failure.DIVERGED
+        assert batch.errors[1] is None
+        alone = _run(paper, paper.controller, solver=solver)
+        assert np.abs(batch.trajectory(1).q - alone.q).max() < 1e-7
