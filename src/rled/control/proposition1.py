@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from rled.control.protocol import Controller
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, scalar, vector
 
@@ -40,7 +41,7 @@ def psi(phi_desired: FloatArray, gamma: FloatArray) -> FloatArray:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Proposition1:
+class Proposition1(Controller):
     """Proposition 1's regulator (satisfies :class:`rled.control.Controller`).
 
     Parameters
@@ -141,19 +142,7 @@ class Proposition1:
         return np.full(self.n, np.inf)
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """(ϑ̇, dθ̂/dt) from (9) and the integrand of θ̂ in (8).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        q : ndarray, shape (n,)
-            Link positions [rad].
-        dq : ndarray, shape (n,)
-            Link rates [rad/s].
-        """
+        # (ϑ̇, dθ̂/dt) from (9) and the integrand of θ̂ in (8).
         out, work = np.empty(self.n_states), np.empty(2 * self.n)
         regulator_voltage(
             q, dq, xc, self.KP, self.KD, self.KV, self.q_desired, self.phi_desired, work
@@ -165,19 +154,7 @@ class Proposition1:
         return out
 
     def voltage(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """u of eq. (8) [V].
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        q : ndarray, shape (n,)
-            Link positions [rad].
-        dq : ndarray, shape (n,)
-            Link rates [rad/s].
-        """
+        # u of eq. (8) [V].
         out = np.empty(self.n)
         regulator_voltage(
             q, dq, xc, self.KP, self.KD, self.KV, self.q_desired, self.phi_desired, out
@@ -201,13 +178,7 @@ class Proposition1:
         return np.asarray(np.abs(self.voltage(0.0, xc, q, dq)) > self.voltage_limit)
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """``vartheta`` (..., n) [rad] and ``theta_hat`` (..., m) [V].
-
-        Parameters
-        ----------
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        """
+        # ``vartheta`` (..., n) [rad] and ``theta_hat`` (..., m) [V].
         return MappingProxyType({"vartheta": xc[..., : self.n], "theta_hat": xc[..., self.n :]})
 
     def compiled_rows(self) -> Mapping[str, Any]:

@@ -39,15 +39,41 @@ class Controller(Protocol):
         ...
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """ẋ_c, shape (n_states,), from time [s], own state, q [rad] and q̇ [rad/s]."""
+        """ẋ_c, shape (n_states,): the rate of the controller's own state.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        xc : ndarray, shape (n_states,)
+            The controller's own state x_c.
+        q, dq : ndarray, shape (n,)
+            Link positions [rad] and rates [rad/s].
+        """
         ...
 
     def voltage(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """u, shape (n,) [V]."""
+        """u, shape (n,) [V]: the commanded armature voltages.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        xc : ndarray, shape (n_states,)
+            The controller's own state x_c.
+        q, dq : ndarray, shape (n,)
+            Link positions [rad] and rates [rad/s].
+        """
         ...
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """Split x_c, shape (..., n_states), into named blocks (e.g. ``theta_hat``)."""
+        """x_c split into named blocks (e.g. ``theta_hat``), each shape (..., k).
+
+        Parameters
+        ----------
+        xc : ndarray, shape (..., n_states)
+            The controller's state (any leading axes, e.g. time).
+        """
         ...
 
 

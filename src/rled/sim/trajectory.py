@@ -26,6 +26,14 @@ def _read_only(arr: FloatArray) -> FloatArray:
     return view
 
 
+def _freeze(record: Trajectory | Batch) -> None:
+    """Make a result's arrays and its state mapping read-only, in place."""
+    for key in ("t", "q", "dq", "current", "voltage"):
+        object.__setattr__(record, key, _read_only(getattr(record, key)))
+    states = {k: _read_only(v) for k, v in record.controller_states.items()}
+    object.__setattr__(record, "controller_states", MappingProxyType(states))
+
+
 @dataclass(frozen=True, kw_only=True)
 class SolverStats:
     """What the solver did.
@@ -82,10 +90,7 @@ class Trajectory:
     stats: SolverStats
 
     def __post_init__(self) -> None:
-        for key in ("t", "q", "dq", "current", "voltage"):
-            object.__setattr__(self, key, _read_only(getattr(self, key)))
-        states = {k: _read_only(v) for k, v in self.controller_states.items()}
-        object.__setattr__(self, "controller_states", MappingProxyType(states))
+        _freeze(self)
 
     @property
     def n(self) -> int:
@@ -122,10 +127,7 @@ class Batch:
     stats: SolverStats
 
     def __post_init__(self) -> None:
-        for key in ("t", "q", "dq", "current", "voltage"):
-            object.__setattr__(self, key, _read_only(getattr(self, key)))
-        states = {k: _read_only(v) for k, v in self.controller_states.items()}
-        object.__setattr__(self, "controller_states", MappingProxyType(states))
+        _freeze(self)
 
     @property
     def size(self) -> int:

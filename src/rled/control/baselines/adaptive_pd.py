@@ -54,58 +54,22 @@ class AdaptivePD(TorqueLaw):
         return int(self.Gamma.size)
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """π̂̇ = Γ_τ Yᵀ(q)[−q̇ − ε q̃ / (1 + ‖q̃‖)].
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        q : ndarray, shape (n,)
-            Link positions [rad].
-        dq : ndarray, shape (n,)
-            Link rates [rad/s].
-        """
+        # π̂̇ = Γ_τ Yᵀ(q)[−q̇ − ε q̃ / (1 + ‖q̃‖)].
         q_err = q - self.q_desired
         drive = -dq - self.epsilon * q_err / (1.0 + np.linalg.norm(q_err))
         return self.Gamma * (self.robot.gravity_regressor(q).T @ drive)
 
     def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """τ = −K_p q̃ − K_d q̇ + Y(q) π̂ [N m].
-
-        Parameters
-        ----------
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        q : ndarray, shape (n,)
-            Link positions [rad].
-        dq : ndarray, shape (n,)
-            Link rates [rad/s].
-        """
+        # τ = −K_p q̃ − K_d q̇ + Y(q) π̂ [N m].
         return -self.Kp * (q - self.q_desired) - self.Kd * dq + self.robot.gravity_regressor(q) @ xc
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """``pi_hat`` (..., p) [N m].
-
-        Parameters
-        ----------
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        """
+        # ``pi_hat`` (..., p) [N m].
         return MappingProxyType({"pi_hat": xc})
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> AdaptivePD:
-        """Gains by the stated procedure (:mod:`rled.control.baselines.torque`).
-
-        Parameters
-        ----------
-        plant : Plant
-            The nominal plant (what the designer knows).
-        c : Proposition1
-            Proposition 1's gains, from which the torque gains follow.
-        """
+        # Gains by the stated procedure (:mod:`rled.control.baselines.torque`).
         g = TorqueGains.of(plant, c)
         return cls(
             Kp=g.Kp,

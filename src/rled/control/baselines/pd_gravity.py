@@ -38,29 +38,11 @@ class PDGravity(TorqueLaw):
     motor: StaticMotorModel
 
     def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """τ = −K_p q̃ − K_d q̇ + ĝ(q) [N m].
-
-        Parameters
-        ----------
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        q : ndarray, shape (n,)
-            Link positions [rad].
-        dq : ndarray, shape (n,)
-            Link rates [rad/s].
-        """
+        # τ = −K_p q̃ − K_d q̇ + ĝ(q) [N m].
         return -self.Kp * (q - self.q_desired) - self.Kd * dq + self.robot.gravity(q)
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> PDGravity:
-        """Gains by the stated procedure (:mod:`rled.control.baselines.torque`).
-
-        Parameters
-        ----------
-        plant : Plant
-            The nominal plant (what the designer knows).
-        c : Proposition1
-            Proposition 1's gains, from which the torque gains follow.
-        """
+        # Gains by the stated procedure (:mod:`rled.control.baselines.torque`).
         g = TorqueGains.of(plant, c)
         return cls(Kp=g.Kp, Kd=g.Kd, q_desired=c.q_desired, robot=plant.robot, motor=g.motor)

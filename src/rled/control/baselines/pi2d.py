@@ -50,56 +50,20 @@ class PI2D(TorqueLaw):
         return 2 * self.n
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """(ϑ̇ = −Aϑ + Bq̇, q̃ − ϑ).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        q : ndarray, shape (n,)
-            Link positions [rad].
-        dq : ndarray, shape (n,)
-            Link rates [rad/s].
-        """
+        # (ϑ̇ = −Aϑ + Bq̇, q̃ − ϑ).
         vartheta = xc[: self.n]
         return np.concatenate((-self.A * vartheta + self.B * dq, (q - self.q_desired) - vartheta))
 
     def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """τ = −K_p q̃ − K_d ϑ − K_i ∫(q̃ − ϑ) [N m].
-
-        Parameters
-        ----------
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        q : ndarray, shape (n,)
-            Link positions [rad].
-        dq : ndarray, shape (n,)
-            Link rates [rad/s].
-        """
+        # τ = −K_p q̃ − K_d ϑ − K_i ∫(q̃ − ϑ) [N m].
         return -self.Kp * (q - self.q_desired) - self.Kd * xc[: self.n] - self.Ki * xc[self.n :]
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """``vartheta`` (..., n) [rad] and ``integral`` (..., n) [rad s].
-
-        Parameters
-        ----------
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        """
+        # ``vartheta`` (..., n) [rad] and ``integral`` (..., n) [rad s].
         return MappingProxyType({"vartheta": xc[..., : self.n], "integral": xc[..., self.n :]})
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> PI2D:
-        """Gains by the stated procedure (K_d from K̄_D, Proposition 1's own A, B).
-
-        Parameters
-        ----------
-        plant : Plant
-            The nominal plant (what the designer knows).
-        c : Proposition1
-            Proposition 1's gains, from which the torque gains follow.
-        """
+        # Gains by the stated procedure (K_d from K̄_D, Proposition 1's own A, B).
         g = TorqueGains.of(plant, c, filtered=True)
         return cls(Kp=g.Kp, Kd=g.Kd, Ki=g.Ki, A=c.A, B=c.B, q_desired=c.q_desired, motor=g.motor)

@@ -42,55 +42,19 @@ class PID(TorqueLaw):
         return self.n
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """d/dt ∫q̃ = q̃.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        q : ndarray, shape (n,)
-            Link positions [rad].
-        dq : ndarray, shape (n,)
-            Link rates [rad/s].
-        """
+        # d/dt ∫q̃ = q̃.
         return q - self.q_desired
 
     def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """τ = −K_p q̃ − K_d q̇ − K_i ∫q̃ [N m].
-
-        Parameters
-        ----------
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        q : ndarray, shape (n,)
-            Link positions [rad].
-        dq : ndarray, shape (n,)
-            Link rates [rad/s].
-        """
+        # τ = −K_p q̃ − K_d q̇ − K_i ∫q̃ [N m].
         return -self.Kp * (q - self.q_desired) - self.Kd * dq - self.Ki * xc
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """``integral`` (..., n) [rad s].
-
-        Parameters
-        ----------
-        xc : ndarray, shape (..., n_states)
-            The controller's own state.
-        """
+        # ``integral`` (..., n) [rad s].
         return MappingProxyType({"integral": xc})
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> PID:
-        """Gains by the stated procedure (:mod:`rled.control.baselines.torque`).
-
-        Parameters
-        ----------
-        plant : Plant
-            The nominal plant (what the designer knows).
-        c : Proposition1
-            Proposition 1's gains, from which the torque gains follow.
-        """
+        # Gains by the stated procedure (:mod:`rled.control.baselines.torque`).
         g = TorqueGains.of(plant, c)
         return cls(Kp=g.Kp, Kd=g.Kd, Ki=g.Ki, q_desired=c.q_desired, motor=g.motor)

@@ -45,6 +45,7 @@ from types import MappingProxyType
 import numpy as np
 
 from rled.control.proposition1 import Proposition1
+from rled.control.protocol import Controller
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 
@@ -138,7 +139,7 @@ class TorqueGains:
         return cls(Kp=kp, Kd=kd, Ki=c.epsilon * kp, Gamma=gamma, motor=motor)
 
 
-class TorqueLaw:
+class TorqueLaw(Controller):
     """Mixin of a torque-level law behind the static motor model.
 
     A subclass (a frozen dataclass) has ``q_desired`` and ``motor`` fields, ``n_states``,
@@ -189,13 +190,11 @@ class TorqueLaw:
         raise NotImplementedError
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """ẋ_c of the law (empty for a static law)."""
-        return np.zeros(0)
+        return np.zeros(0)  # a static law has no state
 
     def voltage(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """u = R̂ K̂_m⁻¹ τ + K̂_b q̇ [V]."""
+        # u = R̂ K̂_m⁻¹ τ + K̂_b q̇ [V]
         return self.motor.voltage(self.torque(xc, q, dq), dq)
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """The law's state blocks by name (none by default)."""
-        return MappingProxyType({})
+        return MappingProxyType({})  # none by default
