@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "AdaptivePD": "rled.control.baselines.adaptive_pd",
     "Batch": "rled.sim.trajectory",
+    "CompiledRegulator": "rled.export.loader",
     "Controller": "rled.control.protocol",
     "DiscreteController": "rled.control.protocol",
     "Drives": "rled.model.drives",
@@ -62,6 +63,7 @@ __all__ = [
     "PID",
     "AdaptivePD",
     "Batch",
+    "CompiledRegulator",
     "Controller",
     "DiscreteController",
     "Drives",
@@ -133,6 +135,7 @@ if TYPE_CHECKING:
         ScenarioError,
         SimulationError,
     )
+    from rled.export.loader import CompiledRegulator
     from rled.io.scenario import Scenario, embedded_scenarios, load_scenario, parse_scenario
     from rled.model.drives import Drives
     from rled.model.friction import Friction

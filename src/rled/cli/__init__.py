@@ -11,7 +11,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from rled.cli import check, compare, montecarlo, run, scenario, tune
+from rled.cli import check, compare, export, montecarlo, run, scenario, tune
 from rled.cli.common import Parser
 from rled.core.errors import RLEDError
 
@@ -23,6 +23,7 @@ COMMANDS = {
     "compare": compare,
     "montecarlo": montecarlo,
     "scenario": scenario,
+    "export": export,
 }
 
 

@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rled.analysis.metrics import metrics
 from rled.cli.common import add_scenario, add_solver, load, output_folder
@@ -15,6 +15,9 @@ from rled.core.validation import FloatArray
 from rled.io.files import atomic_write, write_csv, write_summary
 from rled.io.scenario import Scenario
 from rled.sim.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from rled.export.loader import CompiledRegulator
 
 
 def add(sub: Any) -> None:
@@ -27,6 +30,17 @@ def add(sub: Any) -> None:
     )
     run.add_argument("--no-figure", action="store_true", help="skip figure.png")
     run.add_argument(
+        "--controller-lib",
+        type=Path,
+        default=None,
+        help="run a compiled regulator library (rled export's interface) in the loop",
+    )
+    run.add_argument(
+        "--controller-prefix",
+        default=None,
+        help="C prefix of --controller-lib (default: its file stem without 'lib')",
+    )
+    run.add_argument(
         "--lyapunov",
         action="store_true",
         help="add W (24), dW and bound27 (27) columns and check dW <= bound27",
@@ -36,6 +50,8 @@ def add(sub: Any) -> None:
 def command(args: argparse.Namespace) -> int:
     """Simulate, print, write."""
     sc = load(args)
+    if args.lyapunov and args.controller_lib is not None:
+        raise RLEDError("--lyapunov and --controller-lib exclude each other")
     if args.lyapunov and (sc.kind != "proposition1" or sc.sample_time is not None):
         raise RLEDError(
             "--lyapunov needs the continuous-time regulator of Proposition 1; the scenario has "
@@ -45,7 +61,9 @@ def command(args: argparse.Namespace) -> int:
     out = output_folder(args.out, Path("rled-out") / sc.name)
     q_d = sc.controller.q_desired
     start = time.perf_counter()
-    if args.lyapunov:
+    if args.controller_lib is not None:
+        traj = sc.simulate(_library(sc, args.controller_lib, args.controller_prefix))
+    elif args.lyapunov:
         from rled.analysis.certify.lyapunov import with_proof_states
 
         traj = sc.simulate(with_proof_states(sc.plant, sc.controller, sc.initial_state))
@@ -55,6 +73,8 @@ def command(args: argparse.Namespace) -> int:
     m = metrics(traj, q_d)
     st = traj.stats
     print(f"{sc.title}")
+    if args.controller_lib is not None:
+        print(f"regulator: compiled regulator {args.controller_lib.name}")
     print(
         f"simulated {sc.duration:g} s in {elapsed:.2f} s "
         f"({st.solver} path: {st.method}, rtol {st.rtol:g}, {st.nfev} evaluations)"
@@ -85,6 +105,23 @@ def command(args: argparse.Namespace) -> int:
         written.append("figure.png")
     print(f"wrote {', '.join(str(out / w) for w in written)}")
     return 0
+
+
+def _library(sc: Scenario, path: Path, prefix: str | None) -> CompiledRegulator:
+    """The compiled regulator at ``path``, checked against the scenario's sampling."""
+    from rled.export.loader import CompiledRegulator
+
+    if not path.is_file():
+        raise RLEDError(f"--controller-lib {str(path)!r} does not exist")
+    resolution = None if sc.sensors is None else sc.sensors.resolution
+    law = CompiledRegulator(path, prefix=prefix, resolution=resolution)
+    ratio = sc.output_interval / law.sample_time
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise RLEDError(
+            f"--controller-lib samples every {law.sample_time:g} s; simulation.output_interval "
+            f"({sc.output_interval:g} s) must be a whole multiple of it"
+        )
+    return law
 
 
 def _simulate(sc: Scenario) -> Trajectory:

@@ -93,6 +93,20 @@ class SampledProposition1:
         """Number of joints."""
         return self.regulator.n
 
+    def constants(self) -> Mapping[str, FloatArray]:
+        """The recursion's constants (module docstring), by name: ``alpha``, ``beta``,
+        ``a_over_b`` (n,), ``half_eps_t`` (), and ``gphi_t`` = ΓΦᵀ(q_d) (m, n); the code
+        generator (:mod:`rled.export.c_code`) bakes these very numbers in."""
+        return MappingProxyType(
+            {
+                "alpha": self._alpha,
+                "beta": self._beta,
+                "a_over_b": self._a_over_b,
+                "half_eps_t": np.asarray(self._half_eps_t),
+                "gphi_t": self._gphi_t,
+            }
+        )
+
     def recorded_states(self) -> Mapping[str, FloatArray]:
         """``theta_hat``: θ̂_k, shape (m,) [V] (views of the internal buffers)."""
         return self._recorded

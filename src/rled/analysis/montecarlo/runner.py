@@ -41,7 +41,6 @@ from pathlib import Path
 from rled.analysis.metrics import batch_metrics
 from rled.analysis.montecarlo.sampling import Parameter, draw, sample_plant, uncertain_parameters
 from rled.analysis.montecarlo.store import (
-    digest,
     finished_rows,
     header,
     histograms,
@@ -131,7 +130,7 @@ def montecarlo(
     csv, meta_path = out / "samples.csv", out / "run.json"
     meta = {
         "scenario": sc.name,
-        "scenario_sha256": digest(sc),
+        "scenario_sha256": sc.digest(),
         "seed": seed,
         "samples": samples,
         "solver": sc.solver.solver,

@@ -3,8 +3,6 @@ the summary and the histograms."""
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import os
 from collections.abc import Sequence
@@ -50,11 +48,6 @@ def row(index: int, values: FloatArray, m: Metrics | None, n: int) -> str:
         str(int(converged)),
     ]
     return ",".join(cells) + "\n"
-
-
-def digest(sc: Scenario) -> str:
-    text = json.dumps(sc.document, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def finished_rows(csv: Path, cols: list[str]) -> int:

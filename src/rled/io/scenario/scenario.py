@@ -7,13 +7,15 @@ state) and the settings of a study; :meth:`Scenario.simulate` hands them to
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from rled.analysis.certify.uncertainty import Uncertainty
 from rled.control.proposition1 import Proposition1
-from rled.control.protocol import Controller, DiscreteController
+from rled.control.protocol import Controller, DiscreteController, is_discrete
 from rled.control.registry import controller as registered_controller
 from rled.control.sampled import SampledProposition1
 from rled.core.validation import FloatArray
@@ -83,6 +85,12 @@ class Scenario:
     sensors: Sensors | None = None
     document: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
+    def digest(self) -> str:
+        """SHA-256 of the parsed document (keys sorted): names this exact study in files
+        that must not mix studies (Monte Carlo ``run.json``, exported controller code)."""
+        text = json.dumps(self.document, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()
+
     def regulator(self, kind: str) -> Controller:
         """The continuous controller of ``kind`` designed for this scenario's nominal plant.
 
@@ -102,16 +110,17 @@ class Scenario:
 
     def simulate(
         self,
-        controller: Controller | None = None,
+        controller: Controller | DiscreteController | None = None,
         *,
         progress: Callable[[int, int], None] | None = None,
     ) -> Trajectory:
         """Run the scenario (its duration, sampling, solver and sensors) with its own
-        regulator, or with ``controller`` in its place (in continuous time, ideal sensors).
+        regulator, or with ``controller`` in its place: a continuous law runs with ideal
+        sensors, a sampled one (a compiled library, say) through the scenario's sensors.
 
         Parameters
         ----------
-        controller : Controller, optional
+        controller : Controller or DiscreteController, optional
             A law to run instead of :meth:`law`.
         progress : callable, optional
             ``progress(done, total)``, as in :func:`rled.simulate`.
@@ -120,7 +129,8 @@ class Scenario:
         return simulate(
             self.plant, law, self.initial_state, duration=self.duration,
             output_interval=self.output_interval, solver=self.solver,
-            sensors=self.sensors if controller is None else None, progress=progress,
+            sensors=self.sensors if controller is None or is_discrete(controller) else None,
+            progress=progress,
         )  # fmt: skip
 
     def simulate_plants(self, plants: Sequence[Plant]) -> Batch:

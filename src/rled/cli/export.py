@@ -1,0 +1,45 @@
+"""``rled export [SCENARIO] --out DIR``: the sampled regulator as a C99 module."""
+
+from __future__ import annotations
+
+import argparse
+from functools import partial
+from pathlib import Path
+from typing import IO, Any
+
+from rled.cli.common import add_scenario, output_folder
+from rled.export.c_code import PRECISIONS, scenario_module
+from rled.io.files import atomic_write
+from rled.io.scenario import load_scenario
+
+
+def add(sub: Any) -> None:
+    """Register the command's parser."""
+    ex = sub.add_parser(
+        "export", help="write the scenario's sampled regulator as C99 code for the board"
+    )
+    add_scenario(ex)
+    ex.add_argument("--out", type=Path, required=True, help="folder for NAME.h, NAME.c, README.txt")
+    ex.add_argument(
+        "--precision", choices=tuple(PRECISIONS), default="double",
+        help="floating-point type throughout (default double; single: float)",
+    )  # fmt: skip
+    ex.add_argument(
+        "--prefix", default="rled_controller",
+        help="C prefix of every name (default rled_controller)",
+    )  # fmt: skip
+
+
+def _write(text: str, f: IO[str]) -> None:
+    f.write(text)
+
+
+def command(args: argparse.Namespace) -> int:
+    """Generate, then write the files (each atomically)."""
+    sc = load_scenario(args.scenario)
+    module = scenario_module(sc, prefix=args.prefix, precision=args.precision)
+    out = output_folder(args.out, args.out)
+    for name, text in module.files().items():
+        atomic_write(out / name, partial(_write, text))
+    print(f"wrote {', '.join(str(out / name) for name in module.files())}")
+    return 0

@@ -1,0 +1,148 @@
+"""Running a compiled regulator in rled's loop (software in the loop), and building one.
+
+:class:`CompiledRegulator` loads any shared library with the interface that
+:mod:`rled.export.c_code` generates (``NAME_init/reset/step`` and the metadata
+functions) through :mod:`ctypes` and is a :class:`~rled.control.protocol.
+DiscreteController`: :func:`rled.simulate` runs it in the zero-order-hold loop, with
+rled's plant between samples, so the code that will run on the board (hand edits
+included) is what is checked.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+from collections.abc import Mapping
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from rled.core.errors import ParameterError, RLEDError
+from rled.core.validation import FloatArray
+
+#: Flags the generated code must compile with, warning-free (the export issue's bar).
+STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2")
+
+
+def compile_library(source: Path, library: Path, *, compiler: str = "cc") -> Path:
+    """Compile one C file into a shared library with :data:`STRICT_FLAGS`.
+
+    Parameters
+    ----------
+    source : Path
+        The ``.c`` file (its header beside it).
+    library : Path
+        The ``.so`` to write.
+    compiler : str
+        The C compiler (the machine's ``cc`` by default).
+
+    Raises
+    ------
+    RLEDError
+        No compiler, or it failed (its first error line is quoted).
+    """
+    if shutil.which(compiler) is None:
+        raise RLEDError(f"no C compiler {compiler!r} on this machine (needed to build {source})")
+    cmd = [compiler, *STRICT_FLAGS, "-shared", "-fPIC", "-o", str(library), str(source)]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        first = (done.stderr.strip().splitlines() or ["no message"])[0]
+        raise RLEDError(f"{compiler} failed on {source}: {first}")
+    return library
+
+
+class CompiledRegulator:
+    """A compiled ``step`` function of the generated interface, as a discrete controller.
+
+    Parameters
+    ----------
+    library : str or Path
+        The shared library.
+    prefix : str, optional
+        Its C prefix (default: the file's stem without a leading ``lib``).
+    resolution : ndarray, shape (n,), optional
+        Link-side encoder resolution [rad per count], needed when the library takes
+        encoder counts: a measured position q is passed as round(q / resolution).
+    """
+
+    def __init__(
+        self, library: str | Path, *, prefix: str | None = None,
+        resolution: FloatArray | None = None,
+    ) -> None:  # fmt: skip
+        path = Path(library)
+        name = prefix if prefix is not None else path.stem.removeprefix("lib")
+        try:
+            lib = ctypes.CDLL(str(path.resolve()))
+            functions = {
+                f: getattr(lib, f"{name}_{f}")
+                for f in ("init", "reset", "step", "state_size", "real_size", "uses_counts",
+                          "sample_time", "joints")
+            }  # fmt: skip
+        except (OSError, AttributeError) as exc:
+            raise ParameterError(
+                f"--controller-lib {str(path)!r}: not a regulator library with prefix "
+                f"{name!r} ({exc})"
+            ) from None
+        for f in ("init", "reset"):
+            functions[f].argtypes = [ctypes.c_void_p]
+            functions[f].restype = None
+        functions["step"].argtypes = [ctypes.c_void_p] * 4
+        functions["step"].restype = None
+        functions["state_size"].restype = ctypes.c_size_t
+        functions["sample_time"].restype = ctypes.c_double
+        self._f = functions
+        self._n = int(functions["joints"]())
+        self._dtype = {4: np.float32, 8: np.float64}[int(functions["real_size"]())]
+        self._counts = bool(functions["uses_counts"]())
+        if self._counts and resolution is None:
+            raise ParameterError(
+                f"--controller-lib {str(path)!r} takes encoder counts: the scenario needs "
+                "[sensors] counts_per_revolution"
+            )
+        self._resolution = None if resolution is None else np.asarray(resolution, float)
+        self.sample_time = float(functions["sample_time"]())
+        self._state = ctypes.create_string_buffer(int(functions["state_size"]()))
+        self._q = np.zeros(self._n, np.int32 if self._counts else self._dtype)
+        self._dq = np.zeros(self._n, self._dtype)
+        self._u = np.zeros(self._n, self._dtype)
+        self._out = np.zeros(self._n)
+        functions["init"](self._state)
+
+    @property
+    def n(self) -> int:
+        """Number of joints the library drives."""
+        return self._n
+
+    @property
+    def precision(self) -> str:
+        """ "double" or "single"."""
+        return "double" if self._dtype == np.float64 else "single"
+
+    def reset(self) -> None:
+        """``NAME_reset``."""
+        self._f["reset"](self._state)
+
+    def step(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """u_k [V] from the library's ``NAME_step``; returns an internal buffer (n,).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Measured positions [rad] (converted to counts for a counts library).
+        dq : ndarray, shape (n,)
+            Measured rates [rad/s].
+        """
+        if self._resolution is not None and self._counts:
+            self._q[:] = np.rint(q / self._resolution)
+        else:
+            self._q[:] = q
+        self._dq[:] = dq
+        self._f["step"](self._state, self._q.ctypes.data, self._dq.ctypes.data, self._u.ctypes.data)
+        self._out[:] = self._u
+        return self._out
+
+    def recorded_states(self) -> Mapping[str, FloatArray]:
+        """None: the library's state is its own."""
+        return MappingProxyType({})
