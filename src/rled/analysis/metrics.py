@@ -6,7 +6,9 @@ Metrics follow the usual definitions for a set-point response:
 * 2 % settling time: the first sample time after which |q_j − q_dj| stays within
   2 % of the joint's step |q_dj − q_j(0)| until the end of the run (a joint with no
   step uses 2 % of the largest step of the run); ``inf`` when it never settles;
-* peaks: max_t |u_j| [V] and max_t |i_j| [A];
+* peaks: max_t |u_j| [V] and max_t |i_j| [A] of the simulated signal, between the
+  samples too (:mod:`rled.sim.peaks`; a hand-made trajectory without them uses its
+  samples);
 * overshoot: how far q_j goes past q_dj, in % of the joint's step (0 if never);
 * electrical energy: ∫ u_j i_j dt [J] delivered to armature j (trapezoidal rule on the
   samples; negative when the motor regenerates);
@@ -105,9 +107,11 @@ def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_B
     band : float
         Relative settling band (0.02 for the 2 % settling time).
     """
+    p = traj.peaks
     (m,) = batch_metrics(
-        traj.t, traj.q[None], traj.current[None], traj.voltage[None], q_desired, band=band
-    )
+        traj.t, traj.q[None], traj.current[None], traj.voltage[None], q_desired, band=band,
+        peaks=None if p is None else (p.voltage[None], p.current[None]),
+    )  # fmt: skip
     return m
 
 
@@ -119,6 +123,7 @@ def batch_metrics(
     q_desired: FloatArray,
     *,
     band: float = SETTLING_BAND,
+    peaks: tuple[FloatArray, FloatArray] | None = None,
 ) -> list[Metrics]:
     """:func:`metrics` of S runs on one time grid at once (the Monte Carlo's batches).
 
@@ -132,6 +137,9 @@ def batch_metrics(
         Desired positions [rad].
     band : float
         Relative settling band.
+    peaks : (ndarray, ndarray), each shape (S, n), optional
+        True peak |u| and |i| between the samples (:mod:`rled.sim.peaks`; NaN where
+        unknown); without them the peaks are the largest samples.
     """
     q_d = np.asarray(q_desired)[None, :, None]
     error = _time_last(q) - q_d  # (S, n, T) from here on
@@ -150,6 +158,8 @@ def batch_metrics(
     energy = np.sum(0.5 * (power[..., 1:] + power[..., :-1]) * np.diff(t), axis=-1)
     final = np.abs(error[..., -1])
     peak_u, peak_i = np.abs(voltage).max(axis=-1), np.abs(current).max(axis=-1)
+    if peaks is not None:  # the refined peaks are never below the samples: fmax keeps both
+        peak_u, peak_i = np.fmax(peak_u, peaks[0]), np.fmax(peak_i, peaks[1])
     return [
         Metrics(
             final_error=final[s],

@@ -232,4 +232,5 @@ def _stack(runs: list[Trajectory | SimulationError], t: FloatArray, n: int, path
         },
         errors=errors,
         stats=stats,
+        peaks=tuple(r.peaks if isinstance(r, Trajectory) else None for r in runs),
     )

@@ -40,6 +40,7 @@ from rled.model.rigid_body import FourierDynamics
 from rled.sim import kernels
 from rled.sim.failures import Failure, failure
 from rled.sim.options import SolverOptions, output_times
+from rled.sim.peaks import Peaks, true_peaks, unresolved
 from rled.sim.trajectory import Batch, SolverStats
 
 IntArray = kernels.IntArray
@@ -235,6 +236,10 @@ def run_batch(
         solver="compiled", method=METHOD, rtol=options.rtol, atol=options.atol,
         nfev=int(limits[2]),
     )  # fmt: skip
+    peaks = tuple(
+        None if e is not None else _peaks(model, s, t_eval, Y, U, options)
+        for s, e in enumerate(errors)
+    )
     return Batch(
         t=t_eval,
         q=Y[:, :, n : 2 * n],
@@ -244,7 +249,38 @@ def run_batch(
         controller_states=dict(controllers[0].named_states(Y[:, :, 3 * n :])),
         errors=errors,
         stats=stats,
+        peaks=peaks,
     )
+
+
+def _peaks(
+    model: CompiledModel, s: int, t: FloatArray, Y: FloatArray, U: FloatArray,
+    options: SolverOptions,
+) -> Peaks:  # fmt: skip
+    """True peaks of loop s (:mod:`rled.sim.peaks`): each candidate interval re-integrated
+    alone from its sampled state, by the same kernels and tolerances."""
+    n, w = model.n, model.width
+    row = model.params[s : s + 1]
+    args = (row, model.ints, np.zeros((1, 2)), np.array([math.inf, math.inf, 0.0]), np.empty(w))
+
+    def segment(k: int, ta: float, tb: float, count: int) -> tuple[FloatArray, ...]:
+        times = np.linspace(ta, tb, count)
+        grid = times if ta == t[k] else np.concatenate(([t[k]], times))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ODEintWarning)
+            states, info = odeint(
+                kernels.batch_rhs, Y[s, k], grid, args=args, Dfun=kernels.batch_jacobian,
+                rtol=options.rtol, atol=options.atol, ml=w - 1, mu=w - 1,
+                mxstep=options.max_evaluations, full_output=True,
+            )  # fmt: skip
+        if info["message"] != "Integration successful.":
+            return times, *unresolved(count, n)  # odeint's rows past a failure are unset
+        states = states[grid.size - count :]
+        u = np.empty((1, count, n))
+        kernels.applied_voltages(np.ascontiguousarray(states[None]), row, model.ints, u)
+        return times, np.abs(u[0]), np.abs(states[:, :n])
+
+    return true_peaks(t, U[s], Y[s, :, :n], segment)  # type: ignore[arg-type]
 
 
 def _integrate(
@@ -277,7 +313,7 @@ def _integrate(
 
 def held_plant(
     plant: Plant, options: SolverOptions
-) -> Callable[[FloatArray, FloatArray, float], tuple[FloatArray, int, str]]:
+) -> Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]]:
     """The compiled plant under a zero-order hold, for the sampled-data loop.
 
     Parameters
@@ -290,10 +326,11 @@ def held_plant(
     Returns
     -------
     callable
-        ``advance(x, u, T) -> (x after T, evaluations, message)``: eq. (1)-(2) from
-        x (i, q, q̇), shape (3n,), with the voltage u, shape (n,), held for T seconds, by
-        LSODA (``odeint``) with the compiled right-hand side and Jacobian; ``message``
-        is empty on success.
+        ``advance(x, u, times) -> (states, evaluations, message)``: eq. (1)-(2) from
+        x (i, q, q̇), shape (3n,), at ``times[0]``, with the voltage u, shape (n,), held,
+        states (i, q, q̇) at each of ``times`` (shape (len(times), 3n); ``[0, T]`` for one
+        sample interval), by LSODA (``odeint``) with the compiled right-hand side and
+        Jacobian; ``message`` is empty on success.
     """
     model = CompiledModel.held(plant)
     n, w = model.n, model.width
@@ -302,21 +339,23 @@ def held_plant(
     limits = np.array([math.inf, math.inf, 0.0])
     args = (model.params, model.ints, status, limits, np.empty(w))
 
-    def advance(x: FloatArray, u: FloatArray, T: float) -> tuple[FloatArray, int, str]:
+    def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:
         y[: 3 * n], y[3 * n : 4 * n], y[4 * n :] = x, 0.0, u
         limits[2] = 0.0
-        Y, info = odeint(
-            kernels.batch_rhs, y, [0.0, T], args=args, Dfun=kernels.batch_jacobian,
-            ml=w - 1, mu=w - 1, rtol=options.rtol, atol=options.atol, mxstep=100_000,
-            full_output=True,
-        )  # fmt: skip
+        with warnings.catch_warnings():  # its message is returned
+            warnings.simplefilter("ignore", ODEintWarning)
+            Y, info = odeint(
+                kernels.batch_rhs, y, times, args=args, Dfun=kernels.batch_jacobian,
+                ml=w - 1, mu=w - 1, rtol=options.rtol, atol=options.atol, mxstep=100_000,
+                full_output=True,
+            )  # fmt: skip
         message = str(info["message"])
         if status[0, 0] != 0.0:
             status[:] = 0.0
             message = "the state became non-finite"
         elif message == "Integration successful.":
             message = ""
-        return Y[-1, : 3 * n], int(limits[2]), message
+        return Y[:, : 3 * n], int(limits[2]), message
 
     return advance
 
@@ -329,7 +368,7 @@ def compile_kernels() -> float:
     start = time.perf_counter()
     plant = Plant(robot=PlanarTwoLink.reyes_kelly_2001(), drives=Drives.baldor_mt4060())
     held = held_plant(plant, SolverOptions())
-    held(np.zeros(3 * plant.n), np.ones(plant.n), 1e-3)
+    held(np.zeros(3 * plant.n), np.ones(plant.n), np.array([0.0, 1e-3]))
     model = CompiledModel.held(plant)
     y = np.zeros((2, model.width)).ravel()
     status, limits = np.zeros((2, 2)), np.array([1e6, 1e6, 0.0])

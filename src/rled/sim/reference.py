@@ -21,6 +21,7 @@ from rled.core.validation import FloatArray, vector
 from rled.model.plant import Plant
 from rled.sim.failures import Failure, failure
 from rled.sim.options import SolverOptions, output_times
+from rled.sim.peaks import true_peaks
 from rled.sim.trajectory import SolverStats, Trajectory
 
 
@@ -88,6 +89,7 @@ def simulate_reference(
             rtol=opts.rtol,
             atol=opts.atol,
             events=diverged,
+            dense_output=True,
         )
     except _BudgetExceededError as exc:
         raise failure(Failure.BUDGET, t=exc.t, path="reference", options=opts) from None
@@ -101,12 +103,14 @@ def simulate_reference(
         )  # fmt: skip
     y = sol.y.T
     q, dq, xc = y[:, n : 2 * n], y[:, 2 * n : 3 * n], y[:, 3 * n :]
-    u = np.array(
-        [
-            plant.applied_voltage(y[k, : 3 * n], controller.voltage(tk, xc[k], q[k], dq[k]))
-            for k, tk in enumerate(sol.t)
-        ]
-    ).reshape(len(sol.t), n)
+    u = _applied(plant, controller, sol.t, y)
+
+    def segment(k: int, ta: float, tb: float, count: int) -> tuple[FloatArray, ...]:
+        times = np.linspace(ta, tb, count)
+        states = sol.sol(times).T  # the solver's own dense output between its steps
+        return times, np.abs(_applied(plant, controller, times, states)), np.abs(states[:, :n])
+
+    peaks = true_peaks(sol.t, u, y[:, :n], segment)  # type: ignore[arg-type]
     stats = SolverStats(
         solver="reference", method=opts.method, rtol=opts.rtol, atol=opts.atol,
         nfev=int(sol.nfev), njev=int(sol.njev), nlu=int(sol.nlu),
@@ -119,7 +123,20 @@ def simulate_reference(
         voltage=u,
         controller_states=dict(controller.named_states(xc)),
         stats=stats,
+        peaks=peaks,
     )
+
+
+def _applied(plant: Plant, controller: Controller, t: FloatArray, y: FloatArray) -> FloatArray:
+    """The voltages the drivers apply at the stacked states y (T, 3n + k), shape (T, n)."""
+    n = plant.n
+    q, dq, xc = y[:, n : 2 * n], y[:, 2 * n : 3 * n], y[:, 3 * n :]
+    return np.array(
+        [
+            plant.applied_voltage(y[k, : 3 * n], controller.voltage(tk, xc[k], q[k], dq[k]))
+            for k, tk in enumerate(t)
+        ]
+    ).reshape(len(t), n)
 
 
 def closed_loop(

@@ -14,6 +14,7 @@ import numpy as np
 
 from rled.core.errors import SimulationError
 from rled.core.validation import FloatArray
+from rled.sim.peaks import Peaks
 
 #: Paths a run can take (``SolverStats.solver``).
 PATHS = ("compiled", "reference", "sampled")
@@ -79,6 +80,9 @@ class Trajectory:
         ``vartheta`` and ``theta_hat``).
     stats : SolverStats
         How the run was computed, and on which path.
+    peaks : Peaks, optional
+        The true peaks of |u| and |i| between the samples (:mod:`rled.sim.peaks`);
+        ``None`` for a hand-made record (metrics then read the samples).
     """
 
     t: FloatArray
@@ -88,6 +92,7 @@ class Trajectory:
     voltage: FloatArray
     controller_states: Mapping[str, FloatArray]
     stats: SolverStats
+    peaks: Peaks | None = None
 
     def __post_init__(self) -> None:
         _freeze(self)
@@ -115,6 +120,8 @@ class Batch:
         What stopped each run, or ``None``.
     stats : SolverStats
         The solver's work (shared by the runs of one compiled batch).
+    peaks : tuple of (Peaks or None), length S
+        Each run's true peaks (``None`` for a failed run).
     """
 
     t: FloatArray
@@ -125,6 +132,7 @@ class Batch:
     controller_states: Mapping[str, FloatArray]
     errors: tuple[SimulationError | None, ...]
     stats: SolverStats
+    peaks: tuple[Peaks | None, ...]
 
     def __post_init__(self) -> None:
         _freeze(self)
@@ -150,7 +158,15 @@ class Batch:
             voltage=self.voltage[s],
             controller_states={k: v[s] for k, v in self.controller_states.items()},
             stats=self.stats,
+            peaks=self.peaks[s],
         )
+
+    def peak_arrays(self) -> tuple[FloatArray, FloatArray]:
+        """True peak |u| and |i| of every run, each shape (S, n) (NaN for a failed run)."""
+        nan = np.full(self.q.shape[2], np.nan)
+        u = np.array([nan if p is None else p.voltage for p in self.peaks])
+        i = np.array([nan if p is None else p.current for p in self.peaks])
+        return u.reshape(self.size, -1), i.reshape(self.size, -1)
 
     def outcomes(self) -> list[Trajectory | SimulationError]:
         """Each run's trajectory, or the error that stopped it."""

@@ -15,10 +15,11 @@ run once per sample.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 
 import numpy as np
-from scipy.integrate import odeint
+from scipy.integrate import ODEintWarning, odeint
 
 from rled.control.protocol import DiscreteController
 from rled.core.errors import ParameterError
@@ -27,6 +28,7 @@ from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.failures import Failure, failure
 from rled.sim.options import SolverOptions
+from rled.sim.peaks import Peaks, true_peaks, unresolved
 from rled.sim.trajectory import SolverStats, Trajectory
 
 
@@ -100,6 +102,8 @@ def simulate_sampled(
     out_x = np.empty((len(keep), 3 * n))
     out_u = np.empty((len(keep), n))
     recorded: list[dict[str, FloatArray]] = []
+    step_x = np.empty((steps + 1, 3 * n))  # every sample, for the true peaks
+    step_u = np.empty((steps + 1, n))
     nfev = 0
     row = 0
     report_every = max(1, -(-steps // 200))  # ceiling: at most about 200 reports
@@ -110,6 +114,7 @@ def simulate_sampled(
         if sensors is not None:
             q, dq = sensors.measure(q, dq)
         u[:] = regulator.step(q, dq)
+        step_x[k], step_u[k] = x, u
         if row < len(keep) and keep[row] == k:
             out_x[row] = x
             out_u[row] = plant.applied_voltage(x, u)
@@ -117,7 +122,8 @@ def simulate_sampled(
             row += 1
         if k == steps:
             break
-        x, evaluations, message = advance(x, u, T)
+        states, evaluations, message = advance(x, u, np.array([0.0, T]))
+        x = states[-1]
         if message:
             raise failure(
                 Failure.INTEGRATOR,
@@ -131,6 +137,7 @@ def simulate_sampled(
             raise failure(Failure.DIVERGED, t=(k + 1) * T, path="sampled", options=opts)
         if nfev > opts.max_evaluations:
             raise failure(Failure.BUDGET, t=k * T, path="sampled", options=opts)
+    peaks = _held_peaks(plant, advance, T, step_x, step_u)
     t = T * np.array(keep, dtype=float)
     return Trajectory(
         t=t,
@@ -147,21 +154,55 @@ def simulate_sampled(
             atol=opts.atol,
             nfev=nfev,
         ),
+        peaks=peaks,
     )
+
+
+def _held_peaks(
+    plant: Plant,
+    advance: Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]],
+    T: float,
+    step_x: FloatArray,
+    step_u: FloatArray,
+) -> Peaks:
+    """True peaks over every sample interval (not only the output ones): the held
+    voltage and the current between samples, re-integrated where they could peak."""
+    n = plant.n
+    limited = plant.voltage_limit is not None or plant.current_limit is not None
+
+    def applied(states: FloatArray, u: FloatArray) -> FloatArray:
+        if not limited:
+            return np.broadcast_to(u, (states.shape[0], n))
+        return np.array([plant.applied_voltage(x, u) for x in states])
+
+    def segment(k: int, ta: float, tb: float, count: int) -> tuple[FloatArray, ...]:
+        times = np.linspace(ta, tb, count)
+        grid = times - k * T if ta == k * T else np.concatenate(([0.0], times - k * T))
+        states, _, message = advance(step_x[k], step_u[k], grid)
+        if message:  # odeint's rows past a failure are unset
+            return times, *unresolved(count, n)
+        states = states[grid.size - count :]
+        return times, np.abs(applied(states, step_u[k])), np.abs(states[:, :n])
+
+    volts = np.array([applied(x[None], u)[0] for x, u in zip(step_x, step_u, strict=True)])
+    t = T * np.arange(step_x.shape[0], dtype=float)
+    return true_peaks(t, volts, step_x[:, :n], segment)  # type: ignore[arg-type]
 
 
 def _held_reference(
     plant: Plant, opts: SolverOptions
-) -> Callable[[FloatArray, FloatArray, float], tuple[FloatArray, int, str]]:
+) -> Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]]:
     """:func:`rled.sim.compiled.held_plant` on the reference path: ``odeint`` calling the
     plant's Python right-hand side (the cross-check of the compiled one)."""
 
-    def advance(x: FloatArray, u: FloatArray, T: float) -> tuple[FloatArray, int, str]:
-        y, info = odeint(
-            lambda y, t: plant._dynamics(y, u), x, [0.0, T], rtol=opts.rtol, atol=opts.atol,
-            full_output=True, mxstep=100_000,
-        )  # fmt: skip
+    def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:
+        with warnings.catch_warnings():  # its message is returned
+            warnings.simplefilter("ignore", ODEintWarning)
+            y, info = odeint(
+                lambda y, t: plant._dynamics(y, u), x, times, rtol=opts.rtol, atol=opts.atol,
+                full_output=True, mxstep=100_000,
+            )  # fmt: skip
         message = str(info["message"])
-        return y[-1], int(info["nfe"][-1]), "" if message == "Integration successful." else message
+        return y, int(info["nfe"][-1]), "" if message == "Integration successful." else message
 
     return advance

@@ -82,7 +82,9 @@ def run_chunk(
     """
     batch = sc.simulate_plants([sample_plant(sc.plant, params, v) for _, v in block])
     q_d = sc.controller.q_desired
-    found = batch_metrics(batch.t, batch.q, batch.current, batch.voltage, q_d)
+    found = batch_metrics(
+        batch.t, batch.q, batch.current, batch.voltage, q_d, peaks=batch.peak_arrays()
+    )
     outcomes = [None if e is not None else m for e, m in zip(batch.errors, found, strict=True)]
     n = sc.plant.n
     return "".join(row(k, v, m, n) for (k, v), m in zip(block, outcomes, strict=True))

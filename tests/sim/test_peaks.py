@@ -1,0 +1,91 @@
+"""Reported peaks are those of the simulated signal, whatever the output interval: checked
+against an independent fine-grid solve (SciPy Radau at 1 µs), on every path."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import rled
+from rled.sim.peaks import candidate_intervals
+from rled.sim.reference import closed_loop
+
+FINE_END = 0.02  # s: the Section 4 spikes are at 2.5 ms and 6.2 ms
+
+
+def fine_peaks(paper: rled.Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """max |u|, |i| over [0, 20 ms] from Radau (rtol 1e-11) sampled every microsecond."""
+    c, plant = paper.controller, paper.plant
+    y0 = np.concatenate((paper.initial_state, c.initial_state()))
+    t = np.linspace(0.0, FINE_END, 20_001)
+    sol = solve_ivp(closed_loop(plant, c), (0.0, FINE_END), y0, method="Radau", t_eval=t,
+                    rtol=1e-11, atol=1e-12)  # fmt: skip
+    y, n = sol.y.T, plant.n
+    u = np.array(
+        [c.voltage(0.0, s[3 * n :], s[n : 2 * n], s[2 * n : 3 * n]) for s in y]
+    )  # no limits in Section 4: applied = commanded
+    return np.abs(u).max(axis=0), np.abs(y[:, :n]).max(axis=0)
+
+
+@pytest.fixture(scope="module")
+def fine(paper: rled.Scenario) -> tuple[np.ndarray, np.ndarray]:
+    return fine_peaks(paper)
+
+
+def test_the_fine_solve_sees_what_the_samples_miss(
+    fine: tuple[np.ndarray, np.ndarray], paper_run: rled.Trajectory
+) -> None:
+    """The samples of the default run under-report the current (34.7 A against 44.1 A)."""
+    assert np.abs(paper_run.current).max(axis=0)[0] < 0.8 * fine[1][0]
+
+
+@pytest.mark.parametrize("interval", [0.01, 0.05])
+@pytest.mark.parametrize("solver", ["compiled", "reference"])
+def test_reported_peaks_are_the_signal_s(
+    paper: rled.Scenario, fine: tuple[np.ndarray, np.ndarray], interval: float, solver: str
+) -> None:
+    sc = replace(paper, output_interval=interval, solver=replace(paper.solver, solver=solver))
+    traj = sc.simulate()
+    m = rled.metrics(traj, sc.controller.q_desired)
+    late = traj.t > FINE_END
+    # the rest of the run stays below the early peaks, so they are the run's peaks
+    truth_u = np.maximum(fine[0], np.abs(traj.voltage[late]).max(axis=0))
+    truth_i = np.maximum(fine[1], np.abs(traj.current[late]).max(axis=0))
+    np.testing.assert_allclose(m.peak_voltage, truth_u, rtol=5e-3)
+    np.testing.assert_allclose(m.peak_current, truth_i, rtol=5e-3)
+    assert traj.peaks is not None and np.all(traj.peaks.current_time < FINE_END)
+
+
+def test_sampled_loop_peaks_between_samples(sampled_paper_text: str) -> None:
+    """The held voltage between samples and the current it drives: the refined peaks equal
+    an independent Radau solve of each hold interval, at either output interval."""
+    text = sampled_paper_text.replace("duration = 50.0", "duration = 0.5")
+    found = []
+    for interval in (0.01, 0.05):
+        sc = rled.parse_scenario(
+            text.replace("output_interval = 0.01", f"output_interval = {interval}")
+        )
+        traj = sc.simulate()
+        found.append(rled.metrics(traj, sc.controller.q_desired))
+    # independent: every 1 ms hold interval of the first 20 ms, Radau with dense output
+    sc = rled.parse_scenario(text.replace("output_interval = 0.01", "output_interval = 0.001"))
+    every = sc.simulate()
+    x = np.hstack((every.current, every.q, every.dq))
+    peak_i = np.zeros(2)
+    for k in range(20):
+        held = every.voltage[k]
+        sol = solve_ivp(lambda t, y, u=held: sc.plant.dynamics(y, u), (0.0, 1e-3), x[k],
+                        method="Radau", rtol=1e-11, atol=1e-12, dense_output=True)  # fmt: skip
+        s = sol.sol(np.linspace(0.0, 1e-3, 1001)).T
+        peak_i = np.maximum(peak_i, np.abs(s[:, :2]).max(axis=0))
+    for m in found:
+        np.testing.assert_allclose(m.peak_current, peak_i, rtol=5e-3)
+        np.testing.assert_allclose(m.peak_voltage, np.abs(every.voltage).max(axis=0), rtol=1e-12)
+
+
+def test_candidate_intervals_flank_each_local_maximum() -> None:
+    values = np.array([[0.0], [3.0], [1.0], [2.0], [5.0], [4.0]])
+    assert candidate_intervals(values, count=2) == [0, 1, 3, 4]
