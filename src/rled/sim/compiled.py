@@ -33,14 +33,14 @@ import numpy as np
 from scipy.integrate import ODEintWarning, odeint
 
 from rled.control.protocol import Controller, compiled_rows
-from rled.core.errors import ParameterError
+from rled.core.errors import ParameterError, SimulationError
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.rigid_body import FourierDynamics
 from rled.sim import kernels
 from rled.sim.failures import Failure, failure
 from rled.sim.options import SolverOptions, output_times
-from rled.sim.peaks import Peaks, true_peaks, unresolved
+from rled.sim.peaks import POINTS, Peaks, intervals_to_refine, true_peaks, unresolved
 from rled.sim.trajectory import Batch, SolverStats
 
 IntArray = kernels.IntArray
@@ -236,8 +236,9 @@ def run_batch(
         solver="compiled", method=METHOD, rtol=options.rtol, atol=options.atol,
         nfev=int(limits[2]),
     )  # fmt: skip
+    level1 = _first_levels(model, t_eval, Y, U, errors, options)
     peaks = tuple(
-        None if e is not None else _peaks(model, s, t_eval, Y, U, options)
+        None if e is not None else _peaks(model, s, t_eval, Y, U, options, level1)
         for s, e in enumerate(errors)
     )
     return Batch(
@@ -253,12 +254,47 @@ def run_batch(
     )
 
 
+def _first_levels(
+    model: CompiledModel, t: FloatArray, Y: FloatArray, U: FloatArray,
+    errors: tuple[SimulationError | None, ...], options: SolverOptions,
+) -> dict[int, tuple[FloatArray, FloatArray, FloatArray]]:  # fmt: skip
+    """The first refinement level of every candidate interval of any loop of the batch,
+    all loops stacked in one ``odeint`` call per interval (:mod:`rled.sim.peaks`): the
+    times, and |u|, |i| of shape (S, POINTS, n)."""
+    S, n, w = Y.shape[0], model.n, model.width
+    wanted = sorted(
+        {k for s in range(S) if errors[s] is None
+         for k in intervals_to_refine(U[s], Y[s, :, :n])}
+    )  # fmt: skip
+    out = {}
+    for k in wanted:
+        times = np.linspace(t[k], t[k + 1], POINTS)
+        limits = np.array([math.inf, math.inf, 0.0])
+        args = (model.params, model.ints, np.zeros((S, 2)), limits, np.empty(S * w))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ODEintWarning)
+            states, info = odeint(
+                kernels.batch_rhs, Y[:, k].ravel(), times, args=args,
+                Dfun=kernels.batch_jacobian, rtol=options.rtol, atol=options.atol, ml=w - 1,
+                mu=w - 1, mxstep=options.max_evaluations, full_output=True,
+            )  # fmt: skip
+        if info["message"] != "Integration successful.":
+            lost = np.full((S, POINTS, n), -np.inf)
+            out[k] = (times, lost, lost)
+            continue
+        stacked = np.ascontiguousarray(states.reshape(POINTS, S, w).transpose(1, 0, 2))
+        u = np.empty((S, POINTS, n))
+        kernels.applied_voltages(stacked, model.params, model.ints, u)
+        out[k] = (times, np.abs(u), np.abs(stacked[:, :, :n]))
+    return out
+
+
 def _peaks(
     model: CompiledModel, s: int, t: FloatArray, Y: FloatArray, U: FloatArray,
-    options: SolverOptions,
+    options: SolverOptions, level1: dict[int, tuple[FloatArray, FloatArray, FloatArray]],
 ) -> Peaks:  # fmt: skip
-    """True peaks of loop s (:mod:`rled.sim.peaks`): each candidate interval re-integrated
-    alone from its sampled state, by the same kernels and tolerances."""
+    """True peaks of loop s (:mod:`rled.sim.peaks`): the batch's first levels, then each
+    zoom re-integrated alone from the interval's sampled state, by the same kernels."""
     n, w = model.n, model.width
     row = model.params[s : s + 1]
     args = (row, model.ints, np.zeros((1, 2)), np.array([math.inf, math.inf, 0.0]), np.empty(w))
@@ -280,7 +316,11 @@ def _peaks(
         kernels.applied_voltages(np.ascontiguousarray(states[None]), row, model.ints, u)
         return times, np.abs(u[0]), np.abs(states[:, :n])
 
-    return true_peaks(t, U[s], Y[s, :, :n], segment)  # type: ignore[arg-type]
+    def first(k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        times, u, i = level1[k]
+        return times, u[s], i[s]
+
+    return true_peaks(t, U[s], Y[s, :, :n], segment, first)  # type: ignore[arg-type]
 
 
 def _integrate(

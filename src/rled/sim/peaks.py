@@ -8,14 +8,17 @@ samples.  Every path refines the same way (:func:`true_peaks`):
 1. candidates: for each joint and quantity, the three largest local maxima of the
    sampled |signal| (end points included), each with the output intervals on both
    sides, and the first interval, where the step inputs of a set-point run act;
-2. each candidate interval is resolved on 33 points by the path's own solution (dense
+2. each candidate interval is resolved on 129 points by the path's own solution (dense
    output of the reference solver; a re-integration of the same compiled kernels from
    the interval's state; the held voltage of the sampled loop), then 33 more points
-   around the best of them, a resolution of 1/512 of the interval;
+   between each of the three largest local maxima of those and its neighbour (the
+   step found by :func:`candidate_intervals` again) that is within 1 % of the best
+   value so far, a resolution of 1/4096 of the interval;
 3. the peak is the largest of the samples and the refined values.
 
-Smooth local maxima inside an interval are caught to second order in that resolution
-(0.03 % for the Section 4 current spike at a 50 ms output interval).
+Smooth local maxima inside an interval are caught to second order in that resolution.
+A spike narrower than 1/128 of an output interval that leaves no trace on the 129
+points can still be missed; shorten ``output_interval`` for such a plant.
 """
 
 from __future__ import annotations
@@ -27,8 +30,11 @@ import numpy as np
 
 from rled.core.validation import FloatArray
 
-#: Points per refinement level.
-POINTS = 33
+#: Points of the first refinement level (an interval) and of the zoom (two of its steps).
+POINTS, ZOOM = 129, 33
+#: A fine-grid local maximum this far (relative) below the best value found is not
+#: zoomed on: between two of 129 points a smooth signal cannot rise by that much.
+MARGIN = 0.01
 #: Sampled local maxima refined per joint and quantity.
 CANDIDATES = 3
 
@@ -83,7 +89,26 @@ def candidate_intervals(values: FloatArray, count: int = CANDIDATES) -> list[int
     return sorted(k for k in out if 0 <= k < T - 1)
 
 
-def true_peaks(t: FloatArray, voltage: FloatArray, current: FloatArray, segment: Segment) -> Peaks:
+def intervals_to_refine(voltage: FloatArray, current: FloatArray) -> list[int]:
+    """The candidate intervals of both quantities (step 1), sorted.
+
+    Parameters
+    ----------
+    voltage, current : ndarray, shape (T, n)
+        The sampled signals.
+    """
+    return sorted(
+        set(candidate_intervals(np.abs(voltage))) | set(candidate_intervals(np.abs(current)))
+    )
+
+
+def true_peaks(
+    t: FloatArray,
+    voltage: FloatArray,
+    current: FloatArray,
+    segment: Segment,
+    level1: Callable[[int], tuple[FloatArray, FloatArray, FloatArray]] | None = None,
+) -> Peaks:
     """Peaks of |u| and |i| refined between samples (module docstring).
 
     Parameters
@@ -94,28 +119,39 @@ def true_peaks(t: FloatArray, voltage: FloatArray, current: FloatArray, segment:
         The sampled signals.
     segment : callable
         The path's solution between samples (:data:`Segment`).
+    level1 : callable, optional
+        ``level1(k)``: the first level of interval k, when the path has computed it
+        already (a compiled batch does it for all its loops at once); else ``segment``.
     """
     signals = [np.abs(voltage), np.abs(current)]
     best = [s.max(axis=0) for s in signals]
     when = [t[s.argmax(axis=0)] for s in signals]
-    intervals = sorted(set(candidate_intervals(signals[0])) | set(candidate_intervals(signals[1])))
+    intervals = intervals_to_refine(voltage, current)
     done: dict[tuple[int, float, float], tuple[FloatArray, FloatArray, FloatArray]] = {}
 
-    def cached(k: int, ta: float, tb: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def cached(
+        k: int, ta: float, tb: float, count: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         if (k, ta, tb) not in done:
-            done[k, ta, tb] = segment(k, ta, tb, POINTS)
+            done[k, ta, tb] = segment(k, ta, tb, count)
         return done[k, ta, tb]
 
     for k in intervals:
-        times, *fine = cached(k, float(t[k]), float(t[k + 1]))
+        if level1 is None:
+            times, *fine = cached(k, float(t[k]), float(t[k + 1]), POINTS)
+        else:
+            times, *fine = level1(k)
         for q in range(2):
             for j in range(fine[q].shape[1]):
-                b = int(np.argmax(fine[q][:, j]))
-                ta, tb = times[max(b - 1, 0)], times[min(b + 1, POINTS - 1)]
-                zoom_t, *zoom = cached(k, float(ta), float(tb))
-                values = np.concatenate((fine[q][:, j], zoom[q][:, j]))
-                at = np.concatenate((times, zoom_t))
-                m = int(np.argmax(values))
-                if values[m] > best[q][j]:
-                    best[q][j], when[q][j] = values[m], at[m]
+                # zoom on each of the largest local maxima of the fine grid: an interval
+                # can hold a narrow spike and a broad hump (the PUMA 560's start)
+                for b in candidate_intervals(fine[q][:, j : j + 1], count=CANDIDATES):
+                    if max(fine[q][b, j], fine[q][b + 1, j]) < (1.0 - MARGIN) * best[q][j]:
+                        continue  # 1/128 of an interval from the peak: a zoom cannot win
+                    zoom_t, *zoom = cached(k, float(times[b]), float(times[b + 1]), ZOOM)
+                    values = np.concatenate((fine[q][:, j], zoom[q][:, j]))
+                    at = np.concatenate((times, zoom_t))
+                    m = int(np.argmax(values))
+                    if values[m] > best[q][j]:
+                        best[q][j], when[q][j] = values[m], at[m]
     return Peaks(voltage=best[0], current=best[1], voltage_time=when[0], current_time=when[1])
