@@ -53,12 +53,44 @@ def main(argv: Sequence[str] | None = None) -> int:
         warnings.simplefilter("always")
         try:
             status = int(COMMANDS[args.command].command(args))
+            sys.stdout.flush()  # a full or closed stdout fails here, not at exit
         except RLEDError as exc:
+            return _fail(args.command, str(exc), caught)
+        except KeyboardInterrupt:
             _print_warnings(caught)
-            print(f"rled {args.command}: error: {exc}", file=sys.stderr)
-            return 2
+            print(f"rled {args.command}: interrupted; no file was left half-written",
+                  file=sys.stderr)  # fmt: skip
+            return 130
+        except BrokenPipeError:
+            _silence_stdout()
+            return _fail(args.command, "the output pipe was closed before the end", caught)
+        except OSError as exc:
+            if exc.filename is None and sys.stdout is not None:  # stdout itself failed
+                _silence_stdout()
+                return _fail(args.command, f"cannot write the output ({exc.strerror})", caught)
+            raise
     _print_warnings(caught)
     return status
+
+
+def _fail(command: str, message: str, caught: list[warnings.WarningMessage]) -> int:
+    """One line on stderr, exit status 2."""
+    _print_warnings(caught)
+    print(f"rled {command}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush cannot fail again."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    finally:
+        os.close(devnull)
 
 
 def _print_warnings(caught: list[warnings.WarningMessage]) -> None:

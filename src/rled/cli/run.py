@@ -5,14 +5,17 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
+from datetime import UTC, datetime
+from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from rled.analysis.metrics import metrics
 from rled.cli.common import add_scenario, add_solver, load, output_folder
 from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray
-from rled.io.files import atomic_write, write_csv, write_summary
+from rled.io.files import MANIFEST, write_metrics, write_run, write_trajectory
 from rled.io.scenario import Scenario
 from rled.sim.trajectory import Trajectory
 
@@ -92,17 +95,23 @@ def command(args: argparse.Namespace) -> int:
         )
     print(f"converged: {'yes' if m.converged else 'no'}")
     extra = _lyapunov_columns(sc, traj) if args.lyapunov else None
-    write_csv(traj, out / "trajectory.csv", extra)
-    write_summary(m, out / "summary.json")
-    written = ["trajectory.csv", "summary.json"]
+    files: dict[str, tuple[Callable[[IO[Any]], Any], bool]] = {
+        "trajectory.csv": (partial(write_trajectory, traj, extra=extra), False),
+        "summary.json": (partial(write_metrics, m), False),
+    }
     if not args.no_figure:
         from rled.io.plots import response_figure
 
         fig = response_figure(traj, q_d, title=sc.title)
-        atomic_write(
-            out / "figure.png", lambda f: fig.savefig(f, format="png", dpi=110), binary=True
-        )
-        written.append("figure.png")
+        files["figure.png"] = (lambda f: fig.savefig(f, format="png", dpi=110), True)
+    about = {
+        "scenario": sc.name,
+        "scenario_sha256": sc.digest(),
+        "solver": traj.stats.solver,
+        "written": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+    write_run(out, files, about)
+    written = [*files, MANIFEST]
     print(f"wrote {', '.join(str(out / w) for w in written)}")
     return 0
 

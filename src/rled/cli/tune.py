@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import warnings
@@ -13,7 +14,7 @@ from rled.analysis.tune import settling_comparison, tune_scenario
 from rled.cli.check import print_report
 from rled.cli.common import add_scenario, add_solver, load, output_folder
 from rled.control.proposition1 import GAIN_NAMES
-from rled.core.errors import RLEDWarning
+from rled.core.errors import RLEDError, RLEDWarning
 from rled.io.files import atomic_write
 from rled.io.scenario import scenario_toml
 
@@ -54,6 +55,15 @@ def add(sub: Any) -> None:
     )
 
 
+def _check_writable(out: Path) -> None:
+    """Refuse an --out that the tuned scenario could not be written to."""
+    if out.is_dir():
+        raise RLEDError(f"--out {out} is a folder; give the path of the .toml file to write")
+    folder = output_folder(out.parent, out.parent)
+    if not os.access(folder, os.W_OK):
+        raise RLEDError(f"--out {out}: cannot write into {folder} (permission denied)")
+
+
 def command(args: argparse.Namespace) -> int:
     """Search, write the tuned scenario, print the check and the comparison."""
     from tqdm import tqdm
@@ -68,6 +78,7 @@ def command(args: argparse.Namespace) -> int:
             stacklevel=1,
         )
     out = args.out if args.out is not None else Path("rled-out") / sc.name / "tuned.toml"
+    _check_writable(out)  # before the search, not after it
     bars: dict[str, tqdm] = {}  # type: ignore[type-arg]
 
     def progress(stage: str, done: int, total: int) -> None:
@@ -94,7 +105,6 @@ def command(args: argparse.Namespace) -> int:
         f"umax {found.settings.umax:g} V]"
     )
     text = scenario_toml(sc, controller=c, title=title)
-    output_folder(out.parent, out.parent)
     atomic_write(out, lambda f: f.write(text))
     print(title)
     print_report(found.report, sc.uncertainty)

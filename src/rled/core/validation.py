@@ -19,6 +19,10 @@ from rled.core.errors import ParameterError, ScenarioError
 
 FloatArray = NDArray[np.float64]
 
+#: Largest magnitude accepted for any physical parameter, gain or setting: beyond it the
+#: products the model forms (m l², K_m R⁻¹ K̄_P, ...) lose all meaning or overflow.
+MAX_MAGNITUDE = 1e12
+
 
 def _show(value: Any) -> str:
     """Render a user value compactly for an error message."""
@@ -65,11 +69,16 @@ def vector(
         isinstance(v, bool) or not isinstance(v, int | float | np.number) for v in items
     ):
         raise ParameterError(expected)
-    arr = np.array(items, dtype=np.float64)
+    try:
+        arr = np.array(items, dtype=np.float64)
+    except OverflowError:  # an integer too large for a float
+        raise ParameterError(expected + f" (magnitudes up to {MAX_MAGNITUDE:g})") from None
     if length is not None and arr.shape != (length,):
         raise ParameterError(expected)
     if not np.all(np.isfinite(arr)):
         raise ParameterError(expected)
+    if np.any(np.abs(arr) > MAX_MAGNITUDE):
+        raise ParameterError(expected + f" (magnitudes up to {MAX_MAGNITUDE:g})")
     if sign == "positive" and not np.all(arr > 0):
         raise ParameterError(expected)
     if sign == "nonnegative" and not np.all(arr >= 0):
@@ -94,9 +103,14 @@ def scalar(name: str, value: Any, *, sign: str = "positive") -> float:
     message = f"{name} must be {word} number; got {_show(value)}"
     if isinstance(value, bool) or not isinstance(value, int | float | np.number):
         raise ParameterError(message)
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:  # an integer too large for a float
+        raise ParameterError(message + f" (magnitudes up to {MAX_MAGNITUDE:g})") from None
     if not math.isfinite(out):
         raise ParameterError(message)
+    if abs(out) > MAX_MAGNITUDE:
+        raise ParameterError(message + f" (magnitudes up to {MAX_MAGNITUDE:g})")
     if (sign == "positive" and out <= 0) or (sign == "nonnegative" and out < 0):
         raise ParameterError(message)
     return out

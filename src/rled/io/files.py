@@ -6,6 +6,7 @@ Files are written atomically (a temporary file in the same folder, then
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -16,6 +17,7 @@ from typing import IO, Any
 import numpy as np
 
 from rled.analysis.metrics import Metrics, summary_dict
+from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray
 from rled.sim.trajectory import Trajectory
 
@@ -45,34 +47,122 @@ def csv_columns(
     return names, np.hstack(blocks)
 
 
-def write_csv(traj: Trajectory, path: Path, extra: Mapping[str, FloatArray] | None = None) -> None:
-    """Write ``trajectory.csv`` (SI units, q in rad) atomically (see :func:`csv_columns`)."""
+def write_trajectory(
+    traj: Trajectory, f: IO[str], extra: Mapping[str, FloatArray] | None = None
+) -> None:
+    """``trajectory.csv`` (SI units, q in rad; see :func:`csv_columns`) into ``f``.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The run.
+    f : file
+        An open text file.
+    extra : Mapping[str, ndarray], optional
+        More columns, each shape (T,).
+    """
     names, data = csv_columns(traj, extra)
-
-    def dump(f: IO[str]) -> None:
-        f.write(",".join(names) + "\n")
-        np.savetxt(f, data, delimiter=",", fmt="%.10g")
-
-    atomic_write(path, dump)
+    f.write(",".join(names) + "\n")
+    np.savetxt(f, data, delimiter=",", fmt="%.10g")
 
 
-def write_summary(m: Metrics, path: Path) -> None:
-    """Write ``summary.json`` atomically."""
-    text = json.dumps(summary_dict(m), indent=2) + "\n"
-    atomic_write(path, lambda f: f.write(text))
+def write_metrics(m: Metrics, f: IO[str]) -> None:
+    """``summary.json`` into ``f``.
+
+    Parameters
+    ----------
+    m : Metrics
+        The run's metrics.
+    f : file
+        An open text file.
+    """
+    f.write(json.dumps(summary_dict(m), indent=2) + "\n")
+
+
+def file_mode() -> int:
+    """The mode a new file gets under this process's umask (0o666 & ~umask), as any
+    tool's ``open`` would give it; ``tempfile.mkstemp`` alone would give 0600."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
 
 
 def atomic_write(path: Path, dump: Callable[[IO[Any]], Any], *, binary: bool = False) -> None:
     """Call ``dump(file)`` on a temporary file next to ``path``, then rename it into place.
 
-    ``binary`` opens the temporary file in binary mode (for images).
+    The file gets the mode the umask gives (:func:`file_mode`).  A fault (a read-only
+    folder, a full disk) leaves no temporary file behind and raises one
+    :class:`~rled.core.errors.RLEDError` line that names the path.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    dump : callable
+        Writes the content to the open file it is given.
+    binary : bool
+        Open the temporary file in binary mode (for images).
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise RLEDError(f"{path}: cannot write the file ({exc.strerror})") from None
     try:
         with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="") as f:
             dump(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, file_mode())
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise RLEDError(f"{path}: cannot write the file ({exc.strerror or exc})") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+#: Files a run writes into its folder, and the manifest that names them as one run.
+RUN_FILES = ("trajectory.csv", "summary.json", "figure.png")
+MANIFEST = "manifest.json"
+
+
+def write_run(
+    folder: Path,
+    files: Mapping[str, tuple[Callable[[IO[Any]], Any], bool]],
+    about: Mapping[str, Any],
+) -> None:
+    """Write one run's files so that a folder never passes off two runs as one.
+
+    The old manifest goes first and every run file of :data:`RUN_FILES` this run does not
+    write (an old ``figure.png`` after ``--no-figure``); then each file is written
+    atomically; then :data:`MANIFEST`, which names the run (``about``) and the SHA-256 of
+    each file.  A run that fails or is interrupted part way leaves no manifest, and files
+    that disagree with the manifest are not of that run.
+
+    Parameters
+    ----------
+    folder : Path
+        The run's folder (it exists).
+    files : Mapping[str, (callable, bool)]
+        File name → (dump, binary) as for :func:`atomic_write`.
+    about : Mapping[str, Any]
+        What the manifest says of the run (scenario, digest, solver, time).
+    """
+    manifest = folder / MANIFEST
+    try:
+        manifest.unlink(missing_ok=True)
+        for name in RUN_FILES:
+            if name not in files:
+                (folder / name).unlink(missing_ok=True)
+    except OSError as exc:
+        raise RLEDError(
+            f"{folder}: cannot replace the earlier run's files ({exc.strerror})"
+        ) from None
+    digests = {}
+    for name, (dump, binary) in files.items():
+        atomic_write(folder / name, dump, binary=binary)
+        digests[name] = hashlib.sha256((folder / name).read_bytes()).hexdigest()
+    text = json.dumps({**about, "files": digests}, indent=2) + "\n"
+    atomic_write(manifest, lambda f: f.write(text))

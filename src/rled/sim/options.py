@@ -101,6 +101,28 @@ def solver_options(solver: str | SolverOptions) -> SolverOptions:
     return SolverOptions(solver=solver)
 
 
+#: Most output samples a run may ask for (each sample holds 4n + m numbers and more).
+MAX_SAMPLES = 10_000_000
+
+
+def check_output_size(duration: float, output_interval: float) -> None:
+    """Refuse, before anything is allocated, a run whose output would not fit.
+
+    Parameters
+    ----------
+    duration, output_interval : float
+        Simulated time and output sampling [s].
+    """
+    samples = duration / output_interval + 1
+    if samples > MAX_SAMPLES:
+        raise ParameterError(
+            f"simulation.duration / simulation.output_interval = {duration:g} / "
+            f"{output_interval:g} s asks for {samples:.3g} output samples (at least "
+            f"{samples * 8 * 4 / 1e9:.3g} GB for q, dq, i and u of one joint); at most "
+            f"{MAX_SAMPLES:g}: raise simulation.output_interval"
+        )
+
+
 def output_times(duration: float, output_interval: float) -> FloatArray:
     """Validated output grid 0, Δ, 2Δ, … ≤ duration [s], shape (T,).
 
@@ -118,4 +140,5 @@ def output_times(duration: float, output_interval: float) -> FloatArray:
             f"simulation.output_interval must not exceed simulation.duration ({duration} s); "
             f"got {dt}"
         )
+    check_output_size(duration, dt)
     return np.asarray(dt * np.arange(int(np.floor(duration / dt * (1 + 1e-12))) + 1.0))

@@ -32,15 +32,16 @@ first, so the same seed gives the same ``samples.csv`` in every mode.
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from rled.analysis.metrics import batch_metrics
 from rled.analysis.montecarlo.sampling import Parameter, draw, sample_plant, uncertain_parameters
 from rled.analysis.montecarlo.store import (
+    append_rows,
     finished_rows,
     header,
     histograms,
@@ -128,7 +129,65 @@ def montecarlo(
     integer("workers", workers)
     params = uncertain_parameters(sc)
     values = draw(params, samples, seed)
-    out = Path(out)
+    client = _connect(scheduler) if scheduler is not None else None  # fail before any file
+    try:
+        out = Path(out)
+        csv, done, blocks = _prepare(sc, params, values, seed, samples, out, resume)
+    except BaseException:
+        if client is not None:
+            client.close()
+        raise
+    if progress is not None:
+        progress(done, samples)
+    for lines in _execute(sc, params, blocks, client, workers):
+        append_rows(csv, lines)
+        done += lines.count("\n")
+        if progress is not None:
+            progress(done, samples)
+    cols, data = load(csv)
+    summary = summarise(cols, data, sc.plant.n)
+    text = json.dumps(summary, indent=2) + "\n"
+    atomic_write(out / "summary.json", lambda f: f.write(text))
+    histograms(cols, data, sc.plant.n, out / "histograms.png")
+    counts = summary["counts"]
+    assert isinstance(counts, dict)
+    return MonteCarloRun(
+        folder=out, samples=samples, converged=int(counts["converged"]), summary=summary
+    )
+
+
+def _execute(
+    sc: Scenario,
+    params: Sequence[Parameter],
+    blocks: list[list[tuple[int, FloatArray]]],
+    client: Any,
+    workers: int,
+) -> Iterator[str]:
+    """Results of every block, in block order (on the Dask ``client`` when given)."""
+    if client is not None:
+        yield from _execute_dask(sc, params, blocks, client)
+    elif workers > 1:
+        pool = ProcessPoolExecutor(max_workers=workers)
+        try:
+            yield from pool.map(run_chunk, [sc] * len(blocks), [params] * len(blocks), blocks)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    else:
+        for block in blocks:
+            yield run_chunk(sc, params, block)
+
+
+def _prepare(
+    sc: Scenario,
+    params: Sequence[Parameter],
+    values: FloatArray,
+    seed: int,
+    samples: int,
+    out: Path,
+    resume: bool,
+) -> tuple[Path, int, list[list[tuple[int, FloatArray]]]]:
+    """The folder made or checked for a resume: ``samples.csv``, the rows already there,
+    and the blocks still to run."""
     csv, meta_path = out / "samples.csv", out / "run.json"
     meta = {
         "scenario": sc.name,
@@ -164,63 +223,27 @@ def montecarlo(
     todo = [(k, values[k]) for k in range(done, samples)]
     chunk = BATCH if stacks([sc.law()], sc.solver) else CHUNK
     blocks = [todo[i : i + chunk] for i in range(0, len(todo), chunk)]
-    if progress is not None:
-        progress(done, samples)
-    for lines in _execute(sc, params, blocks, scheduler, workers):
-        with open(csv, "a", encoding="utf-8") as f:
-            f.write(lines)
-            f.flush()
-            os.fsync(f.fileno())
-        done += lines.count("\n")
-        if progress is not None:
-            progress(done, samples)
-    cols, data = load(csv)
-    summary = summarise(cols, data, sc.plant.n)
-    text = json.dumps(summary, indent=2) + "\n"
-    atomic_write(out / "summary.json", lambda f: f.write(text))
-    histograms(cols, data, sc.plant.n, out / "histograms.png")
-    counts = summary["counts"]
-    assert isinstance(counts, dict)
-    return MonteCarloRun(
-        folder=out, samples=samples, converged=int(counts["converged"]), summary=summary
-    )
+    return csv, done, blocks
 
 
-def _execute(
-    sc: Scenario,
-    params: Sequence[Parameter],
-    blocks: list[list[tuple[int, FloatArray]]],
-    scheduler: str | None,
-    workers: int,
-) -> Iterator[str]:
-    """Results of every block, in block order."""
-    if scheduler is not None:
-        yield from _execute_dask(sc, params, blocks, scheduler)
-    elif workers > 1:
-        pool = ProcessPoolExecutor(max_workers=workers)
-        try:
-            yield from pool.map(run_chunk, [sc] * len(blocks), [params] * len(blocks), blocks)
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
-    else:
-        for block in blocks:
-            yield run_chunk(sc, params, block)
+def _connect(address: str) -> Any:
+    """A Dask client of the scheduler at ``address``, before any file is written."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise RLEDError("--scheduler needs dask.distributed: pip install 'rled[dask]'") from None
+    try:
+        return Client(address, timeout=5)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise RLEDError(f"--scheduler {address}: cannot connect ({exc})") from None
 
 
 def _execute_dask(
     sc: Scenario,
     params: Sequence[Parameter],
     blocks: list[list[tuple[int, FloatArray]]],
-    address: str,
+    client: Any,
 ) -> Iterator[str]:
-    try:
-        from dask.distributed import Client
-    except ImportError:
-        raise RLEDError("--scheduler needs dask.distributed: pip install 'rled[dask]'") from None
-    try:
-        client = Client(address, timeout=5)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise RLEDError(f"--scheduler {address}: cannot connect ({exc})") from None
     try:
         scenario = client.scatter(sc, broadcast=True)
         futures = client.map(

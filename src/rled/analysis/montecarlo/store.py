@@ -12,7 +12,7 @@ import numpy as np
 
 from rled.analysis.metrics import Metrics
 from rled.analysis.montecarlo.sampling import Parameter
-from rled.core.errors import ParameterError
+from rled.core.errors import ParameterError, RLEDError
 from rled.core.validation import FloatArray
 from rled.io.files import atomic_write
 from rled.io.scenario import Scenario
@@ -48,6 +48,32 @@ def row(index: int, values: FloatArray, m: Metrics | None, n: int) -> str:
         str(int(converged)),
     ]
     return ",".join(cells) + "\n"
+
+
+def append_rows(csv: Path, lines: str) -> None:
+    """Append whole rows, synced; on a fault (a full disk) cut the file back to where it
+    was, so no half row is ever left, and raise one line naming the file.
+
+    Parameters
+    ----------
+    csv : Path
+        ``samples.csv``.
+    lines : str
+        Complete rows, each ending in a newline.
+    """
+    size = csv.stat().st_size
+    try:
+        with open(csv, "a", encoding="utf-8") as f:
+            f.write(lines)
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as exc:
+        with open(csv, "r+b") as f:
+            f.truncate(size)
+        raise RLEDError(
+            f"{csv}: cannot append rows ({exc.strerror or exc}); every row before is kept, "
+            "rerun with --resume once there is room"
+        ) from None
 
 
 def finished_rows(csv: Path, cols: list[str]) -> int:

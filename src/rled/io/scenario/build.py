@@ -55,7 +55,7 @@ from rled.model.plant import Plant
 from rled.model.robots.protocol import Robot, check_norm
 from rled.model.robots.registry import ROBOT_MODELS
 from rled.model.sensors import Sensors
-from rled.sim.options import SolverOptions
+from rled.sim.options import SolverOptions, check_output_size
 
 #: The embedded scenario ``rled run`` uses when given none.
 DEFAULT_SCENARIO = "paper"
@@ -190,7 +190,9 @@ def _build(doc: Mapping[str, Any], name: str, base_dir: Path) -> Scenario:
             f"simulation.output_interval must not exceed simulation.duration ({duration} s); "
             f"got {interval}"
         )
+    check_output_size(duration, interval)
     if sample_time is not None:
+        check_output_size(duration, sample_time)  # the sampled loop keeps every sample
         ratio = interval / sample_time
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
             raise ScenarioError(

@@ -8,6 +8,11 @@ is for revolute joints).
 from __future__ import annotations
 
 import math
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -47,11 +52,18 @@ def revolute_model(
 
     if not path.is_file():
         raise ParameterError(f"{name}: URDF file {str(path)!r} does not exist")
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except (RuntimeError, ValueError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ParameterError(f"{name}: cannot read URDF {str(path)!r} ({first})") from None
+    with _captured_stderr() as said:
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            error: str | None = str(exc).strip() or type(exc).__name__
+        else:
+            error = None
+    if error is not None:
+        first = (said() or error).splitlines()[0]
+        raise ParameterError(f"{name}: cannot read URDF {str(path)!r} ({first})")
+    if model.nv == 0:
+        raise ParameterError(f"{name}: URDF {str(path)!r} has no movable joint")
     model = _reduce(model, joints, locked, str(path))
     for jid in range(1, model.njoints):
         kind = model.joints[jid].shortname()
@@ -61,6 +73,24 @@ def revolute_model(
                 "paper's model is for revolute joints only"
             )
     return model
+
+
+@contextmanager
+def _captured_stderr() -> Iterator[Callable[[], str]]:
+    """Capture what C++ code writes to file descriptor 2 (the URDF parser prints its
+    errors there), so the user sees one line, not the parser's own lines."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        text: list[str] = []
+        try:
+            yield lambda: "".join(text).strip()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        sink.seek(0)
+        text.append(sink.read().decode(errors="replace"))
 
 
 def _reduce(

@@ -1,0 +1,210 @@
+"""Faults end in one line on stderr and exit status 2 (130 for Ctrl-C), and leave no
+half-written or mixed files: full disk, read-only target, closed pipe, interrupt."""
+
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import rled
+import rled.analysis.montecarlo.store as store
+import rled.io.files as files
+from rled.cli import main
+
+CLI = [sys.executable, "-m", "rled.cli"]
+SHORT = rled.embedded_scenarios()["paper"].replace("duration = 50.0", "duration = 2.0")
+
+
+def short(tmp_path: Path) -> Path:
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT)
+    return path
+
+
+def one_line(err: str) -> str:
+    lines = [line for line in err.strip().splitlines() if line]
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def fail_with(code: int):  # type: ignore[no-untyped-def]
+    def raiser(*args: object, **kwargs: object) -> None:
+        raise OSError(code, os.strerror(code))
+
+    return raiser
+
+
+@pytest.mark.parametrize("code", [errno.ENOSPC, errno.EROFS, errno.EACCES])
+def test_a_run_that_cannot_write_fails_in_one_line_and_leaves_no_temporary_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+    code: int,
+) -> None:  # fmt: skip
+    out = tmp_path / "out"
+    monkeypatch.setattr(files.os, "replace", fail_with(code))
+    assert main(["run", str(short(tmp_path)), "--no-figure", "--out", str(out)]) == 2
+    line = one_line(capsys.readouterr().err)
+    assert os.strerror(code) in line and "trajectory.csv" in line
+    assert list(out.iterdir()) == []  # no temporary file, no manifest
+
+
+def test_a_failed_run_never_leaves_an_earlier_run_s_manifest(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "out"
+    assert main(["run", str(short(tmp_path)), "--out", str(out)]) == 0
+    assert (out / files.MANIFEST).is_file() and (out / "figure.png").is_file()
+    real = files.atomic_write
+
+    def full_at_summary(path: Path, *args: object, **kwargs: object) -> None:
+        if path.name == "summary.json":
+            raise rled.RLEDError(f"{path}: cannot write the file (No space left on device)")
+        real(path, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(files, "atomic_write", full_at_summary)
+    assert main(["run", str(short(tmp_path)), "--no-figure", "--out", str(out)]) == 2
+    capsys.readouterr()
+    names = {p.name for p in out.iterdir()}
+    # the new trajectory.csv is there, but no manifest claims it with anything else, and
+    # the earlier run's figure is gone rather than passed off as this run's
+    assert files.MANIFEST not in names and "figure.png" not in names
+
+
+def test_files_follow_the_umask(tmp_path: Path) -> None:
+    old = os.umask(0o027)
+    try:
+        assert main(["run", str(short(tmp_path)), "--no-figure", "--out", str(tmp_path / "o")]) == 0
+    finally:
+        os.umask(old)
+    for name in ("trajectory.csv", "summary.json", files.MANIFEST):
+        assert (tmp_path / "o" / name).stat().st_mode & 0o777 == 0o640
+
+
+def test_an_unwritable_out_is_refused_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    scenario = str(short(tmp_path))
+    for args in (
+        ["run", scenario, "--out", str(blocker / "sub")],
+        ["compare", scenario, "--controllers", "pid", "--out", str(blocker / "sub")],
+        ["montecarlo", scenario, "--samples", "2", "--out", str(blocker / "sub")],
+        ["tune", scenario, "--out", str(blocker / "sub" / "t.toml")],
+    ):
+        assert main(args) == 2, args
+        assert "--out" in one_line(capsys.readouterr().err)
+
+
+def test_tune_refuses_a_folder_as_out_before_searching(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["tune", str(short(tmp_path)), "--out", str(tmp_path)]) == 2
+    captured = capsys.readouterr()
+    assert "is a folder" in one_line(captured.err) and "search:" not in captured.out
+
+
+def test_a_full_disk_during_montecarlo_loses_no_row_and_resumes_byte_for_byte(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scenario = short(tmp_path)  # its box: motors ±10 %
+    args = ["montecarlo", str(scenario), "--samples", "12", "--workers", "1", "--solver",
+            "reference"]  # fmt: skip
+    assert main([*args, "--out", str(tmp_path / "whole")]) == 0
+    real_open = open
+    calls = [0]
+
+    class HalfWrite:
+        """Writes half the rows, then the disk is full."""
+
+        def __init__(self, f: object) -> None:
+            self.f = f
+
+        def write(self, lines: str) -> None:
+            self.f.write(lines[: len(lines) // 2])  # type: ignore[attr-defined]
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+        def __enter__(self) -> HalfWrite:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            self.f.close()  # type: ignore[attr-defined]
+
+    def opener(path: object, mode: str = "r", *a: object, **k: object) -> object:
+        f = real_open(path, mode, *a, **k)  # type: ignore[call-overload]
+        if mode == "a":
+            calls[0] += 1
+            if calls[0] == 2:  # the second block of rows
+                return HalfWrite(f)
+        return f
+
+    monkeypatch.setattr(store, "open", opener, raising=False)
+    broken = tmp_path / "broken"
+    assert main([*args, "--out", str(broken)]) == 2
+    assert "No space left on device" in one_line(capsys.readouterr().err)
+    assert (broken / "samples.csv").read_bytes().endswith(b"\n")  # no half row
+    monkeypatch.undo()
+    assert main([*args, "--out", str(broken), "--resume"]) == 0
+    capsys.readouterr()
+    whole = (tmp_path / "whole" / "samples.csv").read_bytes()
+    assert (broken / "samples.csv").read_bytes() == whole
+
+
+def test_a_scheduler_that_cannot_be_reached_leaves_no_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("dask.distributed")
+    scenario = short(tmp_path)
+    out = tmp_path / "mc"
+    args = ["montecarlo", str(scenario), "--samples", "2", "--out", str(out)]
+    assert main([*args, "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert "cannot connect" in one_line(capsys.readouterr().err)
+    assert not out.exists()
+    assert main([*args, "--workers", "1"]) == 0  # a plain retry is not refused
+
+
+def test_a_closed_pipe_and_a_full_stdout(tmp_path: Path) -> None:
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    head = subprocess.run(
+        f"{' '.join(CLI)} run {short(tmp_path)} --no-figure --out {tmp_path / 'o'} | head -1",
+        shell=True, capture_output=True, text=True, env=env, timeout=300,
+    )  # fmt: skip
+    assert "pipe was closed" in one_line(head.stderr)
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([*CLI, "check"], stdout=full, stderr=subprocess.PIPE, text=True,
+                              timeout=300)  # fmt: skip
+    assert done.returncode == 2 and "No space left on device" in one_line(done.stderr)
+
+
+def test_ctrl_c_during_tune_exits_130_promptly_and_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "t.toml"
+    proc = subprocess.Popen(
+        [*CLI, "tune", str(short(tmp_path)), "--generations", "2000", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    assert proc.stdout is not None
+    assert "compiled path ready" in proc.stdout.readline()  # the search has begun
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in one_line(err)
+    assert not out.exists()
+
+
+def test_urdf_faults_are_one_line(tmp_path: Path) -> None:
+    template = SHORT.split("[motors]")[1]
+    for name, urdf in (
+        ("bad", '<robot name="x"><link name="a"/><joint name="j" type="revolute">'),
+        ("empty", '<robot name="x"><link name="a"/></robot>'),
+    ):
+        (tmp_path / f"{name}.urdf").write_text(urdf)
+        scenario = tmp_path / f"{name}.toml"
+        scenario.write_text(f'[robot]\nmodel = "urdf"\npath = "{name}.urdf"\n[motors]{template}')
+        done = subprocess.run([*CLI, "check", str(scenario)], capture_output=True, text=True,
+                              timeout=300)  # fmt: skip
+        assert done.returncode == 2
+        assert "robot.path" in one_line(done.stderr)
