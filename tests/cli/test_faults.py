@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -208,3 +209,20 @@ def test_urdf_faults_are_one_line(tmp_path: Path) -> None:
                               timeout=300)  # fmt: skip
         assert done.returncode == 2
         assert "robot.path" in one_line(done.stderr)
+
+
+def test_ctrl_c_during_montecarlo_stops_its_workers_and_keeps_whole_rows(tmp_path: Path) -> None:
+    out = tmp_path / "mc"
+    proc = subprocess.Popen(
+        [*CLI, "montecarlo", "--solver", "reference", "--samples", "400", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    for _ in range(600):  # wait until the run has started writing
+        if (out / "samples.csv").exists():
+            break
+        time.sleep(0.05)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "rerun with --resume" in one_line(err)
+    assert (out / "samples.csv").read_bytes().endswith(b"\n")

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from rled.cli import check, compare, export, montecarlo, run, scenario, tune
 from rled.cli.common import Parser
 from rled.core.errors import RLEDError
+from rled.core.interrupts import interruptible
 
 #: The commands, each a module with ``add(subparsers)`` and ``command(args) -> int``.
 COMMANDS = {
@@ -52,15 +53,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            status = int(COMMANDS[args.command].command(args))
+            with interruptible():
+                status = int(COMMANDS[args.command].command(args))
             sys.stdout.flush()  # a full or closed stdout fails here, not at exit
         except RLEDError as exc:
             return _fail(args.command, str(exc), caught)
         except KeyboardInterrupt:
-            _print_warnings(caught)
-            print(f"rled {args.command}: interrupted; no file was left half-written",
-                  file=sys.stderr)  # fmt: skip
-            return 130
+            return _interrupted(args.command, caught)
         except BrokenPipeError:
             _silence_stdout()
             return _fail(args.command, "the output pipe was closed before the end", caught)
@@ -68,9 +67,33 @@ def main(argv: Sequence[str] | None = None) -> int:
             if exc.filename is None and sys.stdout is not None:  # stdout itself failed
                 _silence_stdout()
                 return _fail(args.command, f"cannot write the output ({exc.strerror})", caught)
+            if _caused_by_interrupt(exc):
+                return _interrupted(args.command, caught)
+            raise
+        except Exception as exc:
+            if _caused_by_interrupt(exc):  # Ctrl-C inside native code comes back wrapped
+                return _interrupted(args.command, caught)
             raise
     _print_warnings(caught)
     return status
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is what a KeyboardInterrupt became inside native code (numba's
+    dispatcher inside ODEPACK turns it into a SystemError whose cause it is)."""
+    seen: BaseException | None = exc
+    while seen is not None:
+        if isinstance(seen, KeyboardInterrupt):
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False
+
+
+def _interrupted(command: str, caught: list[warnings.WarningMessage]) -> int:
+    """One line, exit status 130."""
+    _print_warnings(caught)
+    print(f"rled {command}: interrupted; no file was left half-written", file=sys.stderr)
+    return 130
 
 
 def _fail(command: str, message: str, caught: list[warnings.WarningMessage]) -> int:

@@ -34,6 +34,7 @@ from scipy.integrate import ODEintWarning, odeint
 
 from rled.control.protocol import Controller, compiled_rows
 from rled.core.errors import ParameterError, SimulationError
+from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.rigid_body import FourierDynamics
@@ -222,6 +223,7 @@ def run_batch(
     out = np.empty(S * w)
     args = (model.params, model.ints, status, limits, out)
     Y, message, t_fail = _integrate(y0.ravel(), t_eval, args, w, options)
+    check_interrupt()
     if message:
         status[status[:, 0] == 0.0] = (3.0, t_fail)
     U = np.empty((S, t_eval.size, n))
@@ -241,6 +243,7 @@ def run_batch(
         None if e is not None else _peaks(model, s, t_eval, Y, U, options, level1)
         for s, e in enumerate(errors)
     )
+    check_interrupt()
     return Batch(
         t=t_eval,
         q=Y[:, :, n : 2 * n],
@@ -395,6 +398,7 @@ def held_plant(
             message = "the state became non-finite"
         elif message == "Integration successful.":
             message = ""
+        check_interrupt()
         return Y[:, : 3 * n], int(limits[2]), message
 
     return advance

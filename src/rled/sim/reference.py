@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 
 from rled.control.protocol import Controller
 from rled.core.errors import ParameterError
+from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray, vector
 from rled.model.plant import Plant
 from rled.sim.failures import Failure, failure
@@ -93,6 +94,7 @@ def simulate_reference(
         )
     except _BudgetExceededError as exc:
         raise failure(Failure.BUDGET, t=exc.t, path="reference", options=opts) from None
+    check_interrupt()
     if sol.status == 1:
         raise failure(Failure.DIVERGED, t=float(sol.t_events[0][0]), path="reference", options=opts)
     if sol.status != 0 or not np.all(np.isfinite(sol.y)):

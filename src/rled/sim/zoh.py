@@ -23,6 +23,7 @@ from scipy.integrate import ODEintWarning, odeint
 
 from rled.control.protocol import DiscreteController
 from rled.core.errors import ParameterError
+from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray, scalar, vector
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
@@ -202,6 +203,7 @@ def _held_reference(
                 lambda y, t: plant._dynamics(y, u), x, times, rtol=opts.rtol, atol=opts.atol,
                 full_output=True, mxstep=100_000,
             )  # fmt: skip
+        check_interrupt()
         message = str(info["message"])
         return y, int(info["nfe"][-1]), "" if message == "Integration successful." else message
 

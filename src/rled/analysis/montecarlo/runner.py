@@ -32,7 +32,9 @@ first, so the same seed gives the same ``samples.csv`` in every mode.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterator, Sequence
+import multiprocessing
+import signal
+from collections.abc import Callable, Generator, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -139,11 +141,15 @@ def montecarlo(
         raise
     if progress is not None:
         progress(done, samples)
-    for lines in _execute(sc, params, blocks, client, workers):
-        append_rows(csv, lines)
-        done += lines.count("\n")
-        if progress is not None:
-            progress(done, samples)
+    results = _execute(sc, params, blocks, client, workers)
+    try:
+        for lines in results:
+            append_rows(csv, lines)
+            done += lines.count("\n")
+            if progress is not None:
+                progress(done, samples)
+    finally:
+        results.close()  # stops the workers at once after Ctrl-C or a fault
     cols, data = load(csv)
     summary = summarise(cols, data, sc.plant.n)
     text = json.dumps(summary, indent=2) + "\n"
@@ -162,16 +168,20 @@ def _execute(
     blocks: list[list[tuple[int, FloatArray]]],
     client: Any,
     workers: int,
-) -> Iterator[str]:
+) -> Generator[str, None, None]:
     """Results of every block, in block order (on the Dask ``client`` when given)."""
     if client is not None:
         yield from _execute_dask(sc, params, blocks, client)
     elif workers > 1:
-        pool = ProcessPoolExecutor(max_workers=workers)
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
         try:
             yield from pool.map(run_chunk, [sc] * len(blocks), [params] * len(blocks), blocks)
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+        except BaseException:  # Ctrl-C, or the caller stopped early: stop the workers now
+            pool.shutdown(wait=False, cancel_futures=True)
+            for child in multiprocessing.active_children():
+                child.terminate()
+            raise
+        pool.shutdown(wait=True)
     else:
         for block in blocks:
             yield run_chunk(sc, params, block)
@@ -224,6 +234,11 @@ def _prepare(
     chunk = BATCH if stacks([sc.law()], sc.solver) else CHUNK
     blocks = [todo[i : i + chunk] for i in range(0, len(todo), chunk)]
     return csv, done, blocks
+
+
+def _ignore_interrupts() -> None:
+    """Workers leave Ctrl-C to the parent, which stops them (no traceback from each)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _connect(address: str) -> Any:
