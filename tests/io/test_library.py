@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tomllib
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -41,7 +42,13 @@ def test_every_embedded_scenario_prints_and_runs(
     name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(["scenario", name]) == 0
-    assert capsys.readouterr().out == rled.embedded_scenarios()[name]
+    printed = tomllib.loads(capsys.readouterr().out)
+    embedded = tomllib.loads(rled.embedded_scenarios()[name])
+    if "path" in embedded["robot"]:  # printed absolute, so that a copy runs anywhere
+        path = Path(printed["robot"].pop("path"))
+        assert path.is_absolute() and path.is_file()
+        assert path.name == Path(embedded["robot"].pop("path")).name
+    assert printed == embedded
     assert main(["run", name, "--no-figure", "--out", str(tmp_path)]) == 0
     assert "converged: yes" in capsys.readouterr().out
 

@@ -24,7 +24,7 @@ class LawRun:
     kind : str
         The controller kind.
     trajectory : Trajectory or None
-        Its run (``None`` when it failed).
+        Its run (for a law that failed: its run up to just before the failure, if known).
     metrics : Metrics or None
         Its metrics (``None`` when it failed).
     error : SimulationError or None
@@ -59,7 +59,7 @@ def compare(sc: Scenario, kinds: Sequence[str]) -> list[LawRun]:
 
     Baselines are designed for the nominal plant by the stated procedure of
     :mod:`rled.control.baselines.torque`; a law that diverges or fails is reported, not
-    raised.
+    raised (its run up to just before the failure is kept, to draw).
 
     Parameters
     ----------
@@ -73,10 +73,46 @@ def compare(sc: Scenario, kinds: Sequence[str]) -> list[LawRun]:
         try:
             traj = sc.simulate(sc.regulator(kind))
         except SimulationError as exc:
-            out.append(LawRun(kind=kind, trajectory=None, metrics=None, error=exc))
+            out.append(LawRun(kind=kind, trajectory=_until(sc, kind, exc), metrics=None, error=exc))
             continue
         m = metrics(traj, sc.controller.q_desired)
         out.append(LawRun(kind=kind, trajectory=traj, metrics=m, error=None))
+    return out
+
+
+def _until(sc: Scenario, kind: str, exc: SimulationError) -> Trajectory | None:
+    """The run of a law that failed, up to just before it failed (to draw it), if known."""
+    from dataclasses import replace
+
+    if not exc.t > 0.0:
+        return None
+    duration = 0.999 * exc.t
+    short = replace(sc, duration=duration, output_interval=min(sc.output_interval, duration / 200))
+    try:
+        return short.simulate(short.regulator(kind))
+    except SimulationError:
+        return None
+
+
+def legend_labels(runs: Sequence[LawRun]) -> dict[str, str]:
+    """Per law, its name with its 2 % settling times, or where it failed.
+
+    Parameters
+    ----------
+    runs : sequence of LawRun
+        From :func:`compare`.
+    """
+    out = {}
+    for r in runs:
+        if r.metrics is not None:
+            times = " / ".join("never" if not t < float("inf") else f"{t:.1f}"
+                               for t in r.metrics.settling_time)  # fmt: skip
+            out[r.kind] = f"{r.kind} (settles {times} s)"
+        else:
+            t = r.error.t if r.error is not None else float("nan")
+            out[r.kind] = (
+                f"{r.kind} (diverged at t = {t:.3g} s)" if t == t else f"{r.kind} (failed)"
+            )
     return out
 
 

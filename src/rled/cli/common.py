@@ -63,3 +63,12 @@ def output_folder(out: Path | None, default: Path) -> Path:
     except OSError as exc:
         raise RLEDError(f"--out {folder}: cannot create the folder ({exc.strerror})") from None
     return folder
+
+
+def add_format(parser: argparse.ArgumentParser) -> None:
+    """The --format option of commands that draw figures."""
+    parser.add_argument(
+        "--format",
+        default="png",
+        help="figure formats, comma-separated: png, svg (default png)",
+    )

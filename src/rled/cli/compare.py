@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from rled.analysis.compare import compare, comparison_dict, parse_kinds
-from rled.cli.common import add_scenario, add_solver, load, output_folder
+from rled.analysis.compare import compare, comparison_dict, legend_labels, parse_kinds
+from rled.cli.common import add_format, add_scenario, add_solver, load, output_folder
 from rled.control.registry import KINDS
 from rled.core.validation import FloatArray
 from rled.io.files import atomic_write
@@ -23,6 +23,7 @@ def add(sub: Any) -> None:
     )
     add_scenario(cmp)
     add_solver(cmp)
+    add_format(cmp)
     cmp.add_argument(
         "--controllers",
         default=",".join(KINDS),
@@ -38,9 +39,10 @@ def add(sub: Any) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """Run every law, print the table, write comparison.json and comparison.png."""
-    from rled.io.plots import comparison_figure
+    from rled.io.plots import comparison_figure, formats, save
 
     kinds = parse_kinds(args.controllers)
+    figure_kinds = formats(args.format)
     sc = load(args)
     out = output_folder(args.out, Path("rled-out") / sc.name / "compare")
     print(sc.title)
@@ -71,9 +73,10 @@ def command(args: argparse.Namespace) -> int:
     text = json.dumps(comparison_dict(runs), indent=2) + "\n"
     atomic_write(out / "comparison.json", lambda f: f.write(text))
     drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}
-    fig = comparison_figure(drawn, sc.controller.q_desired, title=sc.title)
-    atomic_write(
-        out / "comparison.png", lambda f: fig.savefig(f, format="png", dpi=110), binary=True
-    )
-    print(f"wrote {out / 'comparison.json'}, {out / 'comparison.png'}")
+    fig = comparison_figure(
+        drawn, sc.controller.q_desired, title=sc.title, labels=legend_labels(runs),
+        failed=[r.kind for r in runs if r.error is not None],
+    )  # fmt: skip
+    paths = save(fig, out / "comparison", figure_kinds)
+    print(f"wrote {', '.join(str(p) for p in [out / 'comparison.json', *paths])}")
     return 0

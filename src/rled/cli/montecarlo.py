@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rled.cli.common import add_scenario, add_solver, load
+from rled.cli.common import add_format, add_scenario, add_solver, load
 
 
 def add(sub: Any) -> None:
@@ -18,6 +18,7 @@ def add(sub: Any) -> None:
     )
     add_scenario(mc)
     add_solver(mc)
+    add_format(mc)
     mc.add_argument("--samples", type=int, required=True, help="number of plants N")
     mc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     mc.add_argument(
@@ -45,6 +46,9 @@ def command(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from rled.analysis.montecarlo.runner import montecarlo
+    from rled.io.plots import formats
+
+    kinds = formats(args.format)
 
     sc = load(args)
     out = args.out if args.out is not None else Path("rled-out") / sc.name / "montecarlo"
@@ -65,6 +69,7 @@ def command(args: argparse.Namespace) -> int:
                 scheduler=args.scheduler,
                 workers=args.workers,
                 progress=progress,
+                formats=kinds,
             )
         except KeyboardInterrupt:
             bar.close()
@@ -86,5 +91,6 @@ def command(args: argparse.Namespace) -> int:
                 else ", ".join(f"{k} {v:.4g}" for k, v in stats.items())
             )
             print(f"  {key} [{unit}] {joint}: {text}")
-    print(f"wrote {out / 'samples.csv'}, {out / 'summary.json'}, {out / 'histograms.png'}")
+    figures = ", ".join(str(out / f"histograms.{k}") for k in kinds)
+    print(f"wrote {out / 'samples.csv'}, {out / 'summary.json'}, {figures}")
     return 0

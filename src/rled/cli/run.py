@@ -6,20 +6,24 @@ import argparse
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from datetime import UTC, datetime
 from functools import partial
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
 from rled.analysis.metrics import metrics
-from rled.cli.common import add_scenario, add_solver, load, output_folder
+from rled.cli.common import add_format, add_scenario, add_solver, load, output_folder
 from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray
 from rled.io.files import MANIFEST, write_metrics, write_run, write_trajectory
+from rled.io.plots import formats
 from rled.io.scenario import Scenario
 from rled.sim.trajectory import Trajectory
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from rled.export.loader import CompiledRegulator
 
 
@@ -32,6 +36,7 @@ def add(sub: Any) -> None:
         "--out", type=Path, default=None, help="output folder (default: rled-out/<scenario>/)"
     )
     run.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    add_format(run)
     run.add_argument(
         "--controller-lib",
         type=Path,
@@ -53,6 +58,7 @@ def add(sub: Any) -> None:
 def command(args: argparse.Namespace) -> int:
     """Simulate, print, write."""
     sc = load(args)
+    kinds = formats(args.format)
     if args.lyapunov and args.controller_lib is not None:
         raise RLEDError("--lyapunov and --controller-lib exclude each other")
     if args.lyapunov and (sc.kind != "proposition1" or sc.sample_time is not None):
@@ -100,10 +106,9 @@ def command(args: argparse.Namespace) -> int:
         "summary.json": (partial(write_metrics, m), False),
     }
     if not args.no_figure:
-        from rled.io.plots import response_figure
-
-        fig = response_figure(traj, q_d, title=sc.title)
-        files["figure.png"] = (lambda f: fig.savefig(f, format="png", dpi=110), True)
+        fig = _figure(sc, traj, args.controller_lib is None and not args.lyapunov)
+        for kind in kinds:
+            files[f"figure.{kind}"] = (partial(fig.savefig, format=kind, dpi=110), True)
     about = {
         "scenario": sc.name,
         "scenario_sha256": sc.digest(),
@@ -114,6 +119,18 @@ def command(args: argparse.Namespace) -> int:
     written = [*files, MANIFEST]
     print(f"wrote {', '.join(str(out / w) for w in written)}")
     return 0
+
+
+def _figure(sc: Scenario, traj: Trajectory, own_law: bool) -> Figure:
+    """figure.png: the run, with its first 50 ms re-run finely for the insets (the
+    scenario's own law; another law's insets draw the run's samples)."""
+    from rled.io.plots import START, response_figure
+
+    start = None
+    if own_law and sc.duration > START:
+        step = sc.sample_time if sc.sample_time is not None else START / 500
+        start = replace(sc, duration=START, output_interval=step).simulate()
+    return response_figure(traj, sc.controller.q_desired, title=sc.title, start=start)
 
 
 def _library(sc: Scenario, path: Path, prefix: str | None) -> CompiledRegulator:

@@ -1,4 +1,5 @@
-"""``rled scenario [NAME]``: list the embedded scenarios, or print one as TOML."""
+"""``rled scenario [NAME]``: list the embedded scenarios, or print one as TOML that runs
+from any folder (its URDF path absolute)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import tomllib
 from typing import Any
 
 from rled.core.errors import RLEDError
-from rled.io.scenario import embedded_scenarios
+from rled.io.scenario import copyable_scenario, embedded_scenarios
 
 
 def add(sub: Any) -> None:
@@ -26,5 +27,5 @@ def command(args: argparse.Namespace) -> int:
         return 0
     if args.name not in embedded:
         raise RLEDError(f"no embedded scenario {args.name!r}; embedded: {', '.join(embedded)}")
-    sys.stdout.write(embedded[args.name])
+    sys.stdout.write(copyable_scenario(args.name))  # its URDF path absolute: runs anywhere
     return 0

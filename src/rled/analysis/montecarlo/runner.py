@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rled.analysis.metrics import batch_metrics
+from rled.analysis.metrics import batch_metrics, metrics
 from rled.analysis.montecarlo.sampling import Parameter, draw, sample_plant, uncertain_parameters
 from rled.analysis.montecarlo.store import (
     append_rows,
@@ -54,6 +54,7 @@ from rled.analysis.montecarlo.store import (
 from rled.core.errors import ParameterError, RLEDError
 from rled.core.validation import FloatArray, integer
 from rled.io.files import atomic_write
+from rled.io.plots import save
 from rled.io.scenario import Scenario
 from rled.sim.api import stacks
 
@@ -113,8 +114,10 @@ def montecarlo(
     scheduler: str | None = None,
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    formats: Sequence[str] = ("png",),
 ) -> MonteCarloRun:
-    """Run (or complete, with ``resume``) an N-sample Monte Carlo of ``sc`` (module doc).
+    """Run (or complete, with ``resume``) an N-sample Monte Carlo of ``sc`` (module doc);
+    ``formats`` are those of ``histograms`` (:data:`rled.io.plots.FORMATS`).
 
     Raises
     ------
@@ -154,7 +157,12 @@ def montecarlo(
     summary = summarise(cols, data, sc.plant.n)
     text = json.dumps(summary, indent=2) + "\n"
     atomic_write(out / "summary.json", lambda f: f.write(text))
-    histograms(cols, data, sc.plant.n, out / "histograms.png")
+    nominal = metrics(sc.simulate(), sc.controller.q_desired)
+    widths = (("motors", sc.uncertainty.motors), ("robot", sc.uncertainty.robot))
+    box = ", ".join(f"{k} ±{100 * v:g} %" for k, v in widths if v)
+    title = f"{sc.title}: {samples} plants of the box ({box})"
+    fig = histograms(cols, data, sc.plant.n, nominal, title)
+    save(fig, out / "histograms", formats)
     counts = summary["counts"]
     assert isinstance(counts, dict)
     return MonteCarloRun(

@@ -7,6 +7,7 @@ import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,8 +15,10 @@ from rled.analysis.metrics import Metrics
 from rled.analysis.montecarlo.sampling import Parameter
 from rled.core.errors import ParameterError, RLEDError
 from rled.core.validation import FloatArray
-from rled.io.files import atomic_write
 from rled.io.scenario import Scenario
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def header(sc: Scenario, params: Sequence[Parameter]) -> list[str]:
@@ -126,19 +129,34 @@ def summarise(cols: list[str], data: FloatArray, n: int) -> dict[str, object]:
     return out
 
 
-def histograms(cols: list[str], data: FloatArray, n: int, path: Path) -> None:
-    from matplotlib.figure import Figure
+def histograms(cols: list[str], data: FloatArray, n: int, nominal: Metrics, title: str) -> Figure:
+    """The histograms figure of ``samples.csv`` (settling time, peak |u|, peak |i| of
+    each joint), the nominal plant's values and the percentiles marked.
 
-    fig = Figure(figsize=(9.0, 3.0 * n), layout="constrained")
-    axes = fig.subplots(n, 3, squeeze=False)
+    Parameters
+    ----------
+    cols : list of str
+        The header.
+    data : ndarray, shape (N, len(cols))
+        The rows.
+    n : int
+        Joints.
+    nominal : Metrics
+        The nominal plant's run.
+    title : str
+        What was sampled.
+    """
+    from rled.io.plots import histogram_figure
+
+    columns, marks = {}, {}
     for j in range(n):
-        for ax, key, unit in zip(
-            axes[j], ("settling_time", "peak_voltage", "peak_current"), ("s", "V", "A"), strict=True
+        for key, unit, nom in (
+            ("settling_time", "s", nominal.settling_time),
+            ("peak_voltage", "V", nominal.peak_voltage),
+            ("peak_current", "A", nominal.peak_current),
         ):
-            col = data[:, cols.index(f"{key}_{j + 1}")]
-            # one filled step artist instead of 30 bar patches: measured 1.4x faster to draw
-            counts, edges = np.histogram(col[np.isfinite(col)], bins=30)
-            ax.stairs(counts, edges, fill=True)
-            ax.set_xlabel(f"{key.replace('_', ' ')} joint {j + 1} [{unit}]")
-            ax.grid(True, alpha=0.3)
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=100), binary=True)
+            label = f"{key.replace('_', ' ')}, joint {j + 1} [{unit}]"
+            columns[label] = data[:, cols.index(f"{key}_{j + 1}")]
+            if np.isfinite(nom[j]):
+                marks[label] = float(nom[j])
+    return histogram_figure(columns, marks, title=title)

@@ -3,6 +3,7 @@
 
 from rled.io.scenario.build import (
     DEFAULT_SCENARIO,
+    copyable_scenario,
     embedded_scenarios,
     load_scenario,
     parse_scenario,
@@ -13,6 +14,7 @@ from rled.io.scenario.write import scenario_toml
 __all__ = [
     "DEFAULT_SCENARIO",
     "Scenario",
+    "copyable_scenario",
     "embedded_scenarios",
     "load_scenario",
     "parse_scenario",

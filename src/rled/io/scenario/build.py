@@ -33,6 +33,8 @@ Keys (lists have one entry per joint unless stated)::
 from __future__ import annotations
 
 import copy
+import json
+import re
 import tomllib
 from collections.abc import Mapping
 from importlib import resources
@@ -69,6 +71,29 @@ def embedded_scenarios() -> dict[str, str]:
         for p in sorted(folder.iterdir(), key=lambda p: p.name.removesuffix(".toml"))
         if p.name.endswith(".toml")
     }
+
+
+def copyable_scenario(name: str) -> str:
+    """The embedded scenario ``name`` as text that runs from any folder: its
+    ``robot.path`` (a URDF beside it in the package) made absolute.
+
+    Parameters
+    ----------
+    name : str
+        An embedded scenario.
+    """
+    folder = Path(str(resources.files("rled") / "scenarios"))
+    table, out = "", []
+    for line in embedded_scenarios()[name].splitlines(keepends=True):
+        header = re.match(r"\s*\[([^\]]+)\]", line)
+        if header:
+            table = header.group(1).strip()
+        path = re.match(r'(\s*path\s*=\s*)"([^"]*)"(.*)', line, re.S)
+        if table == "robot" and path and not Path(path.group(2)).is_absolute():
+            target = json.dumps(str(folder / path.group(2)))
+            line = f"{path.group(1)}{target}{path.group(3)}"
+        out.append(line)
+    return "".join(out)
 
 
 def load_scenario(spec: str | Path | None = None) -> Scenario:
