@@ -226,8 +226,7 @@ def run_batch(
     check_interrupt()
     if message:
         status[status[:, 0] == 0.0] = (3.0, t_fail)
-    U = np.empty((S, t_eval.size, n))
-    kernels.applied_voltages(Y, model.params, model.ints, U)
+    U = _voltages(Y, model.params, model.ints, n)
     errors = tuple(
         None if kind == 0.0
         else failure(_STATUS_FAILURES[kind], t=t_stop, path="compiled", options=options,
@@ -257,6 +256,29 @@ def run_batch(
     )
 
 
+def _odeint(
+    y0: FloatArray, times: FloatArray, args: tuple[Any, ...], w: int, options: SolverOptions,
+    mxstep: int | None = None,
+) -> tuple[FloatArray, dict[str, Any]]:  # fmt: skip
+    """``odeint`` of the stacked compiled kernels (banded Jacobian of half-bandwidth
+    w − 1), its warning silenced (every caller reads the message itself)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ODEintWarning)
+        Y, info = odeint(
+            kernels.batch_rhs, y0, times, args=args, Dfun=kernels.batch_jacobian,
+            rtol=options.rtol, atol=options.atol, ml=w - 1, mu=w - 1,
+            mxstep=options.max_evaluations if mxstep is None else mxstep, full_output=True,
+        )  # fmt: skip
+    return Y, info
+
+
+def _voltages(states: FloatArray, params: FloatArray, ints: IntArray, n: int) -> FloatArray:
+    """Applied voltages (S, T, n) of the states (S, T, w), by the kernels of (8)."""
+    u = np.empty((*states.shape[:2], n))
+    kernels.applied_voltages(np.ascontiguousarray(states), params, ints, u)
+    return u
+
+
 def _first_levels(
     model: CompiledModel, t: FloatArray, Y: FloatArray, U: FloatArray,
     errors: tuple[SimulationError | None, ...], options: SolverOptions,
@@ -274,20 +296,13 @@ def _first_levels(
         times = np.linspace(t[k], t[k + 1], POINTS)
         limits = np.array([math.inf, math.inf, 0.0])
         args = (model.params, model.ints, np.zeros((S, 2)), limits, np.empty(S * w))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ODEintWarning)
-            states, info = odeint(
-                kernels.batch_rhs, Y[:, k].ravel(), times, args=args,
-                Dfun=kernels.batch_jacobian, rtol=options.rtol, atol=options.atol, ml=w - 1,
-                mu=w - 1, mxstep=options.max_evaluations, full_output=True,
-            )  # fmt: skip
+        states, info = _odeint(Y[:, k].ravel(), times, args, w, options)
         if info["message"] != "Integration successful.":
             lost = np.full((S, POINTS, n), -np.inf)
             out[k] = (times, lost, lost)
             continue
         stacked = np.ascontiguousarray(states.reshape(POINTS, S, w).transpose(1, 0, 2))
-        u = np.empty((S, POINTS, n))
-        kernels.applied_voltages(stacked, model.params, model.ints, u)
+        u = _voltages(stacked, model.params, model.ints, n)
         out[k] = (times, np.abs(u), np.abs(stacked[:, :, :n]))
     return out
 
@@ -305,18 +320,11 @@ def _peaks(
     def segment(k: int, ta: float, tb: float, count: int) -> tuple[FloatArray, ...]:
         times = np.linspace(ta, tb, count)
         grid = times if ta == t[k] else np.concatenate(([t[k]], times))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ODEintWarning)
-            states, info = odeint(
-                kernels.batch_rhs, Y[s, k], grid, args=args, Dfun=kernels.batch_jacobian,
-                rtol=options.rtol, atol=options.atol, ml=w - 1, mu=w - 1,
-                mxstep=options.max_evaluations, full_output=True,
-            )  # fmt: skip
+        states, info = _odeint(Y[s, k], grid, args, w, options)
         if info["message"] != "Integration successful.":
             return times, *unresolved(count, n)  # odeint's rows past a failure are unset
         states = states[grid.size - count :]
-        u = np.empty((1, count, n))
-        kernels.applied_voltages(np.ascontiguousarray(states[None]), row, model.ints, u)
+        u = _voltages(states[None], row, model.ints, n)
         return times, np.abs(u[0]), np.abs(states[:, :n])
 
     def first(k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -333,13 +341,7 @@ def _integrate(
     of half-bandwidth w − 1; for S = 1 that is the full matrix).  Returns the states,
     shape (S, T, w), LSODA's message ("" on success) and the time it stopped at; after
     a failure every later output holds the last state LSODA reached."""
-    with warnings.catch_warnings():  # its message is reported in the run's error
-        warnings.simplefilter("ignore", ODEintWarning)
-        Y, info = odeint(
-            kernels.batch_rhs, y0, t_eval, args=args, Dfun=kernels.batch_jacobian,
-            rtol=opts.rtol, atol=opts.atol, ml=w - 1, mu=w - 1, mxstep=opts.max_evaluations,
-            full_output=True,
-        )  # fmt: skip
+    Y, info = _odeint(y0, t_eval, args, w, opts)  # its message goes into the run's error
     message, t_fail = str(info["message"]), math.nan
     if message == "Integration successful.":
         message = ""
@@ -385,13 +387,7 @@ def held_plant(
     def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:
         y[: 3 * n], y[3 * n : 4 * n], y[4 * n :] = x, 0.0, u
         limits[2] = 0.0
-        with warnings.catch_warnings():  # its message is returned
-            warnings.simplefilter("ignore", ODEintWarning)
-            Y, info = odeint(
-                kernels.batch_rhs, y, times, args=args, Dfun=kernels.batch_jacobian,
-                ml=w - 1, mu=w - 1, rtol=options.rtol, atol=options.atol, mxstep=100_000,
-                full_output=True,
-            )  # fmt: skip
+        Y, info = _odeint(y, times, args, w, options, mxstep=100_000)  # message returned
         message = str(info["message"])
         if status[0, 0] != 0.0:
             status[:] = 0.0
@@ -420,5 +416,5 @@ def compile_kernels() -> float:
     args = (params, model.ints, status, limits, np.empty(y.size))
     kernels.batch_rhs(y, 0.0, *args)
     kernels.batch_jacobian(y, 0.0, *args)
-    kernels.applied_voltages(y.reshape(2, 1, -1), params, model.ints, np.empty((2, 1, plant.n)))
+    _voltages(y.reshape(2, 1, -1), params, model.ints, plant.n)
     return time.perf_counter() - start

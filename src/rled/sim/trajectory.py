@@ -16,9 +16,6 @@ from rled.core.errors import SimulationError
 from rled.core.validation import FloatArray
 from rled.sim.peaks import Peaks
 
-#: Paths a run can take (``SolverStats.solver``).
-PATHS = ("compiled", "reference", "sampled")
-
 
 def _read_only(arr: FloatArray) -> FloatArray:
     """A read-only view of ``arr`` (the caller's array keeps its own flags)."""
