@@ -1,0 +1,178 @@
+"""The RODAS integrator on standard problems, independently of rled's model.
+
+References: scipy's Radau at tight tolerance, and closed-form solutions.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+from rled.sim import rosenbrock as ros
+
+
+@numba.njit
+def _no_observer(t0, h, cont, args, record):  # type: ignore[no-untyped-def]
+    record[0] += 1.0
+
+
+@numba.njit
+def _linear(y, args, out):  # type: ignore[no-untyped-def]
+    a = args
+    for i in range(y.shape[0]):
+        s = 0.0
+        for j in range(y.shape[0]):
+            s += a[i, j] * y[j]
+        out[i] = s
+
+
+@numba.njit
+def _robertson(y, args, out):  # type: ignore[no-untyped-def]
+    out[0] = -0.04 * y[0] + 1e4 * y[1] * y[2]
+    out[2] = 3e7 * y[1] * y[1]
+    out[1] = -out[0] - out[2]
+
+
+@numba.njit
+def _van_der_pol(y, args, out):  # type: ignore[no-untyped-def]
+    mu = args[0]
+    out[0] = y[1]
+    out[1] = mu * (1.0 - y[0] * y[0]) * y[1] - y[0]
+
+
+@numba.njit
+def _solve_linear(a, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyped-def]
+    out = np.empty((times.size, y0.size))
+    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
+    status, _ = ros.integrate(_linear, _no_observer, a, y0, times, rtol, atol, h0, fixed,
+                              1e9, 1e300, out, record, stats)  # fmt: skip
+    return out, status, stats, record
+
+
+@numba.njit
+def _solve_robertson(y0, times, rtol, atol):  # type: ignore[no-untyped-def]
+    out = np.empty((times.size, y0.size))
+    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
+    status, _ = ros.integrate(_robertson, _no_observer, 0.0, y0, times, rtol, atol, 1e-6,
+                              False, 1e9, 1e300, out, record, stats)  # fmt: skip
+    return out, status, stats
+
+
+@numba.njit
+def _solve_vdp(mu, y0, times, rtol, atol, budget):  # type: ignore[no-untyped-def]
+    out = np.empty((times.size, y0.size))
+    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
+    status, t = ros.integrate(_van_der_pol, _no_observer, np.array([mu]), y0, times, rtol,
+                              atol, 1e-6, False, budget, 1e300, out, record, stats)  # fmt: skip
+    return out, status, stats, t
+
+
+@numba.njit
+def _square(y, args, out):  # type: ignore[no-untyped-def]
+    out[0] = y[0] * y[0]
+
+
+@numba.njit
+def _solve_blow_up(times, limit):  # type: ignore[no-untyped-def]
+    out = np.empty((times.size, 1))
+    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
+    status, t = ros.integrate(_square, _no_observer, 0.0, np.ones(1), times, 1e-8, 1e-8, 1e-6,
+                              False, 1e9, limit, out, record, stats)  # fmt: skip
+    return out, status, t
+
+
+def _stiff_linear() -> np.ndarray:
+    """A non-normal stiff matrix with eigenvalues −1, −10, −1e3, −1e5 (and coupling)."""
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(4, 4)) + 4 * np.eye(4)
+    return np.asarray(v @ np.diag([-1.0, -10.0, -1e3, -1e5]) @ np.linalg.inv(v))
+
+
+def test_order_four_on_a_linear_problem() -> None:
+    """Fixed steps h, h/2, h/4: the global error falls as h⁴ (log2 ratio ≈ 4)."""
+    a = np.array([[0.0, 1.0], [-4.0, -0.4]])
+    y0 = np.array([1.0, 0.0])
+    exact = expm(a * 2.0) @ y0
+    errors = []
+    for steps in (20, 40, 80, 160):
+        out, status, _, _ = _solve_linear(a, y0, np.array([0.0, 2.0]), 1.0, 1.0, 2.0 / steps,
+                                          True)  # fmt: skip
+        assert status == 0
+        errors.append(np.abs(out[-1] - exact).max())
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 3.7) and np.all(orders < 4.5), orders
+
+
+def test_stiff_linear_system_against_its_exponential() -> None:
+    """y' = A y with eigenvalues down to −1e5: every output within 10 tolerances of
+    expm(A t) y₀, in a few hundred steps (an explicit method would need ~1e5)."""
+    a = _stiff_linear()
+    y0 = np.array([1.0, -2.0, 0.5, 3.0])
+    times = np.linspace(0.0, 5.0, 51)
+    out, status, stats, record = _solve_linear(a, y0, times, 1e-8, 1e-10, 1e-6, False)
+    assert status == 0
+    exact = np.array([expm(a * t) @ y0 for t in times])
+    assert np.abs(out - exact).max() < 1e-6
+    assert stats[ros.NACCEPT] < 2000
+    assert record[0] == stats[ros.NACCEPT] + 1  # the observer saw the start and every step
+
+
+def test_robertson_against_radau() -> None:
+    """Robertson's chemical kinetics to t = 1e5 (Hairer-Wanner II, Section IV.1)."""
+    y0 = np.array([1.0, 0.0, 0.0])
+    times = np.array([0.0, 0.4, 4.0, 40.0, 400.0, 4e3, 4e4, 1e5])
+    out, status, _ = _solve_robertson(y0, times, 1e-8, 1e-14)
+    assert status == 0
+    ref = solve_ivp(
+        lambda t, y: [-0.04 * y[0] + 1e4 * y[1] * y[2],
+                      0.04 * y[0] - 1e4 * y[1] * y[2] - 3e7 * y[1] ** 2, 3e7 * y[1] ** 2],
+        (0.0, 1e5), y0, method="Radau", t_eval=times, rtol=1e-12, atol=1e-16,
+    )  # fmt: skip
+    assert np.allclose(out, ref.y.T, rtol=1e-5, atol=1e-12)
+    assert np.allclose(out.sum(axis=1), 1.0, atol=1e-9)  # mass is conserved
+
+
+def test_van_der_pol_stiff_against_radau() -> None:
+    """Van der Pol, y'' − μ(1 − y²)y' + y = 0, μ = 1000, over about two relaxation
+    periods ((3 − 2 ln 2) μ ≈ 1614 each)."""
+    y0 = np.array([2.0, 0.0])
+    times = np.linspace(0.0, 3000.0, 31)
+    out, status, _, _ = _solve_vdp(1000.0, y0, times, 1e-8, 1e-8, 1e9)
+    assert status == 0
+    ref = solve_ivp(
+        lambda t, y: [y[1], 1000.0 * (1 - y[0] ** 2) * y[1] - y[0]], (0.0, 3000.0), y0,
+        method="Radau", t_eval=times, rtol=1e-11, atol=1e-11,
+    )  # fmt: skip
+    assert np.abs(out[:, 0] - ref.y[0]).max() < 1e-5
+
+
+def test_dense_output_between_steps() -> None:
+    """Outputs far denser than the steps are the interpolant's, accurate to order 3."""
+    a = np.array([[-1.0, 0.0], [0.0, -0.1]])
+    y0 = np.array([1.0, 1.0])
+    times = np.linspace(0.0, 10.0, 1001)
+    out, status, stats, _ = _solve_linear(a, y0, times, 1e-7, 1e-10, 1e-6, False)
+    assert status == 0 and stats[ros.NACCEPT] < 200  # 5 outputs per step or more
+    exact = np.exp(np.outer(times, [-1.0, -0.1]))
+    assert np.abs(out - exact).max() < 1e-6  # within 10 tolerances
+
+
+def test_budget_is_reported() -> None:
+    out, status, _, t = _solve_vdp(1000.0, np.array([2.0, 0.0]), np.array([0.0, 3000.0]),
+                                       1e-8, 1e-8, 500.0)  # fmt: skip
+    assert status == ros.BUDGET and 0.0 < t < 3000.0
+    assert np.all(out[-1] == out[-1])  # the last state reached, not garbage
+
+
+@pytest.mark.parametrize(("limit", "expected"), [(1e300, ros.STEP_UNDERFLOW), (1e6, ros.DIVERGED)])
+def test_finite_time_blow_up_is_reported(limit: float, expected: int) -> None:
+    """y' = y², y(0) = 1 blows up at t = 1: the steps shrink to nothing there, or the
+    state passes the divergence limit first; either way the run stops at t ≈ 1."""
+    out, status, t = _solve_blow_up(np.array([0.0, 2.0]), limit)
+    assert status == expected
+    assert t == pytest.approx(1.0, abs=1e-5)
+    if expected == ros.DIVERGED:  # the state reported is the one beyond the limit
+        assert limit < out[-1, 0] == pytest.approx(1.0 / (1.0 - t), rel=1e-3)
