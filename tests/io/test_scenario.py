@@ -32,7 +32,8 @@ def test_missing_optional_values_take_defaults() -> None:
     np.testing.assert_array_equal(sc.initial_state, np.zeros(6))
     assert sc.output_interval == 0.01 and sc.duration == 50.0
     assert sc.uncertainty.motors == 0.0 and sc.uncertainty.robot == 0.0 and sc.radius == 1.0
-    assert sc.solver.method == "LSODA"
+    assert sc.solver.method is None
+    assert (sc.solver.compiled_method, sc.solver.reference_method) == ("LSODA", "LSODA")
 
 
 def test_initial_state_order() -> None:
@@ -114,7 +115,7 @@ BAD = [
     (
         "duration = 50.0",
         'duration = 50.0\nmethod = "RK45"',
-        r"simulation\.method must be one of Radau, BDF, LSODA; got 'RK45'",
+        r"simulation\.method must be one of RODAS, LSODA, Radau, BDF; got 'RK45'",
     ),
     (
         "motors = 0.10",

@@ -46,7 +46,7 @@ def test_a_law_without_a_compiled_form_runs_on_the_reference_path(paper: rled.Sc
 
 
 def test_options_that_cannot_be_honoured_are_refused(paper: rled.Scenario) -> None:
-    with pytest.raises(rled.ParameterError, match=r"method = 'Radau' runs on the reference"):
+    with pytest.raises(rled.ParameterError, match=r"'Radau' is not a method of the compiled path"):
         rled.SolverOptions(solver="compiled", method="Radau")
     assert rled.SolverOptions(method="BDF").solver == "reference"
     with pytest.raises(rled.ParameterError, match="sensors are modelled in the sampled loop"):

@@ -76,10 +76,11 @@ def test_generated_rigid_body_terms_equal_the_robot(
             np.testing.assert_allclose(ours, ref, atol=digits * max(1.0, np.abs(ref).max()))
 
 
-def test_nominal_paper_run_matches_the_reference(paper: rled.Scenario) -> None:
-    ours = paper.simulate()
+@pytest.mark.parametrize("method", ["RODAS", "LSODA"])
+def test_nominal_paper_run_matches_the_reference(paper: rled.Scenario, method: str) -> None:
+    ours = replace(paper, solver=replace(paper.solver, method=method)).simulate()
     theirs = reference(paper).simulate()
-    assert ours.stats.method.startswith("LSODA (odeint, compiled)")
+    assert ours.stats.method.startswith(method)
     assert theirs.stats.method == "LSODA"
     assert (ours.stats.solver, theirs.stats.solver) == ("compiled", "reference")
     assert np.abs(ours.q - theirs.q).max() < 1e-7
@@ -108,9 +109,11 @@ def test_perturbed_batch_matches_each_reference_run(paper: rled.Scenario) -> Non
         assert np.abs(run.q - ref.q).max() < 1e-7
 
 
-def test_three_joint_robot_matches_the_reference(three: rled.Scenario) -> None:
-    ours, theirs = three.simulate(), reference(three).simulate()
-    assert ours.n == 3 and ours.stats.method.startswith("LSODA (odeint, compiled)")
+@pytest.mark.parametrize("method", ["RODAS", "LSODA"])
+def test_three_joint_robot_matches_the_reference(three: rled.Scenario, method: str) -> None:
+    ours = replace(three, solver=replace(three.solver, method=method)).simulate()
+    theirs = reference(three).simulate()
+    assert ours.n == 3 and ours.stats.method.startswith(method)
     assert np.abs(ours.q - theirs.q).max() < 1e-7
     assert np.abs(ours.voltage - theirs.voltage).max() < 1e-4
 
@@ -212,14 +215,19 @@ def test_bad_solver_name(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert exc.value.code == 2
 
 
+@pytest.mark.parametrize(
+    ("method", "tol", "volts"), [("RODAS", 1e-9, 1e-5), ("LSODA", 1e-10, 1e-8)]
+)
 def test_sampled_loop_on_the_compiled_plant_matches_the_reference(
-    sampled_paper_text: str,
+    sampled_paper_text: str, method: str, tol: float, volts: float
 ) -> None:
     """The zero-order-hold loop: the compiled plant (held_plant) against the plant's Python
-    right-hand side, same regulator, same LSODA tolerances."""
+    right-hand side under LSODA, same regulator, rtol 1e-8 (RODAS's error norm is the
+    root mean square, LSODA's the max: a tenfold looser bound for it)."""
     text = sampled_paper_text.replace("duration = 50.0", "duration = 2.0")
     sc = rled.parse_scenario(text, name="sampled")
-    ours, theirs = sc.simulate(), reference(sc).simulate()
-    assert "compiled" in ours.stats.method and "compiled" not in theirs.stats.method
-    assert np.abs(ours.q - theirs.q).max() < 1e-10
-    assert np.abs(ours.voltage - theirs.voltage).max() < 1e-8
+    ours = replace(sc, solver=replace(sc.solver, method=method)).simulate()
+    theirs = reference(sc).simulate()
+    assert f"{method} (" in ours.stats.method and "compiled" not in theirs.stats.method
+    assert np.abs(ours.q - theirs.q).max() < tol
+    assert np.abs(ours.voltage - theirs.voltage).max() < volts  # 1e-5 V of 157 V

@@ -47,7 +47,7 @@ def _van_der_pol(y, args, out):  # type: ignore[no-untyped-def]
 def _solve_linear(a, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyped-def]
     out = np.empty((times.size, y0.size))
     record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
-    status, _ = ros.integrate(_linear, _no_observer, a, y0, times, rtol, atol, h0, fixed,
+    status, _ = _LINEAR(a, y0, times, rtol, atol, h0, fixed,
                               1e9, 1e300, out, record, stats)  # fmt: skip
     return out, status, stats, record
 
@@ -56,7 +56,7 @@ def _solve_linear(a, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyp
 def _solve_robertson(y0, times, rtol, atol):  # type: ignore[no-untyped-def]
     out = np.empty((times.size, y0.size))
     record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
-    status, _ = ros.integrate(_robertson, _no_observer, 0.0, y0, times, rtol, atol, 1e-6,
+    status, _ = _ROBERTSON(0.0, y0, times, rtol, atol, 1e-6,
                               False, 1e9, 1e300, out, record, stats)  # fmt: skip
     return out, status, stats
 
@@ -65,7 +65,7 @@ def _solve_robertson(y0, times, rtol, atol):  # type: ignore[no-untyped-def]
 def _solve_vdp(mu, y0, times, rtol, atol, budget):  # type: ignore[no-untyped-def]
     out = np.empty((times.size, y0.size))
     record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
-    status, t = ros.integrate(_van_der_pol, _no_observer, np.array([mu]), y0, times, rtol,
+    status, t = _VAN_DER_POL(np.array([mu]), y0, times, rtol,
                               atol, 1e-6, False, budget, 1e300, out, record, stats)  # fmt: skip
     return out, status, stats, t
 
@@ -79,9 +79,15 @@ def _square(y, args, out):  # type: ignore[no-untyped-def]
 def _solve_blow_up(times, limit):  # type: ignore[no-untyped-def]
     out = np.empty((times.size, 1))
     record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
-    status, t = ros.integrate(_square, _no_observer, 0.0, np.ones(1), times, 1e-8, 1e-8, 1e-6,
+    status, t = _SQUARE(0.0, np.ones(1), times, 1e-8, 1e-8, 1e-6,
                               False, 1e9, limit, out, record, stats)  # fmt: skip
     return out, status, t
+
+
+_LINEAR = ros.make_integrator(_linear, _no_observer)
+_ROBERTSON = ros.make_integrator(_robertson, _no_observer)
+_VAN_DER_POL = ros.make_integrator(_van_der_pol, _no_observer)
+_SQUARE = ros.make_integrator(_square, _no_observer)
 
 
 def _stiff_linear() -> np.ndarray:

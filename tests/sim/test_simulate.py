@@ -96,7 +96,10 @@ def test_trajectory_is_immutable(paper_run: rled.Trajectory) -> None:
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"method": "RK45"}, r"simulation\.method must be one of Radau, BDF, LSODA; got 'RK45'"),
+        (
+            {"method": "RK45"},
+            r"method must be one of RODAS, LSODA, Radau, BDF; got 'RK45'",
+        ),
         ({"rtol": 0.0}, r"simulation\.rtol must be a positive number; got 0\.0"),
         ({"atol": -1.0}, r"simulation\.atol must be a positive number"),
         ({"max_evaluations": 0}, r"simulation\.max_evaluations must be a positive integer"),

@@ -1,7 +1,11 @@
-"""Compiled closed-loop simulation: the kernels of :mod:`rled.sim.kernels` under LSODA.
+"""Compiled closed-loop simulation: the kernels of :mod:`rled.sim.kernels` under RODAS or
+LSODA.
 
-Integrator, chosen by benchmark (``benchmarks/bench_compiled.py``, figures in the
-README): ODEPACK's LSODA, the same method as the reference path's default, through
+**RODAS** (``method = "RODAS"``): :mod:`rled.sim.rodas`, every plant of a batch on
+its own steps, entirely in numba, peaks tracked on those steps.
+
+**LSODA** (``method = "LSODA"``, the default): ODEPACK's
+LSODA, the same method as the reference path's default, through
 ``scipy.integrate.odeint`` (which steps to every output time inside ODEPACK, measured
 1.3-1.9x faster for a batch of 100 than ``scipy.integrate.ode`` called once per output
 time), calling the compiled right-hand side and a compiled Jacobian (forward
@@ -26,7 +30,7 @@ import math
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -38,15 +42,16 @@ from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.rigid_body import FourierDynamics
-from rled.sim import kernels
+from rled.sim import kernels, rosenbrock
 from rled.sim.failures import Failure, failure
 from rled.sim.options import SolverOptions, output_times
 from rled.sim.peaks import POINTS, Peaks, intervals_to_refine, true_peaks, unresolved
+from rled.sim.rodas import RODAS_FAILURES, run_rodas, voltages
 from rled.sim.trajectory import Batch, SolverStats
 
 IntArray = kernels.IntArray
 
-#: Solver name recorded in :class:`rled.sim.trajectory.SolverStats`.
+#: Solver name recorded in :class:`rled.sim.trajectory.SolverStats` (LSODA).
 METHOD = "LSODA (odeint, compiled)"
 
 #: Failure kinds of the kernels' status codes (0 is "running").
@@ -205,7 +210,7 @@ def run_batch(
     duration, output_interval : float
         Simulated time and output sampling [s].
     options : SolverOptions
-        rtol, atol, max_evaluations and divergence_limit are used (LSODA).
+        method ("RODAS" or "LSODA"), rtol, atol, max_evaluations, divergence_limit.
     """
     laws = laws_of(controllers)
     if laws is None:
@@ -218,6 +223,10 @@ def run_batch(
     t_eval = output_times(duration, output_interval)
     y0 = np.zeros((S, w))
     y0[:, : 3 * n] = x0
+    if options.compiled_method == "RODAS":
+        batch = run_rodas(model.params, model.ints, y0, t_eval, options)
+        raw = batch.controller_states["states"]
+        return replace(batch, controller_states=dict(controllers[0].named_states(raw)))
     status = np.zeros((S, 2))
     limits = np.array([options.divergence_limit, float(options.max_evaluations), 0.0])
     out = np.empty(S * w)
@@ -226,7 +235,7 @@ def run_batch(
     check_interrupt()
     if message:
         status[status[:, 0] == 0.0] = (3.0, t_fail)
-    U = _voltages(Y, model.params, model.ints, n)
+    U = voltages(Y, model.params, model.ints, n)
     errors = tuple(
         None if kind == 0.0
         else failure(_STATUS_FAILURES[kind], t=t_stop, path="compiled", options=options,
@@ -272,13 +281,6 @@ def _odeint(
     return Y, info
 
 
-def _voltages(states: FloatArray, params: FloatArray, ints: IntArray, n: int) -> FloatArray:
-    """Applied voltages (S, T, n) of the states (S, T, w), by the kernels of (8)."""
-    u = np.empty((*states.shape[:2], n))
-    kernels.applied_voltages(np.ascontiguousarray(states), params, ints, u)
-    return u
-
-
 def _first_levels(
     model: CompiledModel, t: FloatArray, Y: FloatArray, U: FloatArray,
     errors: tuple[SimulationError | None, ...], options: SolverOptions,
@@ -302,7 +304,7 @@ def _first_levels(
             out[k] = (times, lost, lost)
             continue
         stacked = np.ascontiguousarray(states.reshape(POINTS, S, w).transpose(1, 0, 2))
-        u = _voltages(stacked, model.params, model.ints, n)
+        u = voltages(stacked, model.params, model.ints, n)
         out[k] = (times, np.abs(u), np.abs(stacked[:, :, :n]))
     return out
 
@@ -324,7 +326,7 @@ def _peaks(
         if info["message"] != "Integration successful.":
             return times, *unresolved(count, n)  # odeint's rows past a failure are unset
         states = states[grid.size - count :]
-        u = _voltages(states[None], row, model.ints, n)
+        u = voltages(states[None], row, model.ints, n)
         return times, np.abs(u[0]), np.abs(states[:, :n])
 
     def first(k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -374,8 +376,8 @@ def held_plant(
         ``advance(x, u, times) -> (states, evaluations, message)``: eq. (1)-(2) from
         x (i, q, q̇), shape (3n,), at ``times[0]``, with the voltage u, shape (n,), held,
         states (i, q, q̇) at each of ``times`` (shape (len(times), 3n); ``[0, T]`` for one
-        sample interval), by LSODA (``odeint``) with the compiled right-hand side and
-        Jacobian; ``message`` is empty on success.
+        sample interval), by ``options.method`` (RODAS in numba, or LSODA through
+        ``odeint``) with the compiled right-hand side; ``message`` is empty on success.
     """
     model = CompiledModel.held(plant)
     n, w = model.n, model.width
@@ -383,9 +385,19 @@ def held_plant(
     status = np.zeros((1, 2))
     limits = np.array([math.inf, math.inf, 0.0])
     args = (model.params, model.ints, status, limits, np.empty(w))
+    record, counts = np.zeros(4 * n), np.zeros(5, dtype=np.int64)
 
     def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:
         y[: 3 * n], y[3 * n : 4 * n], y[4 * n :] = x, 0.0, u
+        if options.compiled_method == "RODAS":
+            Y = np.empty((times.size, w))
+            code, _ = kernels.rodas_loop(
+                model.params[0], model.ints, y, times, options.rtol, options.atol,
+                times[-1] - times[0], 1e9, math.inf, Y, record, counts,
+            )  # fmt: skip
+            check_interrupt()
+            message = "" if code == 0 else RODAS_FAILURES[code][1] or "the state became non-finite"
+            return Y[:, : 3 * n], int(counts[rosenbrock.NFEV]), message
         limits[2] = 0.0
         Y, info = _odeint(y, times, args, w, options, mxstep=100_000)  # message returned
         message = str(info["message"])
@@ -400,21 +412,31 @@ def held_plant(
     return advance
 
 
-def compile_kernels() -> float:
-    """Compile (or load from numba's cache) every kernel; returns the seconds it took."""
+def compile_kernels(method: str = "LSODA") -> float:
+    """Compile (or load from numba's cache) the kernels of ``method`` ("RODAS" or
+    "LSODA"); returns the seconds it took.
+
+    Parameters
+    ----------
+    method : {"RODAS", "LSODA"}
+        The compiled path's integrator.
+    """
     from rled.model.drives import Drives
     from rled.model.robots.planar2 import PlanarTwoLink
 
     start = time.perf_counter()
     plant = Plant(robot=PlanarTwoLink.reyes_kelly_2001(), drives=Drives.baldor_mt4060())
-    held = held_plant(plant, SolverOptions())
+    held = held_plant(plant, SolverOptions(method=method))
     held(np.zeros(3 * plant.n), np.ones(plant.n), np.array([0.0, 1e-3]))
     model = CompiledModel.held(plant)
-    y = np.zeros((2, model.width)).ravel()
-    status, limits = np.zeros((2, 2)), np.array([1e6, 1e6, 0.0])
     params = np.vstack([model.params] * 2)
-    args = (params, model.ints, status, limits, np.empty(y.size))
-    kernels.batch_rhs(y, 0.0, *args)
-    kernels.batch_jacobian(y, 0.0, *args)
-    _voltages(y.reshape(2, 1, -1), params, model.ints, plant.n)
+    y = np.zeros((2, model.width))
+    if method == "RODAS":
+        run_rodas(params, model.ints, y, np.array([0.0, 1e-3]), SolverOptions())
+    else:
+        status, limits = np.zeros((2, 2)), np.array([1e6, 1e6, 0.0])
+        args = (params, model.ints, status, limits, np.empty(y.size))
+        kernels.batch_rhs(y.ravel(), 0.0, *args)
+        kernels.batch_jacobian(y.ravel(), 0.0, *args)
+        voltages(y.reshape(2, 1, -1), params, model.ints, plant.n)
     return time.perf_counter() - start

@@ -17,6 +17,8 @@ named indices below.  numba caches the machine code on disk (``cache=True``).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
 from numba.extending import register_jitable
@@ -28,6 +30,7 @@ from rled.core.validation import FloatArray
 from rled.model.friction import friction_torque
 from rled.model.plant import add_reflected_inertia, armature_rate, drive_voltage, link_acceleration
 from rled.model.rigid_body import rigid_body_terms
+from rled.sim.rosenbrock import dense_value, make_integrator
 
 IntArray = NDArray[np.int64]
 
@@ -199,3 +202,125 @@ def applied_voltages(Y: FloatArray, P: FloatArray, ints: IntArray, U: FloatArray
         vec, _, _, _, phi, _, _, _, _ = _row_blocks(P[s], n, m, nk, ng)
         for k in range(Y.shape[1]):
             _loop_voltage(Y[s, k], vec, phi, n, u, U[s, k])
+
+
+# --- The closed loop under RODAS (rled.sim.rosenbrock), one loop per thread -----------
+
+#: Layout of a loop's peak record, each (n,): max |u_j| [V], its time, max |i_j| [A], its
+#: time.
+PEAK_FIELDS = ("voltage", "voltage_time", "current", "current_time")
+#: Points of an accepted step where the peaks are sampled (its end included); a sample
+#: inside the step that beats the record is refined by golden-section search on the
+#: dense output.
+PEAK_SAMPLES = 8
+#: Golden-section iterations: the bracket of two samples shrinks to 0.618^40 ≈ 5e-9 of it.
+GOLDEN_ITERATIONS = 40
+
+
+@numba.njit(cache=True, error_model="numpy")
+def loop_rhs(y: FloatArray, args: Any, out: FloatArray) -> None:
+    """:func:`sample_rhs` in :func:`rled.sim.rosenbrock.make_integrator`'s form, with
+    ``args = (p, ints, work, mass)``."""
+    p, ints, work, mass = args
+    sample_rhs(y, p, ints, work, mass, out)
+
+
+@register_jitable(error_model="numpy")
+def _signal(cont: FloatArray, theta: float, args: Any, y: FloatArray, u: FloatArray,
+            ua: FloatArray, which: int, j: int) -> float:  # fmt: skip
+    """|u_j| (which = 0) or |i_j| (which = 1) of the dense output at θ."""
+    p, ints, _, _ = args
+    n, m, nk, ng = ints[0], ints[1], ints[2], ints[3]
+    dense_value(cont, theta, y)
+    if which == 1:
+        return float(abs(y[j]))
+    vec, _, _, _, phi, _, _, _, _ = _row_blocks(p, n, m, nk, ng)
+    _loop_voltage(y, vec, phi, n, u, ua)
+    return float(abs(ua[j]))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def loop_peaks(t0: float, h: float, cont: FloatArray, args: Any, record: FloatArray) -> None:
+    """Track max |u_j| and max |i_j| of the simulated signal in ``record``
+    (:data:`PEAK_FIELDS`): at the start (h = 0), then on each accepted step's dense
+    output at :data:`PEAK_SAMPLES` points, refined where a sample inside the step
+    beats the record."""
+    n = args[1][0]
+    y, u, ua = np.empty(cont.shape[1]), np.empty(n), np.empty(n)
+    rec = record.reshape((4, n))
+    golden = 0.6180339887498949
+    for which in range(2):
+        for j in range(n):
+            if h == 0.0:
+                rec[2 * which, j] = _signal(cont, 1.0, args, y, u, ua, which, j)
+                rec[2 * which + 1, j] = t0
+                continue
+            best, at = -1.0, 0
+            for k in range(1, PEAK_SAMPLES + 1):
+                v = _signal(cont, k / PEAK_SAMPLES, args, y, u, ua, which, j)
+                if v > best:
+                    best, at = v, k
+            theta = at / PEAK_SAMPLES
+            if at < PEAK_SAMPLES and best > rec[2 * which, j]:
+                lo, hi = (at - 1) / PEAK_SAMPLES, (at + 1) / PEAK_SAMPLES
+                a, b = hi - golden * (hi - lo), lo + golden * (hi - lo)
+                fa = _signal(cont, a, args, y, u, ua, which, j)
+                fb = _signal(cont, b, args, y, u, ua, which, j)
+                for _ in range(GOLDEN_ITERATIONS):
+                    if fa >= fb:
+                        hi, b, fb = b, a, fa
+                        a = hi - golden * (hi - lo)
+                        fa = _signal(cont, a, args, y, u, ua, which, j)
+                    else:
+                        lo, a, fa = a, b, fb
+                        b = lo + golden * (hi - lo)
+                        fb = _signal(cont, b, args, y, u, ua, which, j)
+                if max(fa, fb) > best:
+                    best, theta = (fa, a) if fa >= fb else (fb, b)
+            if best > rec[2 * which, j]:
+                rec[2 * which, j] = best
+                rec[2 * which + 1, j] = t0 + theta * h
+
+
+_integrate_loop = make_integrator(loop_rhs, loop_peaks)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rodas_loop(
+    p: FloatArray, ints: IntArray, y0: FloatArray, times: FloatArray, rtol: float,
+    atol: float, h0: float, max_evaluations: float, divergence_limit: float,
+    out: FloatArray, record: FloatArray, stats: IntArray,
+) -> tuple[int, float]:  # fmt: skip
+    """One closed loop (parameter row ``p``) on RODAS from y0 over ``times``, first step
+    h0 [s]: states into ``out`` (T, w), peaks into ``record`` (4n,), counts into
+    ``stats`` (5,); returns the integrator's status code and the time reached."""
+    n, nf = ints[0], ints[4]
+    args = (p, ints, np.empty(12 * n + 3 * nf), np.empty((n, n)))
+    return _integrate_loop(  # type: ignore[no-any-return]
+        args, y0, times, rtol, atol, h0, False, max_evaluations, divergence_limit, out,
+        record, stats,
+    )  # fmt: skip
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rodas_batch(
+    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
+    atol: float, max_evaluations: float, divergence_limit: float, out: FloatArray,
+    records: FloatArray, status: FloatArray, stats: IntArray,
+) -> None:  # fmt: skip
+    """S closed loops, each on its own RODAS steps, one after the other.
+
+    Not ``prange``: numba's thread pools do not survive the fork of the Monte Carlo's
+    worker processes (measured: the pool's workers die), and those processes already
+    use the cores.
+
+    ``out`` (S, T, w) receives the states at ``times``, ``records`` (S, 4n) the peaks
+    (:func:`loop_peaks`), ``status`` (S, 2) the integrator's code and the time reached,
+    ``stats`` (S, 5) its counts.
+    """
+    for s in range(P.shape[0]):
+        code, t = rodas_loop(
+            P[s], ints, Y0[s], times, rtol, atol, 1e-6, max_evaluations, divergence_limit,
+            out[s], records[s], stats[s],
+        )  # fmt: skip
+        status[s, 0], status[s, 1] = code, t

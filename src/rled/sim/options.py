@@ -11,6 +11,9 @@ from rled.core.validation import FloatArray, positive_integer, scalar
 
 #: ``scipy.integrate.solve_ivp`` methods of the reference path: all handle stiff problems.
 METHODS = ("Radau", "BDF", "LSODA")
+#: Integrators of the compiled path: RODAS in numba (:mod:`rled.sim.rosenbrock`) and
+#: ODEPACK's LSODA through ``odeint`` (the default).
+COMPILED_METHODS = ("RODAS", "LSODA")
 
 #: Simulation paths (``simulation.solver``, ``--solver``).
 SOLVERS = ("compiled", "reference")
@@ -23,15 +26,17 @@ class SolverOptions:
     Parameters
     ----------
     solver : {"compiled", "reference"}, optional
-        The compiled path (:mod:`rled.sim.compiled`: numba kernels under ODEPACK's LSODA)
-        or the plain SciPy one (:mod:`rled.sim.reference`, the cross-check).  A
+        The compiled path (:mod:`rled.sim.compiled`: numba kernels under RODAS or
+        LSODA) or the plain SciPy one (:mod:`rled.sim.reference`, the cross-check).  A
         controller without a compiled form (no ``compiled_rows()``: the
         baselines, the Lyapunov wrapper) runs on the reference path either way, and the
         trajectory's ``stats.solver`` says which path ran.  Default: "compiled", or
-        "reference" when ``method`` is not LSODA.
-    method : {"Radau", "BDF", "LSODA"}
-        ``scipy.integrate.solve_ivp`` method of the reference path; the compiled path
-        is LSODA only, so another method with ``solver = "compiled"`` is refused.
+        "reference" when ``method`` is one of the reference path's only.
+    method : {"RODAS", "LSODA", "Radau", "BDF"}, optional
+        The integrator.  Compiled path: "LSODA" (default) or "RODAS"; reference path
+        (``scipy.integrate.solve_ivp``): "LSODA" (default), "Radau" or "BDF".  A method
+        the chosen path does not have is refused; ``None`` (default) is each path's
+        default (:attr:`compiled_method`, :attr:`reference_method`).
     rtol, atol : float
         Relative and absolute tolerances (> 0).
     max_evaluations : int
@@ -45,7 +50,7 @@ class SolverOptions:
     """
 
     solver: str | None = None
-    method: str = "LSODA"
+    method: str | None = None
     rtol: float = 1e-8
     atol: float = 1e-10
     max_evaluations: int = 2_000_000
@@ -54,22 +59,26 @@ class SolverOptions:
 
     def __post_init__(self) -> None:
         p = self.prefix
-        if not isinstance(self.method, str) or self.method not in METHODS:
+        every = COMPILED_METHODS + tuple(m for m in METHODS if m not in COMPILED_METHODS)
+        if self.method is not None and (
+            not isinstance(self.method, str) or self.method not in every
+        ):
             raise ParameterError(
-                f"{p}method must be one of {', '.join(METHODS)}; got {self.method!r}"
+                f"{p}method must be one of {', '.join(every)}; got {self.method!r}"
             )
         if self.solver is None:
-            object.__setattr__(
-                self, "solver", "compiled" if self.method == "LSODA" else "reference"
-            )
+            compiled = self.method is None or self.method in COMPILED_METHODS
+            object.__setattr__(self, "solver", "compiled" if compiled else "reference")
         if not isinstance(self.solver, str) or self.solver not in SOLVERS:
             raise ParameterError(
                 f"{p}solver must be one of {', '.join(SOLVERS)}; got {self.solver!r}"
             )
-        if self.solver == "compiled" and self.method != "LSODA":
+        methods = COMPILED_METHODS if self.solver == "compiled" else METHODS
+        if self.method is not None and self.method not in methods:
             raise ParameterError(
-                f"{p}method = {self.method!r} runs on the reference path only (the compiled "
-                f"path is LSODA); set {p}solver = 'reference'"
+                f"{p}method = {self.method!r} is not a method of the {self.solver} path "
+                f"({', '.join(methods)}); set {p}solver = "
+                f"'{'reference' if self.solver == 'compiled' else 'compiled'}'"
             )
         object.__setattr__(self, "rtol", scalar(p + "rtol", self.rtol))
         object.__setattr__(self, "atol", scalar(p + "atol", self.atol))
@@ -77,6 +86,20 @@ class SolverOptions:
             self, "divergence_limit", scalar(p + "divergence_limit", self.divergence_limit)
         )
         positive_integer(p + "max_evaluations", self.max_evaluations)
+
+    @property
+    def compiled_method(self) -> str:
+        """The method the compiled path runs: ``method``, or LSODA when none was named
+        (RODAS is opt-in until its Monte Carlo rows match the reference path's as
+        closely as LSODA's do; see the README)."""
+        return "LSODA" if self.method is None else str(self.method)
+
+    @property
+    def reference_method(self) -> str:
+        """The method the reference path runs: ``method``, or LSODA when none was named
+        or it is compiled-only (a law without a compiled form falls back to the
+        reference path)."""
+        return str(self.method) if self.method in METHODS else "LSODA"
 
     @property
     def path(self) -> str:

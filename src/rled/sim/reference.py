@@ -85,7 +85,7 @@ def simulate_reference(
             rhs,
             (0.0, duration),
             y0,
-            method=opts.method,
+            method=opts.reference_method,
             t_eval=t_eval,
             rtol=opts.rtol,
             atol=opts.atol,
@@ -101,7 +101,7 @@ def simulate_reference(
         t_fail = float(sol.t[-1]) if sol.t.size else float("nan")
         raise failure(
             Failure.INTEGRATOR, t=t_fail, path="reference", options=opts,
-            detail=f"{opts.method}: {sol.message}",
+            detail=f"{opts.reference_method}: {sol.message}",
         )  # fmt: skip
     y = sol.y.T
     q, dq, xc = y[:, n : 2 * n], y[:, 2 * n : 3 * n], y[:, 3 * n :]
@@ -114,7 +114,7 @@ def simulate_reference(
 
     peaks = true_peaks(sol.t, u, y[:, :n], segment)  # type: ignore[arg-type]
     stats = SolverStats(
-        solver="reference", method=opts.method, rtol=opts.rtol, atol=opts.atol,
+        solver="reference", method=opts.reference_method, rtol=opts.rtol, atol=opts.atol,
         nfev=int(sol.nfev), njev=int(sol.njev), nlu=int(sol.nlu),
     )  # fmt: skip
     return Trajectory(

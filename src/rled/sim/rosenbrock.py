@@ -22,9 +22,9 @@ on [t₀, t₀ + h], θ = (t − t₀)/h:
 The Jacobian is formed by forward differences of ``fun`` itself (RODAS's increment
 √(10⁻¹⁶ max(10⁻⁵, |y_k|))), so there is one definition of the model.
 
-Everything here is ``register_jitable``: a caller's compiled entry point passes its own
-right-hand side ``fun(y, args, out)`` and step observer ``observe(t0, h, cont, args,
-record)`` as functions, and numba specialises the integrator for them.
+Everything here is ``register_jitable``: :func:`make_integrator` binds a right-hand
+side ``fun(y, args, out)`` and a step observer ``observe(t0, h, cont, args, record)``
+into an integrator that a caller's compiled (and cached) entry point calls.
 """
 
 from __future__ import annotations
@@ -137,28 +137,12 @@ def _solve(a: FloatArray, piv: np.ndarray, b: FloatArray) -> None:
         b[i] = s / a[i, i]
 
 
-@register_jitable(error_model="numpy")
-def _jacobian(fun: Any, y: FloatArray, f0: FloatArray, args: Any, jac: FloatArray,
-              scratch: FloatArray) -> None:  # fmt: skip
-    """∂f/∂y by forward differences of ``fun`` at y (RODAS's increments)."""
-    w = y.shape[0]
-    for k in range(w):
-        saved = y[k]
-        delta = math.sqrt(UROUND * max(1e-5, abs(saved)))
-        y[k] = saved + delta
-        fun(y, args, scratch)
-        y[k] = saved
-        for i in range(w):
-            jac[i, k] = (scratch[i] - f0[i]) / delta
+def make_integrator(fun: Any, observe: Any) -> Any:
+    """RODAS specialised for a right-hand side and a step observer (module docstring).
 
-
-@register_jitable(error_model="numpy")
-def integrate(
-    fun: Any, observe: Any, args: Any, y0: FloatArray, times: FloatArray, rtol: float,
-    atol: float, h0: float, fixed_step: bool, max_evaluations: float,
-    divergence_limit: float, out: FloatArray, record: FloatArray, stats: np.ndarray,
-) -> tuple[int, float]:  # fmt: skip
-    """Integrate y' = fun(y) from ``times[0]`` over ``times`` by RODAS (module docstring).
+    The functions are bound here, not passed as values, so that a caller's compiled
+    entry point that uses the result can be cached by numba (a function passed as an
+    argument is a dynamic global to numba's cache).
 
     Parameters
     ----------
@@ -168,191 +152,222 @@ def integrate(
         ``observe(t0, h, cont, args, record)``: called with h = 0 and ``cont[1]`` = y₀
         before the first step, then after every accepted step with its dense-output
         coefficients ``cont`` (shape (4, w), :func:`dense_value`).
-    args : any
-        Passed through to ``fun`` and ``observe``.
-    y0 : ndarray, shape (w,)
-        Initial state at ``times[0]``.
-    times : ndarray, shape (T,)
-        Increasing output times; the run ends at ``times[-1]``.
-    rtol, atol : float
-        Tolerances of the error norm.
-    h0 : float
-        First step size (the step when ``fixed_step``).
-    fixed_step : bool
-        Take steps of h0 (the last one shortened to end on ``times[-1]``) without error
-        control: for convergence-order tests.
-    max_evaluations : float
-        Budget of ``fun`` evaluations.
-    divergence_limit : float
-        An accepted state with a component beyond this (or non-finite) stops the run.
-    out : ndarray, shape (T, w)
-        Receives the state at every output time; after a failure, the outputs not
-        reached hold the last state (for :data:`DIVERGED`, the one beyond the limit).
-    record : ndarray
-        The observer's accumulator.
-    stats : ndarray, int64, shape (5,)
-        Receives the counts (:data:`NFEV`, …).
 
     Returns
     -------
-    status : int
-        0, or :data:`DIVERGED`, :data:`BUDGET`, :data:`STEP_UNDERFLOW`, :data:`SINGULAR`.
-    t : float
-        Time reached [s].
+    callable
+        ``integrate(args, y0, times, rtol, atol, h0, fixed_step, max_evaluations,
+        divergence_limit, out, record, stats) -> (status, t)``, jitable.
     """
-    w = y0.shape[0]
-    T = times.shape[0]
-    y, ynew = y0.copy(), np.empty(w)
-    dy0, dy = np.empty(w), np.empty(w)
-    k = np.empty((6, w))
-    cont = np.empty((4, w))
-    jac, mat = np.empty((w, w)), np.empty((w, w))
-    piv = np.empty(w, dtype=np.int64)
-    stats[:] = 0
-    t, t_end = times[0], times[-1]
-    out[0] = y
-    cont[1] = y
-    observe(t, 0.0, cont, args, record)
-    nxt = 1
-    h = min(abs(h0), t_end - t)
-    h_acc, err_acc = 0.0, 0.0
-    reject, accepted = False, 0
-    while t < t_end:
-        if stats[NFEV] > max_evaluations:
-            out[nxt:] = y
-            return BUDGET, t
-        if 0.1 * h <= abs(t) * UROUND:
-            out[nxt:] = y
-            return STEP_UNDERFLOW, t
-        last = t + 1.0001 * h >= t_end
-        if last:
-            h = t_end - t
-        fun(y, args, dy0)
-        _jacobian(fun, y, dy0, args, jac, dy)
-        stats[NFEV] += w + 1
-        stats[NJEV] += 1
-        singular = 0
-        while True:  # stages, repeated with a smaller h after a rejection
-            inv = 1.0 / (h * GAMMA)
+
+    @register_jitable(error_model="numpy")
+    def _jacobian(y: FloatArray, f0: FloatArray, args: Any, jac: FloatArray,
+                  scratch: FloatArray) -> None:  # fmt: skip
+        """∂f/∂y by forward differences of ``fun`` at y (RODAS's increments)."""
+        w = y.shape[0]
+        for k in range(w):
+            saved = y[k]
+            delta = math.sqrt(UROUND * max(1e-5, abs(saved)))
+            y[k] = saved + delta
+            fun(y, args, scratch)
+            y[k] = saved
             for i in range(w):
-                for j in range(w):
-                    mat[i, j] = -jac[i, j]
-                mat[i, i] += inv
-            stats[NLU] += 1
-            if not _lu(mat, piv):
-                singular += 1
-                if singular >= 5:
-                    out[nxt:] = y
-                    return SINGULAR, t
-                h *= 0.5
-                reject, last = True, False
-                continue
-            _stages(fun, args, y, ynew, dy0, dy, k, mat, piv, h)
-            stats[NFEV] += 5
-            err = 0.0
-            for i in range(w):
-                sk = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-                err += (k[5, i] / sk) ** 2
-            err = math.sqrt(err / w)
-            if fixed_step:
-                err, fac, h_new = 0.0, 1.0, h0
-            elif err == err:  # finite
-                fac = max(FAC_MIN, min(FAC_MAX, err**0.25 / SAFETY))
-                h_new = h / fac
-            else:
-                fac, err = FAC_MAX, math.inf
-                h_new = h / fac
-            if err <= 1.0:
-                break
-            reject, last = True, False  # rejected: the Jacobian at y still holds
-            h = h_new
-            if accepted >= 1:
-                stats[NREJECT] += 1
+                jac[i, k] = (scratch[i] - f0[i]) / delta
+
+    @register_jitable(error_model="numpy")
+    def _stages(
+        args: Any, y: FloatArray, ynew: FloatArray, dy0: FloatArray, dy: FloatArray,
+        k: FloatArray, mat: FloatArray, piv: np.ndarray, h: float,
+    ) -> None:  # fmt: skip
+        """The six stages of one step (module docstring): k (6, w), and y₁ into ``ynew``."""
+        w = y.shape[0]
+        # stage 1
+        k[0] = dy0
+        _solve(mat, piv, k[0])
+        # stage 2
+        for i in range(w):
+            ynew[i] = y[i] + A21 * k[0, i]
+        fun(ynew, args, dy)
+        for i in range(w):
+            k[1, i] = dy[i] + C21 / h * k[0, i]
+        _solve(mat, piv, k[1])
+        # stage 3
+        for i in range(w):
+            ynew[i] = y[i] + A31 * k[0, i] + A32 * k[1, i]
+        fun(ynew, args, dy)
+        for i in range(w):
+            k[2, i] = dy[i] + (C31 * k[0, i] + C32 * k[1, i]) / h
+        _solve(mat, piv, k[2])
+        # stage 4
+        for i in range(w):
+            ynew[i] = y[i] + A41 * k[0, i] + A42 * k[1, i] + A43 * k[2, i]
+        fun(ynew, args, dy)
+        for i in range(w):
+            k[3, i] = dy[i] + (C41 * k[0, i] + C42 * k[1, i] + C43 * k[2, i]) / h
+        _solve(mat, piv, k[3])
+        # stage 5 (its argument is the last of the a-rows; then the embedded solution)
+        for i in range(w):
+            ynew[i] = y[i] + A51 * k[0, i] + A52 * k[1, i] + A53 * k[2, i] + A54 * k[3, i]
+        fun(ynew, args, dy)
+        for i in range(w):
+            k[4, i] = dy[i] + (C51 * k[0, i] + C52 * k[1, i] + C53 * k[2, i] + C54 * k[3, i]) / h
+        _solve(mat, piv, k[4])
+        for i in range(w):
+            ynew[i] += k[4, i]
+        # stage 6: the solution, and k₆ the error estimate
+        fun(ynew, args, dy)
+        for i in range(w):
+            k1, k2, k3, k4, k5 = k[0, i], k[1, i], k[2, i], k[3, i], k[4, i]
+            k[5, i] = dy[i] + (C61 * k1 + C62 * k2 + C63 * k3 + C64 * k4 + C65 * k5) / h
+        _solve(mat, piv, k[5])
+        for i in range(w):
+            ynew[i] += k[5, i]
+
+    @register_jitable(error_model="numpy")
+    def integrate(
+        args: Any, y0: FloatArray, times: FloatArray, rtol: float,
+        atol: float, h0: float, fixed_step: bool, max_evaluations: float,
+        divergence_limit: float, out: FloatArray, record: FloatArray, stats: np.ndarray,
+    ) -> tuple[int, float]:  # fmt: skip
+        """Integrate y' = fun(y) from ``times[0]`` over ``times`` by RODAS (module docstring).
+
+        Parameters
+        ----------
+        args : any
+            Passed through to ``fun`` and ``observe``.
+        y0 : ndarray, shape (w,)
+            Initial state at ``times[0]``.
+        times : ndarray, shape (T,)
+            Increasing output times; the run ends at ``times[-1]``.
+        rtol, atol : float
+            Tolerances of the error norm.
+        h0 : float
+            First step size (the step when ``fixed_step``).
+        fixed_step : bool
+            Take steps of h0 (the last one shortened to end on ``times[-1]``) without error
+            control: for convergence-order tests.
+        max_evaluations : float
+            Budget of ``fun`` evaluations.
+        divergence_limit : float
+            An accepted state with a component beyond this (or non-finite) stops the run.
+        out : ndarray, shape (T, w)
+            Receives the state at every output time; after a failure, the outputs not
+            reached hold the last state (for :data:`DIVERGED`, the one beyond the limit).
+        record : ndarray
+            The observer's accumulator.
+        stats : ndarray, int64, shape (5,)
+            Receives the counts (:data:`NFEV`, …).
+
+        Returns
+        -------
+        status : int
+            0, or :data:`DIVERGED`, :data:`BUDGET`, :data:`STEP_UNDERFLOW`, :data:`SINGULAR`.
+        t : float
+            Time reached [s].
+        """
+        w = y0.shape[0]
+        T = times.shape[0]
+        y, ynew = y0.copy(), np.empty(w)
+        dy0, dy = np.empty(w), np.empty(w)
+        k = np.empty((6, w))
+        cont = np.zeros((4, w))  # the start is observed through cont[1] alone
+        jac, mat = np.empty((w, w)), np.empty((w, w))
+        piv = np.empty(w, dtype=np.int64)
+        stats[:] = 0
+        t, t_end = times[0], times[-1]
+        out[0] = y
+        cont[1] = y
+        observe(t, 0.0, cont, args, record)
+        nxt = 1
+        h = min(abs(h0), t_end - t)
+        h_acc, err_acc = 0.0, 0.0
+        reject, accepted = False, 0
+        while t < t_end:
+            if stats[NFEV] > max_evaluations:
+                out[nxt:] = y
+                return BUDGET, t
             if 0.1 * h <= abs(t) * UROUND:
                 out[nxt:] = y
                 return STEP_UNDERFLOW, t
-        # accepted
-        accepted += 1
-        stats[NACCEPT] += 1
-        if not fixed_step:
-            if accepted > 1:  # Gustafsson's predictive controller
-                fac_g = (h_acc / h) * (err**2 / err_acc) ** 0.25 / SAFETY
-                h_new = h / max(fac, max(FAC_MIN, min(FAC_MAX, fac_g)))
-            h_acc, err_acc = h, max(0.01, err)
-        for i in range(w):
-            cont[0, i] = y[i]
-            cont[1, i] = ynew[i]
-            k1, k2, k3, k4, k5 = k[0, i], k[1, i], k[2, i], k[3, i], k[4, i]
-            cont[2, i] = D21 * k1 + D22 * k2 + D23 * k3 + D24 * k4 + D25 * k5
-            cont[3, i] = D31 * k1 + D32 * k2 + D33 * k3 + D34 * k4 + D35 * k5
-        t_new = t_end if last else t + h
-        while nxt < T and times[nxt] <= t_new:
-            dense_value(cont, (times[nxt] - t) / h, out[nxt])
-            nxt += 1
-        big = 0.0
-        for i in range(w):
-            big = max(big, abs(ynew[i]))
-        if not big <= divergence_limit:  # also NaN
-            out[nxt:] = ynew
-            return DIVERGED, t_new
-        observe(t, h, cont, args, record)
-        y[:] = ynew
-        t = t_new
-        if reject:
-            h_new = min(h_new, h)
-        reject = False
-        h = min(h_new, t_end - times[0])
-    out[nxt:] = y
-    return 0, t
+            last = t + 1.0001 * h >= t_end
+            if last:
+                h = t_end - t
+            fun(y, args, dy0)
+            _jacobian(y, dy0, args, jac, dy)
+            stats[NFEV] += w + 1
+            stats[NJEV] += 1
+            singular = 0
+            while True:  # stages, repeated with a smaller h after a rejection
+                inv = 1.0 / (h * GAMMA)
+                for i in range(w):
+                    for j in range(w):
+                        mat[i, j] = -jac[i, j]
+                    mat[i, i] += inv
+                stats[NLU] += 1
+                if not _lu(mat, piv):
+                    singular += 1
+                    if singular >= 5:
+                        out[nxt:] = y
+                        return SINGULAR, t
+                    h *= 0.5
+                    reject, last = True, False
+                    continue
+                _stages(args, y, ynew, dy0, dy, k, mat, piv, h)
+                stats[NFEV] += 5
+                err = 0.0
+                for i in range(w):
+                    sk = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+                    err += (k[5, i] / sk) ** 2
+                err = math.sqrt(err / w)
+                if fixed_step:
+                    err, fac, h_new = 0.0, 1.0, h0
+                elif err == err:  # finite
+                    fac = max(FAC_MIN, min(FAC_MAX, err**0.25 / SAFETY))
+                    h_new = h / fac
+                else:
+                    fac, err = FAC_MAX, math.inf
+                    h_new = h / fac
+                if err <= 1.0:
+                    break
+                reject, last = True, False  # rejected: the Jacobian at y still holds
+                h = h_new
+                if accepted >= 1:
+                    stats[NREJECT] += 1
+                if 0.1 * h <= abs(t) * UROUND:
+                    out[nxt:] = y
+                    return STEP_UNDERFLOW, t
+            # accepted
+            accepted += 1
+            stats[NACCEPT] += 1
+            if not fixed_step:
+                if accepted > 1:  # Gustafsson's predictive controller
+                    fac_g = (h_acc / h) * (err**2 / err_acc) ** 0.25 / SAFETY
+                    h_new = h / max(fac, max(FAC_MIN, min(FAC_MAX, fac_g)))
+                h_acc, err_acc = h, max(0.01, err)
+            for i in range(w):
+                cont[0, i] = y[i]
+                cont[1, i] = ynew[i]
+                k1, k2, k3, k4, k5 = k[0, i], k[1, i], k[2, i], k[3, i], k[4, i]
+                cont[2, i] = D21 * k1 + D22 * k2 + D23 * k3 + D24 * k4 + D25 * k5
+                cont[3, i] = D31 * k1 + D32 * k2 + D33 * k3 + D34 * k4 + D35 * k5
+            t_new = t_end if last else t + h
+            while nxt < T and times[nxt] <= t_new:
+                dense_value(cont, (times[nxt] - t) / h, out[nxt])
+                nxt += 1
+            big = 0.0
+            for i in range(w):
+                big = max(big, abs(ynew[i]))
+            if not big <= divergence_limit:  # also NaN
+                out[nxt:] = ynew
+                return DIVERGED, t_new
+            observe(t, h, cont, args, record)
+            y[:] = ynew
+            t = t_new
+            if reject:
+                h_new = min(h_new, h)
+            reject = False
+            h = min(h_new, t_end - times[0])
+        out[nxt:] = y
+        return 0, t
 
-
-@register_jitable(error_model="numpy")
-def _stages(
-    fun: Any, args: Any, y: FloatArray, ynew: FloatArray, dy0: FloatArray, dy: FloatArray,
-    k: FloatArray, mat: FloatArray, piv: np.ndarray, h: float,
-) -> None:  # fmt: skip
-    """The six stages of one step (module docstring): k (6, w), and y₁ into ``ynew``."""
-    w = y.shape[0]
-    # stage 1
-    k[0] = dy0
-    _solve(mat, piv, k[0])
-    # stage 2
-    for i in range(w):
-        ynew[i] = y[i] + A21 * k[0, i]
-    fun(ynew, args, dy)
-    for i in range(w):
-        k[1, i] = dy[i] + C21 / h * k[0, i]
-    _solve(mat, piv, k[1])
-    # stage 3
-    for i in range(w):
-        ynew[i] = y[i] + A31 * k[0, i] + A32 * k[1, i]
-    fun(ynew, args, dy)
-    for i in range(w):
-        k[2, i] = dy[i] + (C31 * k[0, i] + C32 * k[1, i]) / h
-    _solve(mat, piv, k[2])
-    # stage 4
-    for i in range(w):
-        ynew[i] = y[i] + A41 * k[0, i] + A42 * k[1, i] + A43 * k[2, i]
-    fun(ynew, args, dy)
-    for i in range(w):
-        k[3, i] = dy[i] + (C41 * k[0, i] + C42 * k[1, i] + C43 * k[2, i]) / h
-    _solve(mat, piv, k[3])
-    # stage 5 (its argument is the last of the a-rows; then the embedded solution)
-    for i in range(w):
-        ynew[i] = y[i] + A51 * k[0, i] + A52 * k[1, i] + A53 * k[2, i] + A54 * k[3, i]
-    fun(ynew, args, dy)
-    for i in range(w):
-        k[4, i] = dy[i] + (C51 * k[0, i] + C52 * k[1, i] + C53 * k[2, i] + C54 * k[3, i]) / h
-    _solve(mat, piv, k[4])
-    for i in range(w):
-        ynew[i] += k[4, i]
-    # stage 6: the solution, and k₆ the error estimate
-    fun(ynew, args, dy)
-    for i in range(w):
-        k[5, i] = (
-            dy[i]
-            + (C61 * k[0, i] + C62 * k[1, i] + C63 * k[2, i] + C64 * k[3, i] + C65 * k[4, i]) / h
-        )
-    _solve(mat, piv, k[5])
-    for i in range(w):
-        ynew[i] += k[5, i]
+    return integrate

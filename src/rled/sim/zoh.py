@@ -5,11 +5,12 @@ sends every controller with a sample time to this loop).
 
 At each sample t_k = kT the regulator reads (q, q̇)(t_k) through the sensor model,
 returns u_k, and the plant (1)-(2) is integrated over [t_k, t_{k+1}] with u held
-constant (zero-order hold) by ODEPACK's LSODA (``scipy.integrate.odeint``: the same
-stiff method as the reference path, with a lower per-call cost for the many short
-intervals).  With ``simulation.solver = "compiled"`` (the default) each interval runs
-the compiled plant kernels (:func:`rled.sim.compiled.held_plant`); with "reference" the
-plant's Python right-hand side.  The regulator and the sensors stay in Python: they
+constant (zero-order hold).  With ``simulation.solver = "compiled"`` (the default) each
+interval runs the compiled plant kernels (:func:`rled.sim.compiled.held_plant`) under
+``simulation.method`` (RODAS by default, or LSODA); with "reference" the plant's Python
+right-hand side under ODEPACK's LSODA (``scipy.integrate.odeint``, with a lower
+per-call cost for the many short intervals than ``solve_ivp``; another reference
+method is refused here).  The regulator and the sensors stay in Python: they
 run once per sample.
 """
 
@@ -60,7 +61,7 @@ def simulate_sampled(
         Sampling of the returned trajectory [s]; a whole multiple of T.
     options : SolverOptions
         Path of the plant between samples ("compiled" or "reference"), rtol and atol of
-        each interval's integration (LSODA here), budget and divergence limit.
+        each interval's integration, budget and divergence limit.
     sensors : Sensors, optional
         Encoder quantization and noise (ideal sensors when omitted).
     progress : callable, optional
@@ -75,6 +76,11 @@ def simulate_sampled(
     """
     opts = options
     n = plant.n
+    if opts.solver == "reference" and opts.reference_method != "LSODA":
+        raise ParameterError(
+            f"simulation.method = {opts.method!r}: the sampled loop's reference path "
+            "integrates each interval with LSODA only; set simulation.method = 'LSODA'"
+        )
     if regulator.n != n:
         raise ParameterError(f"controller drives {regulator.n} joints but the plant has {n}")
     x = vector("initial state", x0, length=3 * n, sign="finite", per="(i, q, dq)").copy()
@@ -131,7 +137,7 @@ def simulate_sampled(
                 t=k * T,
                 path="sampled",
                 options=opts,
-                detail=f"LSODA: {message}",
+                detail=f"{_held_method(opts)}: {message}",
             )
         nfev += evaluations
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > opts.divergence_limit:
@@ -149,8 +155,7 @@ def simulate_sampled(
         controller_states={k: np.array([r[k] for r in recorded]) for k in recorded[0]},
         stats=SolverStats(
             solver="sampled",
-            method=f"LSODA (odeint{', compiled' if opts.solver == 'compiled' else ''}), ZOH at "
-            f"T = {T:g} s",
+            method=f"{_held_method(opts)}, ZOH at T = {T:g} s",
             rtol=opts.rtol,
             atol=opts.atol,
             nfev=nfev,
@@ -188,6 +193,17 @@ def _held_peaks(
     volts = np.array([applied(x[None], u)[0] for x, u in zip(step_x, step_u, strict=True)])
     t = T * np.arange(step_x.shape[0], dtype=float)
     return true_peaks(t, volts, step_x[:, :n], segment)  # type: ignore[arg-type]
+
+
+def _held_method(opts: SolverOptions) -> str:
+    """The integrator of the plant between samples, in words."""
+    if opts.solver == "compiled":
+        return (
+            "RODAS (numba, compiled)"
+            if opts.compiled_method == "RODAS"
+            else "LSODA (odeint, compiled)"
+        )
+    return "LSODA (odeint)"
 
 
 def _held_reference(

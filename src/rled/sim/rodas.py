@@ -1,0 +1,120 @@
+"""The compiled path's default integrator: every loop on RODAS in numba.
+
+RODAS (:mod:`rled.sim.rosenbrock`, Hairer & Wanner's stiffly accurate Rosenbrock method
+of order 4(3)) integrates each closed loop of a batch on its own steps, entirely in
+numba (:func:`rled.sim.kernels.rodas_batch`), with the loop's model kernels and a
+forward-difference Jacobian of them.  The peaks of |u| and |i| are tracked on its
+accepted steps and their dense output (:func:`rled.sim.kernels.loop_peaks`), with no
+second integration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rled.core.errors import SimulationError
+from rled.core.interrupts import check as check_interrupt
+from rled.core.validation import FloatArray
+from rled.sim import kernels, rosenbrock
+from rled.sim.failures import Failure, failure
+from rled.sim.options import SolverOptions
+from rled.sim.peaks import Peaks
+from rled.sim.trajectory import Batch, SolverStats
+
+IntArray = kernels.IntArray
+
+#: Solver name recorded in :class:`rled.sim.trajectory.SolverStats`.
+METHOD = "RODAS (Hairer-Wanner order 4(3), numba, compiled)"
+
+#: RODAS's status codes (:mod:`rled.sim.rosenbrock`) as failure kinds and details.
+RODAS_FAILURES = {
+    rosenbrock.DIVERGED: (Failure.DIVERGED, ""),
+    rosenbrock.BUDGET: (Failure.BUDGET, ""),
+    rosenbrock.STEP_UNDERFLOW: (Failure.INTEGRATOR, "RODAS: step size underflow"),
+    rosenbrock.SINGULAR: (Failure.INTEGRATOR, "RODAS: singular iteration matrix"),
+}
+
+
+def run_rodas(
+    params: FloatArray, ints: IntArray, y0: FloatArray, t_eval: FloatArray,
+    options: SolverOptions,
+) -> Batch:  # fmt: skip
+    """S packed closed loops on RODAS (:func:`rled.sim.kernels.rodas_batch`).
+
+    Parameters
+    ----------
+    params, ints : ndarray
+        The loops' rows and structure (:class:`rled.sim.compiled.CompiledModel`).
+    y0 : ndarray, shape (S, w)
+        Initial loop states.
+    t_eval : ndarray, shape (T,)
+        Output times [s].
+    options : SolverOptions
+        rtol, atol, max_evaluations, divergence_limit.
+
+    Returns
+    -------
+    Batch
+        States, applied voltages, the peaks tracked on the integrator's own steps and
+        each loop's failure; ``controller_states`` holds the raw law states under
+        ``"states"`` (the caller names them).
+    """
+    S, n, w = y0.shape[0], int(ints[0]), y0.shape[1]
+    Y = np.empty((S, t_eval.size, w))
+    records = np.zeros((S, 4 * n))
+    status = np.zeros((S, 2))
+    counts = np.zeros((S, 5), dtype=np.int64)
+    kernels.rodas_batch(
+        params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
+        float(options.max_evaluations), options.divergence_limit, Y, records, status, counts,
+    )  # fmt: skip
+    check_interrupt()
+    errors: list[SimulationError | None] = []
+    for code, t_stop in status:
+        if code == 0:
+            errors.append(None)
+            continue
+        kind, detail = RODAS_FAILURES[int(code)]
+        errors.append(failure(kind, t=float(t_stop), path="compiled", options=options,
+                              detail=detail))  # fmt: skip
+    rec = records.reshape(S, 4, n)
+    peaks = tuple(
+        None if e is not None
+        else Peaks(voltage=rec[s, 0], voltage_time=rec[s, 1], current=rec[s, 2],
+                   current_time=rec[s, 3])
+        for s, e in enumerate(errors)
+    )  # fmt: skip
+    total = counts.sum(axis=0)
+    stats = SolverStats(
+        solver="compiled", method=METHOD, rtol=options.rtol, atol=options.atol,
+        nfev=int(total[rosenbrock.NFEV]), njev=int(total[rosenbrock.NJEV]),
+        nlu=int(total[rosenbrock.NLU]),
+    )  # fmt: skip
+    return Batch(
+        t=t_eval,
+        q=Y[:, :, n : 2 * n],
+        dq=Y[:, :, 2 * n : 3 * n],
+        current=Y[:, :, :n],
+        voltage=voltages(Y, params, ints, n),
+        controller_states={"states": Y[:, :, 3 * n :]},
+        errors=tuple(errors),
+        stats=stats,
+        peaks=peaks,
+    )
+
+
+def voltages(states: FloatArray, params: FloatArray, ints: IntArray, n: int) -> FloatArray:
+    """Applied voltages (S, T, n) of the states (S, T, w), by the kernels of (8).
+
+    Parameters
+    ----------
+    states : ndarray, shape (S, T, w)
+        Loop states.
+    params, ints : ndarray
+        The loops' rows and structure.
+    n : int
+        Joints.
+    """
+    u = np.empty((*states.shape[:2], n))
+    kernels.applied_voltages(np.ascontiguousarray(states), params, ints, u)
+    return u
