@@ -154,7 +154,13 @@ def test_reference_path_gives_the_same_rows_to_solver_tolerance(
     ours = np.loadtxt(tmp_path / "samples.csv", delimiter=",", skiprows=1)
     theirs = np.loadtxt(reference.decode().splitlines()[1:], delimiter=",")
     np.testing.assert_array_equal(ours[:, :7], theirs[:, :7])  # same draws
-    np.testing.assert_allclose(ours[:, 7:], theirs[:, 7:], rtol=1e-5, atol=1e-7)
+    # the peak currents (columns 13-14): the reference path refines them between its
+    # 0.1 s output samples, within 2.2e-5 of the true peak here (against a 1 µs Radau
+    # grid), where RODAS, on its own steps, is within 1e-8
+    peaks = [13, 14]
+    rest = [k for k in range(7, ours.shape[1]) if k not in peaks]
+    np.testing.assert_allclose(ours[:, rest], theirs[:, rest], rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(ours[:, peaks], theirs[:, peaks], rtol=5e-5)
 
 
 @pytest.mark.parametrize(

@@ -43,11 +43,18 @@ def test_the_fine_solve_sees_what_the_samples_miss(
 
 
 @pytest.mark.parametrize("interval", [0.01, 0.05])
-@pytest.mark.parametrize("solver", ["compiled", "reference"])
+@pytest.mark.parametrize(
+    ("solver", "method"), [("compiled", "RODAS"), ("compiled", "LSODA"), ("reference", None)]
+)
 def test_reported_peaks_are_the_signal_s(
-    paper: rled.Scenario, fine: tuple[np.ndarray, np.ndarray], interval: float, solver: str
+    paper: rled.Scenario,
+    fine: tuple[np.ndarray, np.ndarray],
+    interval: float,
+    solver: str,
+    method: str | None,
 ) -> None:
-    sc = replace(paper, output_interval=interval, solver=replace(paper.solver, solver=solver))
+    options = replace(paper.solver, solver=solver, method=method)
+    sc = replace(paper, output_interval=interval, solver=options)
     traj = sc.simulate()
     m = rled.metrics(traj, sc.controller.q_desired)
     late = traj.t > FINE_END
@@ -57,6 +64,20 @@ def test_reported_peaks_are_the_signal_s(
     np.testing.assert_allclose(m.peak_voltage, truth_u, rtol=5e-3)
     np.testing.assert_allclose(m.peak_current, truth_i, rtol=5e-3)
     assert traj.peaks is not None and np.all(traj.peaks.current_time < FINE_END)
+
+
+def test_rodas_peaks_come_from_its_own_steps_to_the_tolerance(
+    paper: rled.Scenario, fine: tuple[np.ndarray, np.ndarray]
+) -> None:
+    """RODAS tracks the peaks on its accepted steps and their dense output: at the
+    default rtol 1e-8 they equal the fine Radau solve to 1e-6 relative, with a 0.1 s
+    output grid as with a 10 ms one."""
+    for interval in (0.01, 0.1):
+        options = replace(paper.solver, method="RODAS")
+        traj = replace(paper, output_interval=interval, solver=options).simulate()
+        assert traj.stats.method.startswith("RODAS") and traj.peaks is not None
+        np.testing.assert_allclose(traj.peaks.voltage, fine[0], rtol=1e-6)
+        np.testing.assert_allclose(traj.peaks.current, fine[1], rtol=1e-6)
 
 
 def test_sampled_loop_peaks_between_samples(sampled_paper_text: str) -> None:

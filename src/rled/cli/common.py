@@ -51,7 +51,8 @@ def load(args: argparse.Namespace) -> Scenario:
     if sc.solver.path == "compiled":
         from rled.sim.compiled import compile_kernels
 
-        print(f"compiled path ready in {compile_kernels():.2f} s (numba, cached on disk)")
+        ready = compile_kernels(sc.solver.compiled_method)
+        print(f"compiled path ready in {ready:.2f} s (numba, cached on disk)")
     return sc
 
 
