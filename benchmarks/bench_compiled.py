@@ -1,7 +1,8 @@
 """Compiled path against the SciPy reference path: one run, a Monte Carlo, and n joints.
 
 Run by hand: ``python benchmarks/bench_compiled.py [--samples 1000]``.  Everything is
-timed in this one process (and its worker pool), on the paper's Section 4 scenario:
+timed in this one process (and its worker pool), on the paper's Section 4 scenario, for
+the compiled path under RODAS (the default) and under LSODA (its previous integrator):
 
 1. one 50 s run: the reference path (``solve_ivp`` LSODA, Python right-hand side) is the
    baseline; accuracy is max |q − q_ref| against a reference run at rtol 1e-11, on the
@@ -35,8 +36,20 @@ TOLERANCES = ((1e-6, 1e-6), (1e-8, 1e-10))
 DATA = Path(__file__).parent.parent / "tests" / "data"
 
 
-def with_solver(sc: rled.Scenario, solver: str, rtol: float, atol: float) -> rled.Scenario:
-    return replace(sc, solver=replace(sc.solver, solver=solver, rtol=rtol, atol=atol))
+#: The paths timed: the reference path (the baseline), then the compiled path under its
+#: previous integrator (LSODA) and its default (RODAS).
+PATHS = (("reference", None), ("compiled", "LSODA"), ("compiled", "RODAS"))
+
+
+def with_solver(
+    sc: rled.Scenario, solver: str, rtol: float, atol: float, method: str | None = None
+) -> rled.Scenario:
+    options = replace(sc.solver, solver=solver, method=method, rtol=rtol, atol=atol)
+    return replace(sc, solver=options)
+
+
+def label(path: str, method: str | None) -> str:
+    return path if method is None else f"{path}/{method}"
 
 
 def single_runs(sc: rled.Scenario) -> None:
@@ -48,39 +61,43 @@ def single_runs(sc: rled.Scenario) -> None:
     ]
     print("\n1. one 50 s run (best of 3); error = max |q - q_ref| over nominal + 5 perturbed")
     print(
-        f"{'rtol':>6} {'atol':>6} {'path':<9} {'time [ms]':>10} {'speed-up':>9} {'error [rad]':>12}"
+        f"{'rtol':>6} {'atol':>6} {'path':<15} {'time [ms]':>10} {'speed-up':>9} "
+        f"{'error [rad]':>12}"
     )
     for rtol, atol in TOLERANCES:
         times = {}
-        for path in ("reference", "compiled"):
-            s = with_solver(sc, path, rtol, atol)
-            times[path] = best_time(s.simulate)
+        for path, method in PATHS:
+            s = with_solver(sc, path, rtol, atol, method)
+            times[label(path, method)] = best_time(s.simulate)
             err = max(
                 np.abs(replace(s, plant=p).simulate().q - r.q).max()
                 for p, r in zip(plants, refs, strict=True)
             )
-            ratio = times["reference"] / times[path]
+            name = label(path, method)
+            ratio = times["reference"] / times[name]
             print(
-                f"{rtol:>6.0e} {atol:>6.0e} {path:<9} {1e3 * times[path]:>10.2f} "
+                f"{rtol:>6.0e} {atol:>6.0e} {name:<15} {1e3 * times[name]:>10.2f} "
                 f"{ratio:>8.1f}x {err:>12.2e}"
             )
 
 
 def monte_carlo(sc: rled.Scenario, samples: int) -> None:
     print(f"\n2. montecarlo on 2 workers (batches of {BATCH} on the compiled path)")
-    print(f"{'rtol':>6} {'atol':>6} {'path':<9} {'samples':>8} {'runs/s':>8} {'speed-up':>9}")
+    print(f"{'rtol':>6} {'atol':>6} {'path':<15} {'samples':>8} {'runs/s':>8} {'speed-up':>9}")
     params = uncertain_parameters(sc)
     for rtol, atol in TOLERANCES:
         rate = {}
-        for path, n in (("reference", 40), ("compiled", samples)):
-            s = with_solver(sc, path, rtol, atol)
+        for path, method in PATHS:
+            n = 40 if path == "reference" else samples
+            s = with_solver(sc, path, rtol, atol, method)
+            name = label(path, method)
             with tempfile.TemporaryDirectory() as tmp:
                 start = time.perf_counter()
                 montecarlo(s, samples=n, seed=1, out=Path(tmp) / "mc", workers=2)
-                rate[path] = n / (time.perf_counter() - start)
+                rate[name] = n / (time.perf_counter() - start)
             print(
-                f"{rtol:>6.0e} {atol:>6.0e} {path:<9} {n:>8} {rate[path]:>8.1f} "
-                f"{rate[path] / rate['reference']:>8.1f}x"
+                f"{rtol:>6.0e} {atol:>6.0e} {name:<15} {n:>8} {rate[name]:>8.1f} "
+                f"{rate[name] / rate['reference']:>8.1f}x"
             )
         # accuracy of a compiled batch on perturbed plants, against tight references
         values = draw(params, BATCH, seed=1)
@@ -133,7 +150,7 @@ duration = 10.0
 
 def joints() -> None:
     print("\n3. cost per simulated second, compiled path, rtol 1e-8 (10 s runs, best of 3)")
-    print(f"{'n':>2} {'robot':<28} {'ms per simulated s':>19} {'reference path':>15}")
+    print(f"{'n':>2} {'robot':<28} {'RODAS [ms/s]':>13} {'LSODA [ms/s]':>13} {'reference':>10}")
     cases = [
         (2, "paper (closed form)", rled.load_scenario("paper")),
         (3, "tests/data/three_link.urdf", scenario_n(3, DATA / "three_link.urdf")),
@@ -141,13 +158,17 @@ def joints() -> None:
     ]
     for n, name, sc in cases:
         sc = replace(sc, duration=10.0)
-        t_c = best_time(with_solver(sc, "compiled", 1e-8, 1e-10).simulate)
+        t_c = best_time(with_solver(sc, "compiled", 1e-8, 1e-10, "RODAS").simulate)
+        t_l = best_time(with_solver(sc, "compiled", 1e-8, 1e-10, "LSODA").simulate)
         t_r = best_time(with_solver(sc, "reference", 1e-8, 1e-10).simulate, repeat=1)
-        print(f"{n:>2} {name:<28} {1e3 * t_c / 10.0:>19.2f} {1e3 * t_r / 10.0:>15.1f}")
+        print(
+            f"{n:>2} {name:<28} {1e3 * t_c / 10.0:>13.2f} {1e3 * t_l / 10.0:>13.2f} "
+            f"{1e3 * t_r / 10.0:>10.1f}"
+        )
 
 
 def sampled() -> None:
-    print("\n4. sampled-data loop, T = 1 ms, 10 s (zero-order hold, one LSODA call per sample)")
+    print("\n4. sampled-data loop, T = 1 ms, 10 s (zero-order hold, one integration per sample)")
     text = (
         rled.embedded_scenarios()["paper"]
         .replace("epsilon = 0.27", "epsilon = 0.27\nsample_time = 0.001")
@@ -155,9 +176,10 @@ def sampled() -> None:
     )
     sc = rled.parse_scenario(text, name="sampled")
     times = {}
-    for path in ("reference", "compiled"):
-        times[path] = best_time(with_solver(sc, path, 1e-8, 1e-10).simulate, repeat=1)
-        print(f"{path:<9} {times[path]:>7.2f} s  {times['reference'] / times[path]:>5.1f}x")
+    for path, method in PATHS:
+        name = label(path, method)
+        times[name] = best_time(with_solver(sc, path, 1e-8, 1e-10, method).simulate, repeat=1)
+        print(f"{name:<15} {times[name]:>7.2f} s  {times['reference'] / times[name]:>5.1f}x")
 
 
 def main() -> None:
@@ -165,7 +187,8 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=1000)
     args = parser.parse_args()
     print(machine())
-    print(f"compile or cache load of the kernels: {compile_kernels():.2f} s")
+    for method in ("RODAS", "LSODA"):
+        print(f"compile or cache load of the {method} kernels: {compile_kernels(method):.2f} s")
     sc = rled.load_scenario("paper")
     single_runs(sc)
     monte_carlo(sc, args.samples)

@@ -1,10 +1,10 @@
 """Compiled closed-loop simulation: the kernels of :mod:`rled.sim.kernels` under RODAS or
 LSODA.
 
-**RODAS** (``method = "RODAS"``, the default): :mod:`rled.sim.rodas`, every plant of
-a batch on its own steps, entirely in numba, peaks tracked on those steps.
+**RODAS** (``method = "RODAS"``): :mod:`rled.sim.rodas`, every plant of a batch on
+its own steps, entirely in numba, peaks tracked on those steps.
 
-**LSODA** (``method = "LSODA"``, the cross-check and the previous default): ODEPACK's
+**LSODA** (``method = "LSODA"``, the default): ODEPACK's
 LSODA, the same method as the reference path's default, through
 ``scipy.integrate.odeint`` (which steps to every output time inside ODEPACK, measured
 1.3-1.9x faster for a batch of 100 than ``scipy.integrate.ode`` called once per output
@@ -412,7 +412,7 @@ def held_plant(
     return advance
 
 
-def compile_kernels(method: str = "RODAS") -> float:
+def compile_kernels(method: str = "LSODA") -> float:
     """Compile (or load from numba's cache) the kernels of ``method`` ("RODAS" or
     "LSODA"); returns the seconds it took.
 

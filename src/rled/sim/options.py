@@ -11,8 +11,8 @@ from rled.core.validation import FloatArray, positive_integer, scalar
 
 #: ``scipy.integrate.solve_ivp`` methods of the reference path: all handle stiff problems.
 METHODS = ("Radau", "BDF", "LSODA")
-#: Integrators of the compiled path: RODAS in numba (:mod:`rled.sim.rosenbrock`, the
-#: default) and ODEPACK's LSODA through ``odeint`` (the cross-check).
+#: Integrators of the compiled path: ODEPACK's LSODA through ``odeint`` (the default) and
+#: RODAS in numba (:mod:`rled.sim.rosenbrock`).
 COMPILED_METHODS = ("RODAS", "LSODA")
 
 #: Simulation paths (``simulation.solver``, ``--solver``).
@@ -33,7 +33,7 @@ class SolverOptions:
         trajectory's ``stats.solver`` says which path ran.  Default: "compiled", or
         "reference" when ``method`` is one of the reference path's only.
     method : {"RODAS", "LSODA", "Radau", "BDF"}, optional
-        The integrator.  Compiled path: "RODAS" (default) or "LSODA"; reference path
+        The integrator.  Compiled path: "LSODA" (default) or "RODAS"; reference path
         (``scipy.integrate.solve_ivp``): "LSODA" (default), "Radau" or "BDF".  A method
         the chosen path does not have is refused; ``None`` (default) is each path's
         default (:attr:`compiled_method`, :attr:`reference_method`).
@@ -89,8 +89,10 @@ class SolverOptions:
 
     @property
     def compiled_method(self) -> str:
-        """The method the compiled path runs: ``method``, or RODAS when none was named."""
-        return "RODAS" if self.method is None else str(self.method)
+        """The method the compiled path runs: ``method``, or LSODA when none was named
+        (faster at the default tolerances; RODAS, with its exact peaks and more accuracy
+        per tolerance, on request: the README's benchmarks)."""
+        return "LSODA" if self.method is None else str(self.method)
 
     @property
     def reference_method(self) -> str:

@@ -24,7 +24,7 @@ Keys (lists have one entry per joint unless stated)::
                   velocity_noise (rad/s), seed (0); sampled loop only
     [simulation]  duration (50 s), output_interval (0.01 s),
                   initial = { q, dq, i } (zeros), solver ("compiled" or "reference"),
-                  method ("RODAS" or "LSODA" compiled; "LSODA", "Radau" or "BDF"
+                  method ("LSODA" or "RODAS" compiled; "LSODA", "Radau" or "BDF"
                   reference), rtol (1e-8),
                   atol (1e-10), max_evaluations (2e6)
     [uncertainty] motors (0), robot (0)
