@@ -30,9 +30,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from rled.analysis.certify.conditions import CONDITIONS, evaluate
-from rled.analysis.certify.remark2 import Gains, derive
 from rled.analysis.certify.uncertainty import MotorBox, Uncertainty
+from rled.analysis.gain_space import GainSpace, gaps
 from rled.analysis.linearize import decay_rate
 from rled.analysis.metrics import Metrics, metrics
 from rled.control.proposition1 import Proposition1
@@ -113,41 +112,6 @@ class TuneResult:
     simulations: int
 
 
-class _Space:
-    """Log-gain coordinates: x = log(KP, KD, KV, Gamma, A, B, epsilon)."""
-
-    def __init__(self, c: Proposition1, q_err0: FloatArray, s: TuneSettings) -> None:
-        self.n, self.m = c.n, c.m
-        centre = np.concatenate(
-            (c.KP, np.maximum(np.abs(c.KD), 1.0), c.KV, c.Gamma, c.A, c.B, [c.epsilon])
-        )
-        self.lo = np.log(centre / s.spread)
-        self.hi = np.log(centre * s.spread)
-        cap = np.where(np.abs(q_err0) > 0, s.umax / np.maximum(np.abs(q_err0), 1e-300), np.inf)
-        self.hi[: self.n] = np.minimum(self.hi[: self.n], np.log(cap))
-        self.lo[: self.n] = np.minimum(self.lo[: self.n], self.hi[: self.n] - 1.0)
-        self.start = np.clip(np.log(centre), self.lo, self.hi)
-
-    def gains(self, x: FloatArray) -> Gains:
-        e = np.exp(x)
-        n, m = self.n, self.m
-        return Gains(
-            KP=e[..., :n],
-            KD=e[..., n : 2 * n],
-            KV=e[..., 2 * n : 3 * n],
-            Gamma=e[..., 3 * n : 3 * n + m],
-            A=e[..., 3 * n + m : 4 * n + m],
-            B=e[..., 4 * n + m : 5 * n + m],
-            epsilon=e[..., -1],
-        )
-
-    def controller(self, base: Proposition1, x: FloatArray) -> Proposition1:
-        g = self.gains(x)
-        return replace(
-            base, KP=g.KP, KD=g.KD, KV=g.KV, Gamma=g.Gamma, A=g.A, B=g.B, epsilon=float(g.epsilon)
-        )
-
-
 def tune(
     plant: Plant,
     controller: Proposition1,
@@ -187,23 +151,15 @@ def tune(
     bounds = plant.robot.bounds(
         plant.drives.reflected_inertia, uncertainty.robot, settings.bound_norm
     )
-    space = _Space(controller, x0[n : 2 * n] - controller.q_desired, settings)
+    space = GainSpace(
+        controller, x0[n : 2 * n] - controller.q_desired, settings.spread, settings.umax
+    )
     checked = [0]
     report = progress or (lambda stage, done, total: None)
 
     def violation(x: FloatArray) -> FloatArray:
-        g = space.gains(x)
         checked[0] += x.shape[0]
-        with np.errstate(all="ignore"):
-            v = evaluate(g, derive(g, controller.phi_desired, box), box, bounds, settings.radius)
-            total = np.zeros(x.shape[0])
-            for cid, _ in CONDITIONS:
-                lhs, rhs = v.lhs[cid], v.rhs[cid]
-                gap = np.where(
-                    rhs > 0, 1.0 - lhs / np.where(rhs > 0, rhs, 1.0), -lhs / (np.abs(lhs) + 1.0)
-                )
-                total += np.maximum(0.0, np.nan_to_num(gap, nan=10.0, posinf=10.0, neginf=10.0))
-        return total
+        return np.asarray(gaps(space, controller, box, bounds, settings.radius, x).sum(axis=0))
 
     def objective(xt: FloatArray) -> FloatArray:
         x = xt.T
