@@ -7,11 +7,15 @@ import json
 import warnings
 from typing import Any
 
+import numpy as np
+
 from rled.analysis.certify.check import CheckReport, check_scenario, report_dict
 from rled.analysis.certify.uncertainty import Uncertainty
 from rled.cli.common import add_scenario
-from rled.core.errors import RLEDWarning
-from rled.io.scenario import load_scenario
+from rled.control.proposition1 import GAIN_NAMES
+from rled.core.errors import ParameterError, RLEDWarning
+from rled.core.validation import integer
+from rled.io.scenario import Scenario, load_scenario
 
 #: The derived matrices printed, in order.
 DERIVED = ("Psi", "F1", "F2", "F3", "F4", "Kv", "KP_low", "KD_low", "KP_prime", "KD")
@@ -26,11 +30,27 @@ def add(sub: Any) -> None:
     )
     add_scenario(chk)
     chk.add_argument("--json", action="store_true", help="print the report as JSON")
+    chk.add_argument(
+        "--max-epsilon",
+        action="store_true",
+        help="instead: the largest epsilon any gain set can certify over the box (the "
+        "certificate alone, no simulation), the gains that attain it, the binding conditions",
+    )
+    chk.add_argument(
+        "--umax", type=float, default=None,
+        help="with --max-epsilon: voltage limit [V] capping KP at t = 0 (default: "
+        "motors.voltage_limit, else the peak |u| of the scenario's own gains)",
+    )  # fmt: skip
+    chk.add_argument("--seed", type=int, default=0, help="with --max-epsilon: search seed")
 
 
 def command(args: argparse.Namespace) -> int:
     """Check, print; exit 0 when every condition holds, 1 otherwise."""
     sc = load_scenario(args.scenario)
+    if args.max_epsilon:
+        return epsilon_command(sc, args)
+    if args.umax is not None:
+        raise ParameterError("--umax goes with --max-epsilon")
     rep, notes = check_scenario(sc)
     for note in notes:
         warnings.warn(note, RLEDWarning, stacklevel=1)
@@ -40,6 +60,33 @@ def command(args: argparse.Namespace) -> int:
     print(sc.title)
     print_report(rep, sc.uncertainty)
     return 0 if rep.all_hold else 1
+
+
+def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:
+    """``--max-epsilon``: the ε cap over the scenario's box, printed or as JSON."""
+    from rled.analysis.epsilon_cap import scenario_max_epsilon
+
+    integer("--seed", args.seed, low=0)
+    cap = scenario_max_epsilon(sc, umax=args.umax, seed=args.seed)
+    c = cap.controller
+    gains = {k: np.atleast_1d(getattr(c, k)).tolist() for k in GAIN_NAMES}
+    if args.json:
+        out = {
+            "max_epsilon": cap.max_epsilon, "gains": gains, "binding": list(cap.binding),
+            "umax": cap.umax, "radius": cap.radius, "candidates": cap.candidates,
+            "uncertainty": {"motors": sc.uncertainty.motors, "robot": sc.uncertainty.robot},
+        }  # fmt: skip
+        print(json.dumps(out, indent=2))
+        return 0
+    print(sc.title)
+    unc = sc.uncertainty
+    print(f"uncertainty: motors ±{100 * unc.motors:g} %, robot ±{100 * unc.robot:g} %")
+    print(f"largest certifiable epsilon: {cap.max_epsilon:.4g} 1/s (umax {cap.umax:g} V, "
+          f"radius {cap.radius:g}; {cap.candidates} gain sets checked)")  # fmt: skip
+    print(f"binding conditions: {', '.join(cap.binding) or 'none'}")
+    for k, v in gains.items():
+        print(f"  {k:<8} {', '.join(f'{x:.5g}' for x in v)}")
+    return 0
 
 
 def print_report(rep: CheckReport, unc: Uncertainty) -> None:
