@@ -11,7 +11,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from rled.cli import check, compare, export, montecarlo, run, scenario, tune
+from rled.cli import check, compare, export, frontier, montecarlo, run, scenario, tune
 from rled.cli.common import Parser
 from rled.core.errors import RLEDError
 from rled.core.interrupts import interruptible
@@ -21,6 +21,7 @@ COMMANDS = {
     "run": run,
     "check": check,
     "tune": tune,
+    "frontier": frontier,
     "compare": compare,
     "montecarlo": montecarlo,
     "scenario": scenario,

@@ -309,3 +309,44 @@ def histogram_figure(
     fig.legend(list(keep.values()), list(keep), loc="outside lower center", ncol=len(keep))
     fig.suptitle(title or "Monte Carlo")
     return fig
+
+
+@_styled
+def frontier_figure(
+    curves: Mapping[str, tuple[FloatArray, FloatArray, FloatArray]],
+    *,
+    paper: tuple[float, float] | None = None,
+    paper_certified: bool = True,
+    title: str = "",
+) -> Figure:
+    """Certified settling time and ε cap against the motor box half-width.
+
+    Parameters
+    ----------
+    curves : Mapping[str, (ndarray, ndarray, ndarray)]
+        Legend label (a radius or umax) → δ [%], certified settling [s] (inf: none),
+        ε cap [1/s], each shape (K,).
+    paper : (float, float), optional
+        The scenario's own gains: (δ [%], settling [s]), marked.
+    paper_certified : bool
+        Whether those gains pass the check on their box (the legend says so).
+    title : str
+        What the frontier is of.
+    """
+    fig = _figure(10.5, 4.0)
+    left, right = fig.subplots(1, 2)
+    for k, (name, (delta, settling, cap)) in enumerate(curves.items()):
+        ok = np.isfinite(settling)
+        left.plot(delta[ok], settling[ok], "o-", color=_colour(k), label=name)
+        right.plot(delta, cap, "o-", color=_colour(k), label=name)
+    if paper is not None:
+        own = "scenario's own gains" + ("" if paper_certified else " (not certified)")
+        left.plot(*paper, "*", ms=12, color="black", label=own)
+    left.set_xlabel("motor uncertainty ±δ [%]")
+    left.set_ylabel("certified 2 % settling [s]")
+    right.set_xlabel("motor uncertainty ±δ [%]")
+    right.set_ylabel("largest certifiable ε [1/s]")
+    left.legend()
+    right.legend()
+    fig.suptitle(title or "certified design frontier")
+    return fig

@@ -1,0 +1,208 @@
+"""The certified design frontier: what each level of motor uncertainty allows.
+
+For each radius r of (30) and each motor box half-width δ of a grid (ascending), a
+point of the frontier holds
+
+* the ε cap of the certificate (:func:`rled.analysis.epsilon_cap.max_epsilon`);
+* the certified settling time: a short ``rled tune`` (:func:`rled.analysis.tune.tune`)
+  started from the gains that attain the cap (certified there by construction, and the
+  fastest-decaying the certificate allows), its winner re-simulated with the scenario's
+  own solver settings (the cap's gains themselves where the tune finds nothing); ``inf``
+  where no certified gain set keeps its run within umax.
+  (Starting from the neighbouring point's winner instead, as first written, was measured
+  worse: that winner is not certified on the wider box, and 40 generations did not
+  recover: 41 s at ±10 % against 13.9 s for a full tune.)
+* the binding conditions at the cap, and the tuned gains.
+
+:func:`largest_uncertainty` answers the inverse question from the frontier: the
+largest δ of the grid whose certified settling meets a target.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from rled.analysis.certify.uncertainty import Uncertainty
+from rled.analysis.epsilon_cap import max_epsilon, scenario_umax
+from rled.analysis.metrics import metrics
+from rled.analysis.tune import TuneSettings, tune
+from rled.control.proposition1 import GAIN_NAMES, Proposition1
+from rled.core.errors import ParameterError, RLEDError
+from rled.core.validation import positive_integer, scalar
+
+if TYPE_CHECKING:
+    from rled.io.scenario import Scenario
+
+#: Generations of each point's tune (each starts from its neighbour's winner).
+GENERATIONS = 150
+
+
+@dataclass(frozen=True, kw_only=True)
+class FrontierPoint:
+    """One point of the frontier.
+
+    Parameters
+    ----------
+    delta : float
+        Motor box half-width (K_a, R, L), relative.
+    radius : float
+        r of (30).
+    umax : float
+        Voltage limit of the search [V].
+    max_epsilon : float
+        The certificate's ε cap [1/s].
+    binding : tuple of str
+        Conditions binding at the cap.
+    settling : float
+        2 % settling time of the tuned gains, slowest joint [s] (``inf``: none found).
+    epsilon : float
+        ε of the tuned gains [1/s] (NaN: none found).
+    gains : dict
+        The tuned gains by name (:data:`rled.control.proposition1.GAIN_NAMES`, lists),
+        empty when none was found.
+    """
+
+    delta: float
+    radius: float
+    umax: float
+    max_epsilon: float
+    binding: tuple[str, ...]
+    settling: float
+    epsilon: float
+    gains: dict[str, list[float]]
+
+    def row(self) -> dict[str, Any]:
+        """The point as a flat record (a CSV row, a JSON object)."""
+        return {
+            "delta": self.delta, "radius": self.radius, "umax": self.umax,
+            "max_epsilon": self.max_epsilon, "binding": " ".join(self.binding),
+            "settling": self.settling, "epsilon": self.epsilon,
+        } | {
+            f"{k}_{j + 1}": v for k, vals in self.gains.items() for j, v in enumerate(vals)
+        }  # fmt: skip
+
+
+def grid(text: str, name: str) -> tuple[float, ...]:
+    """A comma-separated grid of numbers from the command line, validated.
+
+    Parameters
+    ----------
+    text : str
+        "0,0.01,0.05".
+    name : str
+        The option, for messages ("--uncertainty").
+    """
+    try:
+        values = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise ParameterError(f"{name} must be comma-separated numbers; got {text!r}") from None
+    if not values:
+        raise ParameterError(f"{name} must hold at least one number; got {text!r}")
+    return values
+
+
+def frontier(
+    sc: Scenario,
+    *,
+    deltas: Sequence[float],
+    radii: Sequence[float] | None = None,
+    umax: float | None = None,
+    generations: int = GENERATIONS,
+    seed: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[FrontierPoint]:
+    """The frontier of a scenario (module docstring).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario (``controller.kind`` must be "proposition1"); its robot
+        uncertainty is kept, its motor uncertainty replaced by each δ.
+    deltas : sequence of float
+        Motor box half-widths, each in [0, 1).
+    radii : sequence of float, optional
+        Radii r of (30) (default: ``design.radius``).
+    umax : float, optional
+        Voltage limit [V] (default: ``motors.voltage_limit``, else the peak |u| of the
+        scenario's own run).
+    generations : int
+        Generations of each point's tune.
+    seed : int
+        Seed of every search.
+    progress : callable, optional
+        ``progress(done, total)`` after each point.
+    """
+    if sc.kind != "proposition1":
+        raise ParameterError(
+            f"the frontier is for Proposition 1; the scenario has controller.kind = {sc.kind!r}"
+        )
+    positive_integer("--generations", generations)
+    for d in deltas:
+        if scalar("--uncertainty", d, sign="nonnegative") >= 1.0:
+            raise ParameterError(f"--uncertainty entries must lie in [0, 1); got {d!r}")
+    radii = tuple(scalar("--radius", r) for r in (radii or (sc.radius,)))
+    limit = scenario_umax(sc, umax)
+    points = []
+    total, done = len(radii) * len(deltas), 0
+    for r in radii:
+        for d in sorted(deltas):
+            unc = Uncertainty(motors=d, robot=sc.uncertainty.robot)
+            cap = max_epsilon(
+                sc.plant, sc.controller, sc.initial_state, uncertainty=unc, umax=limit,
+                radius=r, bound_norm=sc.bound_norm, seed=seed,
+            )  # fmt: skip
+            settings = TuneSettings(
+                umax=limit, radius=r, seed=seed, generations=generations,
+                solver=sc.solver.path, bound_norm=sc.bound_norm,
+            )  # fmt: skip
+            try:
+                c: Proposition1 = tune(
+                    sc.plant, cap.controller, sc.initial_state, duration=sc.duration,
+                    uncertainty=unc, settings=settings,
+                ).controller  # fmt: skip
+            except RLEDError:  # the cap's own gains, if their run stays within umax
+                c = cap.controller
+            m = metrics(sc.simulate(c), c.q_desired)
+            if m.peak_voltage.max() > limit:
+                settling, eps, gains = math.inf, math.nan, {}
+            else:
+                settling = float(m.settling_time.max())
+                eps = float(c.epsilon)
+                gains = {k: np.atleast_1d(getattr(c, k)).tolist() for k in GAIN_NAMES}
+            points.append(
+                FrontierPoint(
+                    delta=d, radius=r, umax=limit, max_epsilon=cap.max_epsilon,
+                    binding=cap.binding, settling=settling, epsilon=eps, gains=gains,
+                )
+            )  # fmt: skip
+            done += 1
+            if progress is not None:
+                progress(done, total)
+    return points
+
+
+def largest_uncertainty(points: Sequence[FrontierPoint], target: float) -> dict[float, float]:
+    """Per radius, the largest δ of the frontier whose certified settling is at most
+    ``target`` [s] (NaN where no point meets it).
+
+    Parameters
+    ----------
+    points : sequence of FrontierPoint
+        The frontier.
+    target : float
+        Settling time to meet [s].
+    """
+    target = scalar("--target-settling", target)
+    out: dict[float, float] = {}
+    for p in points:
+        best = out.get(p.radius, math.nan)
+        if p.settling <= target and not p.delta <= best:
+            out[p.radius] = p.delta
+        else:
+            out.setdefault(p.radius, best)
+    return out

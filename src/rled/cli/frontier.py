@@ -1,0 +1,127 @@
+"""``rled frontier [SCENARIO]``: the certified design frontier against motor uncertainty."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rled.analysis.certify.check import check
+from rled.analysis.frontier import frontier, grid, largest_uncertainty
+from rled.analysis.metrics import metrics
+from rled.cli.common import add_format, add_scenario, load, output_folder
+from rled.io.files import atomic_write
+from rled.io.plots import formats, frontier_figure, save
+
+#: The default grid of motor half-widths.
+DELTAS = "0,0.01,0.025,0.05,0.075,0.1"
+
+
+def add(sub: Any) -> None:
+    """Register the command's parser."""
+    fr = sub.add_parser(
+        "frontier",
+        help="largest certifiable epsilon and certified settling time against the motor "
+        "uncertainty box",
+    )
+    add_scenario(fr)
+    fr.add_argument("--uncertainty", default=DELTAS,
+                    help=f"motor half-widths, comma-separated (default {DELTAS})")  # fmt: skip
+    fr.add_argument("--radius", default=None,
+                    help="radii r of (30), comma-separated (default: design.radius)")  # fmt: skip
+    fr.add_argument("--umax", type=float, default=None,
+                    help="voltage limit [V] (default: motors.voltage_limit, else the peak "
+                    "|u| of the scenario's own gains)")  # fmt: skip
+    fr.add_argument("--target-settling", type=float, default=None,
+                    help="also report the largest uncertainty whose certified settling "
+                    "meets this [s]")  # fmt: skip
+    fr.add_argument("--seed", type=int, default=0, help="seed of every search (default 0)")
+    fr.add_argument("--out", type=Path, default=None,
+                    help="output folder (default rled-out/<scenario>/frontier)")  # fmt: skip
+    add_format(fr)
+
+
+def command(args: argparse.Namespace) -> int:
+    """Compute the frontier, write frontier.csv, frontier.json and the figure, print it."""
+    from tqdm import tqdm
+
+    sc = load(args)
+    deltas = grid(args.uncertainty, "--uncertainty")
+    radii = None if args.radius is None else grid(args.radius, "--radius")
+    kinds = formats(args.format)
+    folder = output_folder(args.out, Path("rled-out") / sc.name / "frontier")
+    bar = tqdm(total=len(deltas) * len(radii or (1,)), desc="frontier", unit="point",
+               file=sys.stderr, disable=None)  # fmt: skip
+
+    def progress(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    try:
+        points = frontier(
+            sc, deltas=deltas, radii=radii, umax=args.umax, seed=args.seed, progress=progress
+        )
+    finally:
+        bar.close()
+    rows = [p.row() for p in points]
+    columns = list(dict.fromkeys(k for r in rows for k in r))
+
+    def dump_csv(f: Any) -> None:
+        w = csv.DictWriter(f, fieldnames=columns, lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+
+    result: dict[str, Any] = {"scenario": sc.name, "points": rows}
+    if args.target_settling is not None:
+        best = largest_uncertainty(points, args.target_settling)
+        result["target_settling"] = args.target_settling
+        result["largest_uncertainty"] = {f"{r:g}": d for r, d in best.items()}
+    atomic_write(folder / "frontier.csv", dump_csv)
+    atomic_write(folder / "frontier.json", lambda f: json.dump(_finite(result), f, indent=2))
+    own = metrics(sc.simulate(), sc.controller.q_desired).settling_time.max()
+    curves = {}
+    for r in dict.fromkeys(p.radius for p in points):
+        mine = [p for p in points if p.radius == r]
+        curves[f"r = {r:g}"] = (
+            100.0 * np.array([p.delta for p in mine]),
+            np.array([p.settling for p in mine]),
+            np.array([p.max_epsilon for p in mine]),
+        )
+    certified = check(
+        sc.plant, sc.controller, sc.initial_state, uncertainty=sc.uncertainty,
+        radius=sc.radius, bound_norm=sc.bound_norm,
+    ).all_hold  # fmt: skip
+    figure = frontier_figure(
+        curves, paper=(100 * sc.uncertainty.motors, float(own)), paper_certified=certified,
+        title=f"{sc.title}: certified frontier (umax {points[0].umax:g} V)",
+    )  # fmt: skip
+    written = save(figure, folder / "frontier", kinds)
+    print(sc.title)
+    print(f"{'radius':>6} {'delta':>6} {'max eps':>8} {'settling [s]':>12} {'eps':>7}  binding")
+    for p in points:
+        print(f"{p.radius:>6g} {p.delta:>6g} {p.max_epsilon:>8.4f} {p.settling:>12.2f} "
+              f"{p.epsilon:>7.4f}  {' '.join(p.binding)}")  # fmt: skip
+    if args.target_settling is not None:
+        for r, d in result["largest_uncertainty"].items():
+            what = "none of the grid" if d != d else f"±{100 * d:g} %"
+            print(f"radius {r}: largest motor uncertainty certified to settle within "
+                  f"{args.target_settling:g} s: {what}")  # fmt: skip
+    names = ", ".join(str(p) for p in [folder / "frontier.csv", folder / "frontier.json", *written])
+    print(f"wrote {names}")
+    return 0
+
+
+def _finite(value: Any) -> Any:
+    """JSON has no inf or NaN: they become null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    return value
