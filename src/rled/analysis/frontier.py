@@ -4,14 +4,15 @@ For each radius r of (30) and each motor box half-width δ of a grid (ascending)
 point of the frontier holds
 
 * the ε cap of the certificate (:func:`rled.analysis.epsilon_cap.max_epsilon`);
-* the certified settling time: a short ``rled tune`` (:func:`rled.analysis.tune.tune`)
-  started from the gains that attain the cap (certified there by construction, and the
-  fastest-decaying the certificate allows), its winner re-simulated with the scenario's
-  own solver settings (the cap's gains themselves where the tune finds nothing); ``inf``
-  where no certified gain set keeps its run within umax.
-  (Starting from the neighbouring point's winner instead, as first written, was measured
-  worse: that winner is not certified on the wider box, and 40 generations did not
-  recover: 41 s at ±10 % against 13.9 s for a full tune.)
+* the certified settling time: ``rled tune`` (:func:`rled.analysis.tune.tune`, its
+  default 300 generations, from the scenario's gains) on that box, its winner
+  re-simulated with the scenario's own solver settings (the cap's gains themselves where
+  the tune finds nothing); ``inf`` where no certified gain set keeps its run within umax.
+
+Shorter searches were measured and dropped (``benchmarks/bench_frontier.py``, README):
+a 40-generation tune from the neighbouring point's winner gave 41 s at ±10 % (that
+winner is not certified on the wider box), a 150-generation one from the cap's gains
+20.7 s and took longer in all than nine full tunes; the full tune gives 13.85 s.
 * the binding conditions at the cap, and the tuned gains.
 
 :func:`largest_uncertainty` answers the inverse question from the frontier: the
@@ -38,8 +39,8 @@ from rled.core.validation import positive_integer, scalar
 if TYPE_CHECKING:
     from rled.io.scenario import Scenario
 
-#: Generations of each point's tune (each starts from its neighbour's winner).
-GENERATIONS = 150
+#: Generations of each point's tune (``rled tune``'s default).
+GENERATIONS = 300
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -162,7 +163,7 @@ def frontier(
             )  # fmt: skip
             try:
                 c: Proposition1 = tune(
-                    sc.plant, cap.controller, sc.initial_state, duration=sc.duration,
+                    sc.plant, sc.controller, sc.initial_state, duration=sc.duration,
                     uncertainty=unc, settings=settings,
                 ).controller  # fmt: skip
             except RLEDError:  # the cap's own gains, if their run stays within umax
