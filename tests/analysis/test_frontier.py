@@ -63,6 +63,19 @@ def test_cli_writes_its_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     )
 
 
+def test_a_bad_target_is_refused_before_the_search(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import rled.cli.frontier as cli
+
+    def no_search(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the search ran")
+
+    monkeypatch.setattr(cli, "frontier", no_search)
+    assert main(["frontier", "--target-settling", "-3", "--out", str(tmp_path)]) == 2
+    assert "--target-settling must be a positive number" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("value", "message"),
     [

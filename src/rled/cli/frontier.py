@@ -16,6 +16,7 @@ from rled.analysis.certify.check import check
 from rled.analysis.frontier import frontier, grid, largest_uncertainty
 from rled.analysis.metrics import metrics
 from rled.cli.common import add_format, add_scenario, load, output_folder
+from rled.core.validation import scalar
 from rled.io.files import atomic_write
 from rled.io.plots import formats, frontier_figure, save
 
@@ -55,6 +56,8 @@ def command(args: argparse.Namespace) -> int:
     deltas = grid(args.uncertainty, "--uncertainty")
     radii = None if args.radius is None else grid(args.radius, "--radius")
     kinds = formats(args.format)
+    if args.target_settling is not None:  # refused before minutes of search, not after
+        scalar("--target-settling", args.target_settling)
     folder = output_folder(args.out, Path("rled-out") / sc.name / "frontier")
     bar = tqdm(total=len(deltas) * len(radii or (1,)), desc="frontier", unit="point",
                file=sys.stderr, disable=None)  # fmt: skip
