@@ -75,8 +75,14 @@ def test_cli_json_and_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
     out = json.loads(capsys.readouterr().out)
     assert out["umax"] == 160.0 and out["binding"] and set(out["gains"]) >= {"KP", "KD"}
     assert out["max_epsilon"] > 0.2  # the paper's own ε (0.27) is near it at ±10 %
+    # a larger radius asks more of (30), so it can only lower the cap
+    assert main(["check", "--max-epsilon", "--json", "--umax", "160", "--radius", "1.5"]) == 0
+    wider = json.loads(capsys.readouterr().out)
+    assert wider["radius"] == 1.5 and wider["max_epsilon"] <= out["max_epsilon"] * 1.01
     for args, message in (
         (["check", "--umax", "160"], "--umax goes with --max-epsilon"),
+        (["check", "--radius", "2"], "--radius goes with --max-epsilon"),
+        (["check", "--max-epsilon", "--radius", "0"], "--radius must be a positive number"),
         (["check", "--max-epsilon", "--umax", "-5"], "--umax"),
     ):
         assert main(args) == 2

@@ -41,6 +41,10 @@ def add(sub: Any) -> None:
         help="with --max-epsilon: voltage limit [V] capping KP at t = 0 (default: "
         "motors.voltage_limit, else the peak |u| of the scenario's own gains)",
     )  # fmt: skip
+    chk.add_argument(
+        "--radius", type=float, default=None,
+        help="with --max-epsilon: radius r of condition (30) (default: design.radius)",
+    )  # fmt: skip
     chk.add_argument("--seed", type=int, default=0, help="with --max-epsilon: search seed")
 
 
@@ -49,8 +53,9 @@ def command(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     if args.max_epsilon:
         return epsilon_command(sc, args)
-    if args.umax is not None:
-        raise ParameterError("--umax goes with --max-epsilon")
+    for key in ("umax", "radius"):
+        if getattr(args, key) is not None:
+            raise ParameterError(f"--{key} goes with --max-epsilon")
     rep, notes = check_scenario(sc)
     for note in notes:
         warnings.warn(note, RLEDWarning, stacklevel=1)
@@ -67,7 +72,7 @@ def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:
     from rled.analysis.epsilon_cap import scenario_max_epsilon
 
     integer("--seed", args.seed, low=0)
-    cap = scenario_max_epsilon(sc, umax=args.umax, seed=args.seed)
+    cap = scenario_max_epsilon(sc, umax=args.umax, radius=args.radius, seed=args.seed)
     c = cap.controller
     gains = {k: np.atleast_1d(getattr(c, k)).tolist() for k in GAIN_NAMES}
     if args.json:
