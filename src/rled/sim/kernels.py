@@ -226,16 +226,14 @@ def loop_rhs(y: FloatArray, args: Any, out: FloatArray) -> None:
 
 
 @register_jitable(error_model="numpy")
-def _signal(cont: FloatArray, theta: float, args: Any, y: FloatArray, u: FloatArray,
-            ua: FloatArray, which: int, j: int) -> float:  # fmt: skip
-    """|u_j| (which = 0) or |i_j| (which = 1) of the dense output at θ."""
-    p, ints, _, _ = args
-    n, m, nk, ng = ints[0], ints[1], ints[2], ints[3]
+def _signal(cont: FloatArray, theta: float, vec: FloatArray, phi: FloatArray, y: FloatArray,
+            u: FloatArray, ua: FloatArray, which: int, j: int) -> float:  # fmt: skip
+    """|u_j| (which = 0) or |i_j| (which = 1) of the dense output at θ; ``vec`` and
+    ``phi`` are the loop's per-joint rows and Φ(q_d) (:func:`_row_blocks`)."""
     dense_value(cont, theta, y)
     if which == 1:
         return float(abs(y[j]))
-    vec, _, _, _, phi, _, _, _, _ = _row_blocks(p, n, m, nk, ng)
-    _loop_voltage(y, vec, phi, n, u, ua)
+    _loop_voltage(y, vec, phi, u.shape[0], u, ua)
     return float(abs(ua[j]))
 
 
@@ -245,36 +243,38 @@ def loop_peaks(t0: float, h: float, cont: FloatArray, args: Any, record: FloatAr
     (:data:`PEAK_FIELDS`): at the start (h = 0), then on each accepted step's dense
     output at :data:`PEAK_SAMPLES` points, refined where a sample inside the step
     beats the record."""
-    n = args[1][0]
+    p, ints, _, _ = args
+    n = ints[0]
+    vec, _, _, _, phi, _, _, _, _ = _row_blocks(p, n, ints[1], ints[2], ints[3])  # once a step
     y, u, ua = np.empty(cont.shape[1]), np.empty(n), np.empty(n)
     rec = record.reshape((4, n))
     golden = 0.6180339887498949
     for which in range(2):
         for j in range(n):
             if h == 0.0:
-                rec[2 * which, j] = _signal(cont, 1.0, args, y, u, ua, which, j)
+                rec[2 * which, j] = _signal(cont, 1.0, vec, phi, y, u, ua, which, j)
                 rec[2 * which + 1, j] = t0
                 continue
             best, at = -1.0, 0
             for k in range(1, PEAK_SAMPLES + 1):
-                v = _signal(cont, k / PEAK_SAMPLES, args, y, u, ua, which, j)
+                v = _signal(cont, k / PEAK_SAMPLES, vec, phi, y, u, ua, which, j)
                 if v > best:
                     best, at = v, k
             theta = at / PEAK_SAMPLES
             if at < PEAK_SAMPLES and best > rec[2 * which, j]:
                 lo, hi = (at - 1) / PEAK_SAMPLES, (at + 1) / PEAK_SAMPLES
                 a, b = hi - golden * (hi - lo), lo + golden * (hi - lo)
-                fa = _signal(cont, a, args, y, u, ua, which, j)
-                fb = _signal(cont, b, args, y, u, ua, which, j)
+                fa = _signal(cont, a, vec, phi, y, u, ua, which, j)
+                fb = _signal(cont, b, vec, phi, y, u, ua, which, j)
                 for _ in range(GOLDEN_ITERATIONS):
                     if fa >= fb:
                         hi, b, fb = b, a, fa
                         a = hi - golden * (hi - lo)
-                        fa = _signal(cont, a, args, y, u, ua, which, j)
+                        fa = _signal(cont, a, vec, phi, y, u, ua, which, j)
                     else:
                         lo, a, fa = a, b, fb
                         b = lo + golden * (hi - lo)
-                        fb = _signal(cont, b, args, y, u, ua, which, j)
+                        fb = _signal(cont, b, vec, phi, y, u, ua, which, j)
                 if max(fa, fb) > best:
                     best, theta = (fa, a) if fa >= fb else (fb, b)
             if best > rec[2 * which, j]:
