@@ -33,7 +33,7 @@ def candidates(c: rled.Proposition1, k: int, rng: np.random.Generator) -> Gains:
 def main() -> None:
     sc = rled.load_scenario("paper")
     c, plant = sc.controller, sc.plant
-    box = MotorBox.around(plant.drives, 0.1)
+    box = MotorBox.around(plant.drives, rled.Uncertainty(motors=0.1))
     bounds = plant.robot.bounds(plant.drives.reflected_inertia)
     rng = np.random.default_rng(0)
     print(machine())

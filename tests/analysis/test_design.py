@@ -50,7 +50,7 @@ def test_derived_values_by_hand(paper: rled.Scenario) -> None:
     d = derive(
         Gains.of(paper.controller),
         paper.controller.phi_desired,
-        MotorBox.around(paper.plant.drives, 0.0),
+        MotorBox.around(paper.plant.drives),
     )
     for got, want in [
         (d.Psi, psi),
@@ -84,7 +84,7 @@ def test_round_trip_11_to_16(paper: rled.Scenario, rng: np.random.Generator) -> 
             epsilon=0.27 * f[4],
         )
         g = Gains.of(c)
-        d = derive(g, c.phi_desired, MotorBox.around(drives, 0.0))
+        d = derive(g, c.phi_desired, MotorBox.around(drives))
         kp, kd, kv = implementable_gains(d.KP_low.lo, d.KD_low.lo, d.Kv.lo, g, c.phi_desired, x, kb)
         np.testing.assert_allclose(kp, c.KP, rtol=1e-10)
         np.testing.assert_allclose(kd, c.KD, rtol=1e-10)
@@ -148,7 +148,7 @@ def _nominal_lhs(
         gear_ratio=d0.gear_ratio,
     )
     arm = robot if robot is not None else paper.plant.robot
-    box = MotorBox.around(drives, 0.0)
+    box = MotorBox.around(drives)
     v = evaluate(
         g, derive(g, paper.controller.phi_desired, box), box, arm.bounds(d0.reflected_inertia), 1.0
     )
@@ -171,10 +171,8 @@ def test_sound_under_uncertainty(paper: rled.Scenario, rng: np.random.Generator)
     )
     unc = rled.Uncertainty(motors=0.1, robot=0.1)
     d0, arm = paper.plant.drives, paper.plant.robot
-    box = MotorBox.around(d0, unc.motors)
-    worst = evaluate(
-        g, derive(g, c.phi_desired, box), box, arm.bounds(d0.reflected_inertia, unc.robot), 1.0
-    )
+    box = MotorBox.around(d0, unc)
+    worst = evaluate(g, derive(g, c.phi_desired, box), box, unc.robot_bounds(paper.plant), 1.0)
     corners = [np.array(s) for s in itertools.product([0.9, 1.1], repeat=6)]
     samples = corners + [rng.uniform(0.9, 1.1, 6) for _ in range(40)]
     for s in samples:
@@ -244,7 +242,7 @@ def test_batch_equals_one_by_one(paper: rled.Scenario, rng: np.random.Generator)
         B=np.broadcast_to(c.B, (k, 2)),
         epsilon=np.full(k, 0.27),
     )
-    box = MotorBox.around(paper.plant.drives, 0.1)
+    box = MotorBox.around(paper.plant.drives, rled.Uncertainty(motors=0.1))
     bounds = paper.plant.robot.bounds(paper.plant.drives.reflected_inertia)
     batch = evaluate(g, derive(g, c.phi_desired, box), box, bounds, 1.0)
     for j in range(k):

@@ -105,11 +105,6 @@ def test_same_trajectory_as_the_closed_form(
     assert main(rep_args) == 1  # like the closed form: (28b) fails under the 10 % box
 
 
-def test_robot_uncertainty_is_refused_for_urdf(robot: URDFRobot) -> None:
-    with pytest.raises(rled.ParameterError, match=r"uncertainty\.robot must be 0 for a URDF"):
-        robot.bounds(REFLECTED, 0.1)
-
-
 @pytest.mark.parametrize(
     ("change", "message"),
     [

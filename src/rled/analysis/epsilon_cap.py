@@ -122,8 +122,8 @@ def max_epsilon(
     umax, radius = scalar("--umax", umax), scalar("--radius", radius)
     positive_integer("--generations", generations)
     n = plant.n
-    box = MotorBox.around(plant.drives, uncertainty.motors)
-    bounds = plant.robot.bounds(plant.drives.reflected_inertia, uncertainty.robot, bound_norm)
+    box = MotorBox.around(plant.drives, uncertainty)
+    bounds = uncertainty.robot_bounds(plant, bound_norm)
     space = GainSpace(controller, x0[n : 2 * n] - controller.q_desired, spread, umax)
     checked = [0]
 

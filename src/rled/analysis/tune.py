@@ -147,10 +147,8 @@ def tune(
         No certified candidate within umax was found.
     """
     n = plant.n
-    box = MotorBox.around(plant.drives, uncertainty.motors)
-    bounds = plant.robot.bounds(
-        plant.drives.reflected_inertia, uncertainty.robot, settings.bound_norm
-    )
+    box = MotorBox.around(plant.drives, uncertainty)
+    bounds = uncertainty.robot_bounds(plant, settings.bound_norm)
     space = GainSpace(
         controller, x0[n : 2 * n] - controller.q_desired, settings.spread, settings.umax
     )

@@ -79,13 +79,12 @@ def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:
         out = {
             "max_epsilon": cap.max_epsilon, "gains": gains, "binding": list(cap.binding),
             "umax": cap.umax, "radius": cap.radius, "candidates": cap.candidates,
-            "uncertainty": {"motors": sc.uncertainty.motors, "robot": sc.uncertainty.robot},
+            "uncertainty": sc.uncertainty.as_dict(),
         }  # fmt: skip
         print(json.dumps(out, indent=2))
         return 0
     print(sc.title)
-    unc = sc.uncertainty
-    print(f"uncertainty: motors ±{100 * unc.motors:g} %, robot ±{100 * unc.robot:g} %")
+    print(f"uncertainty: {sc.uncertainty.describe()}")
     print(f"largest certifiable epsilon: {cap.max_epsilon:.4g} 1/s (umax {cap.umax:g} V, "
           f"radius {cap.radius:g}; {cap.candidates} gain sets checked)")  # fmt: skip
     print(f"binding conditions: {', '.join(cap.binding) or 'none'}")
@@ -97,7 +96,7 @@ def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:
 def print_report(rep: CheckReport, unc: Uncertainty) -> None:
     """The check table, derived matrices, certificate and verdict."""
     b = rep.bounds
-    print(f"uncertainty: motors ±{100 * unc.motors:g} %, robot ±{100 * unc.robot:g} %")
+    print(f"uncertainty: {unc.describe()}")
     print(f"method: {rep.method}")
     print(
         f"robot bounds: k_g = {b.k_g:.5g}, k_c = {b.k_c:.5g}, d_m = {b.d_m:.5g}, d_M = {b.d_M:.5g}"

@@ -124,8 +124,8 @@ def check(
         Sub-intervals of L/R (see :func:`rled.analysis.certify.remark2.derive`).
     """
     unc = uncertainty if uncertainty is not None else Uncertainty()
-    box = MotorBox.around(plant.drives, unc.motors)
-    bounds = plant.robot.bounds(plant.drives.reflected_inertia, unc.robot, bound_norm)
+    box = MotorBox.around(plant.drives, unc)
+    bounds = unc.robot_bounds(plant, bound_norm)
     gains = Gains.of(controller)
     derived = derive(gains, controller.phi_desired, box, pieces=pieces)
     values = evaluate(gains, derived, box, bounds, radius)
@@ -144,7 +144,7 @@ def check(
         f"end points (affine), L/R cut into {pieces} sub-intervals, K_m/R as an independent "
         "factor, outward rounding; each condition's formula bounded by interval evaluation. "
         f"Robot bounds: {bounds.method}"
-        if unc.motors > 0 or unc.robot > 0
+        if not unc.exact
         else f"nominal values (no uncertainty). Robot bounds: {bounds.method}"
     )
     return CheckReport(
@@ -186,7 +186,7 @@ def _initial_state(
         return float(np.sqrt(sum(np.sum(p**2) for p in parts)))
 
     # nominal plant: the proof's gains at the box centre
-    nominal = derive(Gains.of(c), c.phi_desired, MotorBox.around(plant.drives, 0.0), pieces=1)
+    nominal = derive(Gains.of(c), c.phi_desired, MotorBox.around(plant.drives), pieces=1)
     u_c = proof_voltage(
         nominal.KP_low.lo, nominal.KD_low.lo, q_err, vartheta0, c.phi_desired, theta_hat0
     )
@@ -196,9 +196,8 @@ def _initial_state(
     # range(Φ) = range(ΦΓΦᵀ), so the least-squares solve of reachable_parameters is exact
     theta_bar = reachable_parameters(c, theta_star)
     # worst case over the box: |θ*| and |ξ(0)| at their largest
-    box = MotorBox.around(plant.drives, unc.motors)
-    pi_lo, pi_hi = plant.robot.gravity_parameter_range(unc.robot)
-    theta_worst = adapted_parameters(box.kmr.reciprocal(), Interval(pi_lo, pi_hi), plant.columns)
+    box = MotorBox.around(plant.drives, unc)
+    theta_worst = adapted_parameters(box.kmr.reciprocal(), unc.gravity_range(plant), plant.columns)
     theta_err_worst = Interval(theta_hat0) - theta_worst
     xi_worst = (
         Interval(i0)

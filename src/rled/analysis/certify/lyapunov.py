@@ -104,10 +104,10 @@ class Lyapunov:
         derived = derive(
             Gains.of(controller),
             controller.phi_desired,
-            MotorBox.around(plant.drives, 0.0),
+            MotorBox.around(plant.drives),
             pieces=1,
         )
-        bounds = plant.robot.bounds(plant.drives.reflected_inertia, 0.0, bound_norm)
+        bounds = plant.robot.bounds(plant.drives.reflected_inertia, norm=bound_norm)
         return cls(plant=plant, controller=controller, derived=derived, bounds=bounds)
 
     def xi(

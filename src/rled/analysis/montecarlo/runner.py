@@ -158,9 +158,7 @@ def montecarlo(
     text = json.dumps(summary, indent=2) + "\n"
     atomic_write(out / "summary.json", lambda f: f.write(text))
     nominal = metrics(sc.simulate(), sc.controller.q_desired)
-    widths = (("motors", sc.uncertainty.motors), ("robot", sc.uncertainty.robot))
-    box = ", ".join(f"{k} ±{100 * v:g} %" for k, v in widths if v)
-    title = f"{sc.title}: {samples} plants of the box ({box})"
+    title = f"{sc.title}: {samples} plants of the box ({sc.uncertainty.describe()})"
     fig = histograms(cols, data, sc.plant.n, nominal, title)
     save(fig, out / "histograms", formats)
     counts = summary["counts"]

@@ -1,21 +1,24 @@
 """Sampling plants from the scenario's uncertainty box, from one seed.
 
-Every uncertain physical parameter is drawn uniformly and independently in its box:
-K_a, R, L of each joint for ``[uncertainty] motors`` (K_e follows K_a, the
-power-conservation fact) and, for ``[uncertainty] robot``, the robot's own box
-parameters (each link's mass, centre-of-mass distance and inertia for the two-link arm).
-All N draws come from one generator seeded with ``seed`` before anything runs, so a
-sample's parameters do not depend on chunking, workers, interruption or resumption.
+Every uncertain physical parameter is drawn uniformly and independently in its range
+(:func:`rled.analysis.certify.uncertainty.parameter_ranges`): K_a, R, L (and K_e when
+``back_emf_constant`` is given, else K_e follows K_a, the power-conservation fact) and
+the rotor inertia of each joint, and the robot's box parameters (each link's mass,
+centre-of-mass distance and inertia).  All N draws come from one generator seeded with
+``seed`` before anything runs, so a sample's parameters do not depend on chunking,
+workers, interruption or resumption.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from rled.core.errors import ParameterError
+from rled.analysis.certify.uncertainty import MOTOR_KINDS, parameter_ranges
+from rled.core.errors import ParameterError, RLEDWarning
 from rled.core.validation import FloatArray
 from rled.io.scenario import Scenario
 from rled.model.drives import Drives
@@ -36,15 +39,16 @@ class Parameter:
         Joint (or link) index, 0-based.
     nominal : float
         The nominal value (SI).
-    half_width : float
-        Relative half-width of its interval.
+    lo, hi : float
+        Its range (SI).
     """
 
     table: str
     key: str
     joint: int
     nominal: float
-    half_width: float
+    lo: float
+    hi: float
 
     @property
     def name(self) -> str:
@@ -53,8 +57,9 @@ class Parameter:
 
 
 def uncertain_parameters(sc: Scenario) -> list[Parameter]:
-    """The parameters the box varies, in a fixed order: each joint's K_a, R, L, then the
-    robot's own box parameters (:meth:`rled.model.robots.protocol.Robot.box_parameters`).
+    """The parameters the box varies, in a fixed order: each joint's K_a, R, L (then K_e
+    and the rotor inertia where they vary), then the robot's box parameters
+    (:meth:`rled.model.robots.protocol.Robot.box_parameters`), joints fastest.
 
     Parameters
     ----------
@@ -64,40 +69,25 @@ def uncertain_parameters(sc: Scenario) -> list[Parameter]:
     Raises
     ------
     ParameterError
-        The scenario has no uncertainty, or robot uncertainty on a robot model whose
-        parameters cannot be varied here.
+        The scenario has no uncertainty, or a width that does not fit its parameter.
     """
+    nominal: dict[str, object] = dict(vars(sc.plant.drives)) | dict(sc.plant.robot.box_parameters())
     out = []
-    n = sc.plant.n
-    d = sc.plant.drives
-    if sc.uncertainty.motors > 0:
-        for key in ("torque_constant", "resistance", "inductance"):
-            out += [
-                Parameter(
-                    table="motors", key=key, joint=j, nominal=float(getattr(d, key)[j]),
-                    half_width=sc.uncertainty.motors,
-                )
-                for j in range(n)
-            ]  # fmt: skip
-    if sc.uncertainty.robot > 0:
-        box = sc.plant.robot.box_parameters()
-        if not box:
-            raise ParameterError(
-                "uncertainty.robot sampling needs a robot whose parameter box is modelled "
-                "(robot.model = 'planar2'); this robot has none"
+    for key, (lo, hi) in parameter_ranges(sc.uncertainty, sc.plant).items():
+        values = np.asarray(nominal[key], dtype=float)
+        table = "motors" if key in MOTOR_KINDS else "robot"
+        out += [
+            Parameter(
+                table=table, key=key, joint=j, nominal=float(values[j]), lo=float(lo[j]),
+                hi=float(hi[j]),
             )
-        for key, values in box.items():
-            out += [
-                Parameter(
-                    table="robot", key=key, joint=j, nominal=float(v),
-                    half_width=sc.uncertainty.robot,
-                )
-                for j, v in enumerate(values)
-            ]  # fmt: skip
+            for j in range(values.size)
+            if hi[j] > lo[j]
+        ]  # fmt: skip
     if not out:
         raise ParameterError(
-            "montecarlo needs an uncertainty box: uncertainty.motors or uncertainty.robot "
-            "must be above 0; got both 0"
+            "montecarlo needs an uncertainty box: some [uncertainty] width must be above 0; "
+            "got none"
         )
     return out
 
@@ -116,13 +106,13 @@ def draw(params: Sequence[Parameter], samples: int, seed: int) -> FloatArray:
     """
     rng = np.random.default_rng(seed)
     u = rng.uniform(-1.0, 1.0, size=(samples, len(params)))
-    nominal = np.array([p.nominal for p in params])
-    width = np.array([p.half_width for p in params])
-    return np.asarray(nominal * (1.0 + width * u))
+    lo = np.array([p.lo for p in params])
+    hi = np.array([p.hi for p in params])
+    return np.asarray(lo + 0.5 * (u + 1.0) * (hi - lo))
 
 
 def sample_plant(plant: Plant, params: Sequence[Parameter], values: FloatArray) -> Plant:
-    """``plant`` with one sample's parameter values (K_e follows K_a).
+    """``plant`` with one sample's parameter values (K_e follows K_a unless drawn).
 
     Parameters
     ----------
@@ -143,14 +133,18 @@ def sample_plant(plant: Plant, params: Sequence[Parameter], values: FloatArray) 
         table[p.key][p.joint] = v
     m = fields["motors"]
     ka = m.get("torque_constant", d.torque_constant)
-    drives = Drives(
-        torque_constant=ka,
-        resistance=m.get("resistance", d.resistance),
-        inductance=m.get("inductance", d.inductance),
-        rotor_inertia=d.rotor_inertia,
-        gear_ratio=d.gear_ratio,
-        back_emf_constant=d.back_emf_constant * ka / d.torque_constant,
-    )
+    with warnings.catch_warnings():  # a K_e drawn apart from K_a: the box the user gave
+        warnings.simplefilter("ignore", RLEDWarning)
+        drives = Drives(
+            torque_constant=ka,
+            resistance=m.get("resistance", d.resistance),
+            inductance=m.get("inductance", d.inductance),
+            rotor_inertia=m.get("rotor_inertia", d.rotor_inertia),
+            gear_ratio=d.gear_ratio,
+            back_emf_constant=m.get(
+                "back_emf_constant", d.back_emf_constant * ka / d.torque_constant
+            ),
+        )
     if fields["robot"]:
         robot = robot.with_parameters(fields["robot"])
     return replace(plant, robot=robot, drives=drives)

@@ -27,7 +27,10 @@ Keys (lists have one entry per joint unless stated)::
                   method ("LSODA" or "RODAS" compiled; "LSODA", "Radau" or "BDF"
                   reference), rtol (1e-8),
                   atol (1e-10), max_evaluations (2e6)
-    [uncertainty] motors (0), robot (0)
+    [uncertainty] motors (0), robot (0); per kind, each a relative half-width, one per
+                  joint, or [[lo, hi], ...] absolute intervals: torque_constant,
+                  resistance, inductance, back_emf_constant, rotor_inertia, masses,
+                  com, inertias (rled.analysis.certify.uncertainty)
     [design]      radius (1.0), bounds ("paper" or "frobenius": the form of k_g, k_c)
 """
 
@@ -51,7 +54,7 @@ from rled.control.sampled import VELOCITY_SOURCES
 from rled.core.errors import ParameterError, ScenarioError
 from rled.core.validation import FloatArray, required, scalar, vector
 from rled.io.scenario.scenario import Scenario
-from rled.io.scenario.schema import check_keys, present, suggest, table
+from rled.io.scenario.schema import KEYS, check_keys, present, suggest, table
 from rled.model.drives import Drives
 from rled.model.friction import Friction
 from rled.model.plant import Plant
@@ -231,7 +234,13 @@ def _build(doc: Mapping[str, Any], name: str, base_dir: Path) -> Scenario:
                 f"got {velocity!r}"
             )
     solver = SolverOptions(**present(sim, ("solver", "method", "rtol", "atol", "max_evaluations")))
-    uncertainty = Uncertainty(**present(table(doc, "uncertainty"), ("motors", "robot")))
+    widths = present(table(doc, "uncertainty"), KEYS["uncertainty"])
+    if "back_emf_constant" in widths and "back_emf_constant" not in motors:
+        raise ScenarioError(
+            "uncertainty.back_emf_constant applies when motors.back_emf_constant is given; "
+            "without it K_e = K_a and follows uncertainty.torque_constant"
+        )
+    uncertainty = Uncertainty(**widths)
     radius = scalar("design.radius", table(doc, "design").get("radius", 1.0))
     bound_norm = table(doc, "design").get("bounds", "paper")
     check_norm(bound_norm, "design.bounds")

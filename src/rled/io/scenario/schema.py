@@ -74,7 +74,18 @@ KEYS: dict[str, tuple[str, ...]] = {
     ),
     "simulation.initial": ("q", "dq", "i"),
     "sensors": ("counts_per_revolution", "encoder_side", "noise", "velocity_noise", "seed"),
-    "uncertainty": ("motors", "robot"),
+    "uncertainty": (
+        "motors",
+        "robot",
+        "torque_constant",
+        "resistance",
+        "inductance",
+        "back_emf_constant",
+        "rotor_inertia",
+        "masses",
+        "com",
+        "inertias",
+    ),
     "design": ("radius", "bounds"),
 }
 

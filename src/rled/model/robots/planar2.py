@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rled.core.errors import ScenarioError
+from rled.core.errors import ParameterError, ScenarioError
 from rled.core.interval import Interval
 from rled.core.validation import FloatArray, frozen, required, scalar, vector
 from rled.model.rigid_body import fourier_coefficients
@@ -256,7 +256,10 @@ class PlanarTwoLink:
         return 4.0 * self._h
 
     def bounds(
-        self, reflected_inertia: FloatArray, relative: float = 0.0, norm: str = "paper"
+        self,
+        reflected_inertia: Any,
+        box: Mapping[str, Interval] | None = None,
+        norm: str = "paper",
     ) -> RobotBounds:
         """d_m, d_M of D(q) = M(q) + diag(reflected_inertia), k_g and k_c over a box.
 
@@ -274,18 +277,16 @@ class PlanarTwoLink:
 
         Parameters
         ----------
-        reflected_inertia : ndarray, shape (2,)
-            Diagonal of N J N [kg m²] (not uncertain).
-        relative : float
-            Half-width of the box on masses, centre-of-mass distances and inertias.
+        reflected_inertia : ndarray or Interval, shape (2,)
+            Diagonal of N J N [kg m²], or its range.
+        box : Mapping[str, Interval], optional
+            Ranges of ``masses``, ``com``, ``inertias`` (absent keys: nominal).
         norm : {"paper", "frobenius"}
             Form of k_g and k_c.
         """
         check_norm(norm)
-        lo, hi = 1.0 - relative, 1.0 + relative
-        m = Interval(self.masses * lo, self.masses * hi)
-        lc = Interval(self.com * lo, self.com * hi)
-        inertia = Interval(self.inertias * lo, self.inertias * hi)
+        m, lc, inertia = self._box(box)
+        rotors = Interval.of(reflected_inertia)
         l1 = float(self.lengths[0])
         d_m, d_M = math.inf, -math.inf
         for c in (-1.0, 1.0):
@@ -294,15 +295,15 @@ class PlanarTwoLink:
                 + m[1] * (lc[1] * c + l1).square()
                 + inertia[0]
                 + inertia[1]
-                + reflected_inertia[0]
+                + rotors[0]
             )
             b = m[1] * lc[1] * (lc[1] + c * l1) + inertia[1]
-            d = m[1] * lc[1].square() + inertia[1] + reflected_inertia[1]
+            d = m[1] * lc[1].square() + inertia[1] + rotors[1]
             b_abs = float(b.magnitude())
             d_m = min(d_m, _eig2(float(a.lo), float(d.lo), b_abs, -1))
             d_M = max(d_M, _eig2(float(a.hi), float(d.hi), b_abs, +1))
-        m1, m2 = self.masses * hi
-        lc1, lc2 = self.com * hi
+        m1, m2 = m.hi
+        lc1, lc2 = lc.hi
         g0 = self.gravity_acceleration
         if norm == "paper":
             k_g, k_c = 2.0 * g0 * (m1 * lc1 + m2 * l1 + m2 * lc2), 4.0 * m2 * l1 * lc2
@@ -311,7 +312,7 @@ class PlanarTwoLink:
             a, b = g0 * (m1 * lc1 + m2 * l1), g0 * m2 * lc2
             k_g, k_c = math.sqrt((a + b) ** 2 + 3.0 * b**2), 2.0 * m2 * l1 * lc2
             forms = "Frobenius forms k_g = ((a + b)² + 3 b²)^½, k_c = 2 m2 l1 lc2"
-        exact = "exact" if relative == 0.0 else "sound over the robot box"
+        exact = "sound over the robot box" if box else "exact"
         return RobotBounds(
             d_m=d_m,
             d_M=d_M,
@@ -321,19 +322,33 @@ class PlanarTwoLink:
             f"monotonicity in interval entries; {forms} at the box's upper corner",
         )
 
-    def gravity_parameter_range(self, relative: float = 0.0) -> tuple[FloatArray, FloatArray]:
+    def gravity_parameter_range(
+        self, box: Mapping[str, Interval] | None = None
+    ) -> tuple[FloatArray, FloatArray]:
         """(a, b) are increasing in every mass and distance: the box corners bound them.
 
         Parameters
         ----------
-        relative : float
-            Relative half-width of the robot box (masses, centres of mass, inertias).
+        box : Mapping[str, Interval], optional
+            Ranges of ``masses``, ``com`` (absent keys: nominal).
         """
-        scaled = [
-            replace(self, masses=self.masses * f, com=self.com * f).gravity_parameters
-            for f in (1.0 - relative, 1.0 + relative)
-        ]
-        return scaled[0], scaled[1]
+        m, lc, _ = self._box(box)
+        return tuple(  # type: ignore[return-value]
+            replace(self, masses=getattr(m, end), com=getattr(lc, end)).gravity_parameters
+            for end in ("lo", "hi")
+        )
+
+    def _box(self, box: Mapping[str, Interval] | None) -> tuple[Interval, Interval, Interval]:
+        """Masses, centre-of-mass distances and inertias as intervals (nominal if absent)."""
+        box = box or {}
+        for key in box:
+            if key not in ("masses", "com", "inertias"):
+                raise ParameterError(f"uncertainty.{key} is not a parameter of the two-link arm")
+        return (
+            box.get("masses", Interval(self.masses)),
+            box.get("com", Interval(self.com)),
+            box.get("inertias", Interval(self.inertias)),
+        )
 
 
 def _eig2(a: float, d: float, b_abs: float, sign: int) -> float:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rled.core.errors import ParameterError
+from rled.core.interval import Interval
 
 if TYPE_CHECKING:
     from rled.model.friction import Friction
@@ -72,15 +73,21 @@ class Robot(Protocol):
         ...
 
     def bounds(
-        self, reflected_inertia: FloatArray, relative: float = 0.0, norm: str = "paper"
+        self,
+        reflected_inertia: Any,
+        box: Mapping[str, Interval] | None = None,
+        norm: str = "paper",
     ) -> RobotBounds:
         """d_m, d_M of D = M + diag(reflected_inertia), k_g and k_c, each holding for every
-        robot whose masses, centre-of-mass distances and inertias lie within ``relative``
-        (half-width) of the nominal ones; ``norm`` picks the form of k_g, k_c
+        robot whose :meth:`box_parameters` lie in ``box`` (keys absent: nominal) and every
+        reflected rotor inertia in ``reflected_inertia`` (an array or an
+        :class:`~rled.core.interval.Interval`); ``norm`` picks the form of k_g, k_c
         (:data:`BOUND_NORMS`)."""
         ...
 
-    def gravity_parameter_range(self, relative: float = 0.0) -> tuple[FloatArray, FloatArray]:
+    def gravity_parameter_range(
+        self, box: Mapping[str, Interval] | None = None
+    ) -> tuple[FloatArray, FloatArray]:
         """Lower and upper bounds of π over the same box, each shape (p,)."""
         ...
 
@@ -90,7 +97,7 @@ class Robot(Protocol):
 
     def box_parameters(self) -> Mapping[str, FloatArray]:
         """The per-link parameters a robot uncertainty box varies, by scenario key
-        (``masses``, ``com``, ``inertias``; empty where the box is not modelled)."""
+        (``masses``, ``com``, ``inertias``), each shape (n,)."""
         ...
 
     def with_parameters(self, values: Mapping[str, FloatArray]) -> Robot:

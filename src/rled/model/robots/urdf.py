@@ -28,15 +28,15 @@ rigid-body dynamics.
   margin, Σ_k (h/2) max‖∂D/∂q_k‖_F, the latter again bounded by coefficients, then
   tightened by branch and bound on the cells whose margin reaches past the best value
   (:func:`rled.model.robots.trig_bounds.refined_minimum`, within a budget of evaluations);
-  d_m is at least min N J N (Weyl, M(q) ⪰ 0).  Without robot uncertainty only (the box
-  of a URDF's parameters is not modelled).
+  d_m is at least min N J N (Weyl, M(q) ⪰ 0).  Over a box of link masses,
+  centre-of-mass distances and inertias, :mod:`rled.model.robots.urdf_box` widens them.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -46,9 +46,11 @@ from numpy.typing import NDArray
 from scipy.linalg import qr
 
 from rled.core.errors import ParameterError, RLEDError, ScenarioError
+from rled.core.interval import Interval
 from rled.core.validation import FloatArray, frozen, required
 from rled.model.friction import Friction
 from rled.model.rigid_body import fourier_coefficients, trig_coefficients
+from rled.model.robots import urdf_box
 from rled.model.robots.pinocchio_model import revolute_model
 from rled.model.robots.protocol import RobotBounds, check_norm
 from rled.model.robots.trig_bounds import derivative_bounds, eigenvalue_bounds
@@ -69,23 +71,30 @@ class URDFRobot:
         Angles [rad] of the locked joints.
     name : str
         For messages ("robot.path").
+    overrides : tuple of (str, tuple of float)
+        Body parameters replacing the file's (:meth:`with_parameters`): ``masses``,
+        ``com`` (distance; direction kept), ``inertias`` (largest principal moment; I_c
+        scaled), one value per body of the reduced model.
     """
 
     path: Path
     joints: tuple[str, ...] | None = None
     locked: tuple[tuple[str, float], ...] = ()
     name: str = "robot.path"
+    overrides: tuple[tuple[str, tuple[float, ...]], ...] = ()
     _model: Any = field(init=False, repr=False, compare=False)
     _data: Any = field(init=False, repr=False, compare=False)
     _cols: NDArray[np.int_] = field(init=False, repr=False, compare=False)
     _pi: FloatArray = field(init=False, repr=False, compare=False)
     _scale: FloatArray = field(init=False, repr=False, compare=False)
     _pattern: NDArray[np.bool_] = field(init=False, repr=False, compare=False)
+    _transfer: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         path = Path(self.path)
         object.__setattr__(self, "path", path)
         model = revolute_model(path, self.joints, dict(self.locked), self.name)
+        urdf_box.apply(model, dict(self.overrides))
         object.__setattr__(self, "_model", model)
         object.__setattr__(self, "_data", model.createData())
         rng = np.random.default_rng(0)
@@ -99,7 +108,7 @@ class URDFRobot:
         self._build_regressor(rng)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return (_rebuild, (self.path, self.joints, self.locked, self.name))
+        return (_rebuild, (self.path, self.joints, self.locked, self.name, self.overrides))
 
     @classmethod
     def from_table(cls, t: Mapping[str, Any], base_dir: Path) -> URDFRobot:
@@ -250,7 +259,7 @@ class URDFRobot:
         # a base parameter that is zero in the file (a centre of mass on a joint axis, say)
         # is treated as absent, so the two-link arm's Φ is exactly (33)
         keep = np.abs(pi) > 1e-12 * np.abs(pi).max()
-        cols, pi = cols[keep], pi[keep]
+        cols, pi, transfer = cols[keep], pi[keep], transfer[keep]
         object.__setattr__(self, "_cols", cols)
         object.__setattr__(self, "_scale", np.ones(cols.size))
         # unit scale per column (Σ|Fourier coefficient| = 1, so sin q1 stays sin q1) with the
@@ -264,6 +273,7 @@ class URDFRobot:
             pattern |= np.abs(self._full_regressor(q)[:, cols]) > 1e-12
         object.__setattr__(self, "_scale", scale)
         object.__setattr__(self, "_pi", frozen(pi))
+        object.__setattr__(self, "_transfer", transfer * scale[:, None])
         object.__setattr__(self, "_pattern", pattern)
 
     @property
@@ -286,35 +296,40 @@ class URDFRobot:
         """
         return np.asarray(self._full_regressor(q)[:, self._cols] / self._scale)
 
-    def gravity_parameter_range(self, relative: float = 0.0) -> tuple[FloatArray, FloatArray]:
-        """π (the box of a URDF's parameters is not modelled: ``relative`` must be 0).
+    def gravity_parameter_range(
+        self, box: Mapping[str, Interval] | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """π ± |T| w over the box (:mod:`rled.model.robots.urdf_box`).
 
         Parameters
         ----------
-        relative : float
-            Relative half-width of the robot box (masses, centres of mass, inertias).
+        box : Mapping[str, Interval], optional
+            Ranges of :meth:`box_parameters` (absent keys: nominal).
         """
-        _no_robot_box(self.name, relative)
-        return self._pi, self._pi
+        if not box:
+            return self._pi, self._pi
+        spread = np.abs(self._transfer) @ urdf_box.parameter_widths(self._model, box)
+        return self._pi - spread, self._pi + spread
 
     def box_parameters(self) -> Mapping[str, FloatArray]:
-        """None: the box of a URDF's parameters is not modelled."""
-        return {}
+        """Per body of the reduced model: ``masses`` [kg], ``com`` (centre-of-mass
+        distance from the joint frame's origin) [m] and ``inertias`` (largest principal
+        moment about the centre of mass) [kg m²]."""
+        return urdf_box.body_parameters(self._model)
 
     def with_parameters(self, values: Mapping[str, FloatArray]) -> URDFRobot:
-        """Only the empty change (see :meth:`box_parameters`).
+        """A copy with ``values`` (keys of :meth:`box_parameters`) in place (``self``
+        when empty).
 
         Parameters
         ----------
         values : Mapping[str, ndarray]
             Replacement values, by key of :meth:`box_parameters`.
         """
-        if values:
-            raise ParameterError(
-                f"uncertainty.robot: the parameter box of a URDF robot is not modelled; "
-                f"cannot set {sorted(values)}"
-            )
-        return self
+        if not values:
+            return self
+        merged = dict(self.overrides) | {k: tuple(float(x) for x in v) for k, v in values.items()}
+        return replace(self, overrides=tuple(sorted(merged.items())))
 
     def friction(self) -> Friction | None:
         """The URDF's ``<dynamics damping friction>`` as link-side friction, if any is set."""
@@ -326,11 +341,11 @@ class URDFRobot:
 
     def gravity_gradient_bound(self) -> float:
         """k_g of property (6) in the paper's form (see :meth:`bounds`)."""
-        return self._gravity_and_coriolis("paper")[0]
+        return _norm_forms(*self._derivative_bounds[:2], "paper")[0]
 
     def coriolis_bound(self) -> float:
         """k_c of property (5) in the paper's form (see :meth:`bounds`)."""
-        return self._gravity_and_coriolis("paper")[1]
+        return _norm_forms(*self._derivative_bounds[:2], "paper")[1]
 
     @cached_property
     def fourier_coefficients(self) -> tuple[Any, Any]:
@@ -339,29 +354,44 @@ class URDFRobot:
 
     # -- bounds -------------------------------------------------------------------------
     def bounds(
-        self, reflected_inertia: FloatArray, relative: float = 0.0, norm: str = "paper"
+        self,
+        reflected_inertia: Any,
+        box: Mapping[str, Interval] | None = None,
+        norm: str = "paper",
     ) -> RobotBounds:
-        """d_m, d_M, k_g, k_c from trigonometric-polynomial coefficients (module docstring);
-        ``norm`` picks the form of k_g, k_c (:data:`~rled.model.robots.protocol.BOUND_NORMS`).  The
-        eigenvalue bounds are computed once per ``reflected_inertia``.
+        """d_m, d_M, k_g, k_c from trigonometric-polynomial coefficients (module docstring),
+        widened over the parameter ``box`` (:mod:`rled.model.robots.urdf_box`); ``norm``
+        picks the form of k_g, k_c (:data:`~rled.model.robots.protocol.BOUND_NORMS`).  The
+        eigenvalue bounds are computed once per rotor inertia.
 
         Parameters
         ----------
-        reflected_inertia : ndarray, shape (n,)
-            Diagonal of N J N [kg m²].
-        relative : float
-            Relative half-width of the robot box (masses, centres of mass, inertias).
+        reflected_inertia : ndarray or Interval, shape (n,)
+            Diagonal of N J N [kg m²], or its range (d_m at its lower, d_M at its upper
+            end: D grows with it).
+        box : Mapping[str, Interval], optional
+            Ranges of :meth:`box_parameters` (absent keys: nominal).
         norm : {"paper", "frobenius"}
             Form of k_g and k_c (:data:`~rled.model.robots.protocol.BOUND_NORMS`).
         """
         check_norm(norm)
-        _no_robot_box(self.name, relative)
-        k_g, k_c = self._gravity_and_coriolis(norm)
-        rotors = np.asarray(reflected_inertia, dtype=float)
-        key = rotors.tobytes()
-        if key not in self._eigenvalue_bounds:
-            self._eigenvalue_bounds[key] = self._eigenvalue_extremes(rotors)
-        d_m, d_M, how = self._eigenvalue_bounds[key]
+        rotors = Interval.of(reflected_inertia)
+        low, high = urdf_box.loewner_ends(box or {})
+        d_m, _, how = self.with_parameters(low)._eigenvalues(rotors.lo)
+        _, d_M, _ = self.with_parameters(high)._eigenvalues(rotors.hi)
+        c_max, b_max, _ = self._derivative_bounds
+        boxed = ""
+        if box:
+            e, c, b = self._basis_majorants
+            w = urdf_box.parameter_widths(self._model, box, com_only=True)
+            spread = float(np.linalg.norm(np.tensordot(w, e, axes=1), 2))
+            d_m = max(d_m - spread, float(np.min(rotors.lo)))  # Weyl: M(q) ⪰ 0
+            d_M += spread
+            w = urdf_box.parameter_widths(self._model, box)
+            c_max = c_max + np.tensordot(w, c, axes=1)
+            b_max = b_max + np.tensordot(w, b, axes=1)
+            boxed = f"; over the parameter box (urdf_box), ±{spread:.3g} kg m² for the com"
+        k_g, k_c = _norm_forms(c_max, b_max, norm)
         return RobotBounds(
             d_m=d_m,
             d_M=d_M,
@@ -370,17 +400,24 @@ class URDFRobot:
             method=(
                 f"trigonometric-polynomial coefficients of D(q) (degree 2 per joint) and "
                 f"U_g (degree 1), verified at random q; k_g, k_c ({norm} form) by the "
-                f"triangle inequality on coefficients; {how}"
+                f"triangle inequality on coefficients; {how}{boxed}"
             ),
         )
 
-    def _gravity_and_coriolis(self, norm: str) -> tuple[float, float]:
-        """(k_g, k_c) in the ``norm`` form from :attr:`_derivative_bounds`."""
-        n = self.n
-        c_max, b_max, _ = self._derivative_bounds
-        if norm == "paper":
-            return n * float(b_max.max()), n * n * float(c_max.max())
-        return float(np.sqrt((b_max**2).sum())), float(np.sqrt((c_max**2).sum()))
+    def _eigenvalues(self, rotors: FloatArray) -> tuple[float, float, str]:
+        """(d_m, d_M, how) of D = M + diag(rotors), cached by the rotors' bytes."""
+        rotors = np.asarray(rotors, dtype=float)
+        key = rotors.tobytes()
+        if key not in self._eigenvalue_bounds:
+            self._eigenvalue_bounds[key] = eigenvalue_bounds(
+                self.fourier_coefficients[0], self._derivative_bounds[2], rotors
+            )
+        return self._eigenvalue_bounds[key]
+
+    @cached_property
+    def _basis_majorants(self) -> tuple[Any, Any, Any]:
+        """:func:`urdf_box.basis_majorants` of ∂M/∂φ and ∂U_g/∂φ, computed once."""
+        return urdf_box.basis_majorants(self._model, self._data, self._config, self._coefficients)
 
     @cached_property
     def _derivative_bounds(self) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -392,26 +429,21 @@ class URDFRobot:
 
     @cached_property
     def _eigenvalue_bounds(self) -> dict[bytes, tuple[float, float, str]]:
-        """Cache of :meth:`_eigenvalue_extremes` by the rotors' bytes."""
-        return {}
-
-    def _eigenvalue_extremes(self, rotors: FloatArray) -> tuple[float, float, str]:
-        """(d_m, d_M, how) of D = M + diag(rotors) (:func:`trig_bounds.eigenvalue_bounds`)."""
-        return eigenvalue_bounds(self.fourier_coefficients[0], self._derivative_bounds[2], rotors)
+        return {}  # :meth:`_eigenvalues` by the rotors' bytes
 
     def _coefficients(self, fn: Any, degree: int) -> tuple[Any, NDArray[np.int_]]:
         """FFT coefficients of a matrix-valued trig polynomial and their frequencies."""
         return trig_coefficients(fn, self.n, degree, f"{self.name}: {str(self.path)!r}")
 
 
-def _no_robot_box(name: str, relative: float) -> None:
-    if relative != 0.0:
-        raise ParameterError(
-            "uncertainty.robot must be 0 for a URDF robot (its parameter box "
-            f"is not modelled); got {relative!r}"
-        )
+def _norm_forms(c_max: FloatArray, b_max: FloatArray, norm: str) -> tuple[float, float]:
+    """(k_g, k_c) from entry bounds: n max, n² max (paper) or Frobenius (BOUND_NORMS)."""
+    n = b_max.shape[0]
+    if norm == "paper":
+        return n * float(b_max.max()), n * n * float(c_max.max())
+    return float(np.sqrt((b_max**2).sum())), float(np.sqrt((c_max**2).sum()))
 
 
-def _rebuild(path: Path, joints: Any, locked: Any, name: str) -> URDFRobot:
+def _rebuild(path: Path, joints: Any, locked: Any, name: str, overrides: Any) -> URDFRobot:
     """Unpickle a :class:`URDFRobot` (Pinocchio models do not pickle; rebuild from the file)."""
-    return URDFRobot(path=path, joints=joints, locked=locked, name=name)
+    return URDFRobot(path=path, joints=joints, locked=locked, name=name, overrides=overrides)
