@@ -118,7 +118,8 @@ def parameter_widths(model: Any, box: Mapping[str, Interval], com_only: bool = F
         sts = float(c0 @ c0) * np.eye(3) - np.outer(c0, c0)
         idx = ([0, 0, 1, 0, 1, 2], [0, 1, 1, 2, 2, 2])  # xx, xy, yy, xz, yz, zz
         if com_only:
-            h, i_o, m, phi0 = m * (s - 1.0) * c0, m * (s.square() - 1.0) * sts, Interval(0.0), 0.0
+            h, i_o, m = m * (s - 1.0) * c0, m * (s.square() - 1.0) * sts, Interval(0.0)
+            phi0 = np.zeros(10)
         else:
             h, i_o = m * s * c0, t * ic0 + m * s.square() * sts
             phi0 = np.array(body.toDynamicParameters())
