@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import rled
+from rled.analysis.cap_sensitivity import KindSensitivity, Sensitivity, varied_kinds
 from rled.analysis.certify.check import check
 from rled.analysis.certify.uncertainty import Uncertainty
 from rled.analysis.frontier import FrontierPoint, frontier, largest_uncertainty
@@ -40,7 +41,8 @@ def test_points_are_certified_on_their_box_and_within_the_cap(
 def test_largest_uncertainty_meeting_a_target() -> None:
     def point(delta: float, settling: float, radius: float = 1.0) -> FrontierPoint:
         return FrontierPoint(
-            delta=delta, radius=radius, umax=160.0, max_epsilon=1.0, binding=(),
+            delta=delta, kinds=("motors",), radius=radius, umax=160.0, max_epsilon=1.0,
+            binding=(),
             settling=settling, epsilon=0.5, gains={},
         )  # fmt: skip
 
@@ -50,17 +52,31 @@ def test_largest_uncertainty_meeting_a_target() -> None:
     assert largest_uncertainty(pts, 20.0) == {1.0: 0.1, 2.0: 0.0}
 
 
-def test_cli_writes_its_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_writes_its_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The files and the report; the sensitivity's own searches are tested in
+    test_uncertainty (here a stand-in, to keep the suite short)."""
+    import rled.cli.frontier as cli
+
+    def sensitivity(sc: rled.Scenario, **kwargs: object) -> Sensitivity:
+        assert set(varied_kinds(sc.uncertainty)) == {"torque_constant", "resistance", "inductance"}
+        one = KindSensitivity(kind="resistance", half_width=0.1, cap_halved=0.3, cap_exact=0.4,
+                              slope=1.0)  # fmt: skip
+        return Sensitivity(cap=0.25, kinds=(one,))
+
+    monkeypatch.setattr(cli, "cap_sensitivity", sensitivity)
     out = tmp_path / "f"
     args = ["frontier", "--uncertainty", "0.1", "--target-settling", "30", "--out", str(out)]
     assert main(args) == 0
     data = json.loads((out / "frontier.json").read_text())
     assert len(data["points"]) == 1 and data["largest_uncertainty"] == {"1": 0.1}
-    assert (out / "frontier.csv").read_text().startswith("delta,radius,umax,max_epsilon")
+    assert data["sensitivity"]["kinds"][0]["kind"] == "resistance"
+    assert (out / "frontier.csv").read_text().startswith("delta,kinds,radius,umax,max_epsilon")
     assert (out / "frontier.png").stat().st_size > 10_000
-    assert "largest motor uncertainty certified to settle within 30 s: ±10 %" in (
-        capsys.readouterr().out
-    )
+    text = capsys.readouterr().out
+    assert "largest uncertainty of motors certified to settle within 30 s: ±10 %" in text
+    assert "measure first: resistance" in text
 
 
 def test_a_bad_target_is_refused_before_the_search(
@@ -83,11 +99,45 @@ def test_a_bad_target_is_refused_before_the_search(
         ("0,abc", "--uncertainty must be comma-separated numbers"),
         ("0,1.0", "--uncertainty entries must lie in [0, 1)"),
         ("-0.1", "--uncertainty must be a non-negative"),
+        ("0.1 --kinds stiffness", "--kinds entries must be among motors, robot, torque_constant"),
+        ("0.1 --kinds ,", "--kinds must name at least one parameter kind"),
     ],
 )
 def test_bad_grid(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], value: str, message: str
 ) -> None:
-    assert main(["frontier", "--uncertainty", value, "--out", str(tmp_path)]) == 2
+    grid, *more = value.split(" ")
+    assert main(["frontier", "--uncertainty", grid, *more, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
+
+
+def test_the_chosen_kinds_get_each_delta_and_the_others_keep_theirs(
+    paper: rled.Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The box each point's searches receive (the searches replaced by recorders)."""
+    import rled.analysis.frontier as fr
+    from rled.analysis.epsilon_cap import EpsilonCap
+
+    seen: list[Uncertainty] = []
+
+    def cap(*args: object, uncertainty: Uncertainty, **kwargs: object) -> EpsilonCap:
+        seen.append(uncertainty)
+        return EpsilonCap(max_epsilon=0.3, controller=paper.controller, binding=(), umax=160.0,
+                          radius=1.0, candidates=1)  # fmt: skip
+
+    def no_tune(*args: object, **kwargs: object) -> None:
+        raise rled.RLEDError("none")
+
+    monkeypatch.setattr(fr, "max_epsilon", cap)
+    monkeypatch.setattr(fr, "tune", no_tune)
+    sc = replace(paper, uncertainty=Uncertainty(motors=0.1, masses=0.05))
+    pts = frontier(sc, deltas=(0.3, 0.2), kinds=("inductance", "com"), umax=160.0)
+    assert [p.kinds for p in pts] == [("inductance", "com")] * 2
+    d = paper.plant.drives
+    for u, delta in zip(seen, (0.2, 0.3), strict=True):
+        np.testing.assert_allclose(
+            u.interval("inductance", d.inductance).hi, d.inductance * (1 + delta)
+        )
+        np.testing.assert_allclose(u.interval("resistance", d.resistance).hi, d.resistance * 1.1)
+        assert u.width("com") == delta and u.width("masses") == 0.05

@@ -182,3 +182,46 @@ def test_check_reports_and_uses_the_per_kind_box(
     # K_e given apart from K_a: its own ±5 %, not K_a's ±10 %
     np.testing.assert_allclose(box.Kb.hi, 1.05 * d.Kb, rtol=1e-14)
     np.testing.assert_allclose(box.kmr.lo, d.gear_ratio * 0.9 * d.torque_constant / [2.4, 1.4])
+
+
+def test_narrowing_keeps_the_form_and_shrinks_towards_the_nominal(paper: rled.Scenario) -> None:
+    d = paper.plant.drives  # R = (2.3, 1.2) ohm
+    unc = rled.Uncertainty(motors=0.1, resistance=[[2.0, 2.4], [1.1, 1.4]], inductance=[0.3, 0.1])
+    r = unc.narrowed("resistance", 0.5, d.resistance).interval("resistance", d.resistance)
+    np.testing.assert_allclose(r.lo, [2.15, 1.15])
+    np.testing.assert_allclose(r.hi, [2.35, 1.3])
+    assert unc.narrowed("inductance", 0.5, d.inductance).inductance == (0.15, 0.05)
+    assert unc.narrowed("torque_constant", 0.0, d.torque_constant).width("torque_constant") == 0
+    assert unc.relative_half_width("resistance", d.resistance) == pytest.approx(0.2 / 1.2)
+
+
+def test_sensitivity_slopes_and_ranking(
+    paper: rled.Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With the cap replaced by a known function of the box, 1 − Σ c_k δ_k (δ_k each
+    kind's relative half-width, computed here from the intervals), the slopes are the
+    c_k and the ranking follows them."""
+    import rled.analysis.cap_sensitivity as cs
+    from rled.analysis.epsilon_cap import EpsilonCap
+
+    weights = {"torque_constant": 1.0, "resistance": 2.0, "inductance": 0.5}
+    d = paper.plant.drives
+
+    def cap(*args: object, uncertainty: rled.Uncertainty, **kwargs: object) -> EpsilonCap:
+        total = 0.0
+        for k, c in weights.items():
+            p = np.asarray(getattr(d, k))
+            iv = uncertainty.interval(k, p)
+            total += c * float(np.max(np.maximum(p - iv.lo, iv.hi - p) / p))
+        return EpsilonCap(max_epsilon=1.0 - total, controller=paper.controller, binding=(),
+                          umax=160.0, radius=1.0, candidates=1)  # fmt: skip
+
+    monkeypatch.setattr(cs, "max_epsilon", cap)
+    sc = replace(paper, uncertainty=rled.Uncertainty(torque_constant=0.1, resistance=0.04,
+                                                     inductance=0.3))  # fmt: skip
+    s = cs.cap_sensitivity(sc, umax=160.0)
+    assert s.cap == pytest.approx(1 - 0.1 - 0.08 - 0.15)
+    assert [k.kind for k in s.kinds] == ["inductance", "torque_constant", "resistance"]
+    for k in s.kinds:
+        assert k.slope == pytest.approx(weights[k.kind])
+        assert k.cap_exact == pytest.approx(s.cap + weights[k.kind] * k.half_width)

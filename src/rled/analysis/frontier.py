@@ -1,7 +1,9 @@
-"""The certified design frontier: what each level of motor uncertainty allows.
+"""The certified design frontier: what each level of uncertainty allows.
 
-For each radius r of (30) and each motor box half-width δ of a grid (ascending), a
-point of the frontier holds
+For each radius r of (30) and each half-width δ of a grid (ascending), given to the
+chosen parameter kinds (default ``motors``: K_a, R and L; or any of
+:data:`rled.analysis.certify.uncertainty.KINDS`, the others keeping the scenario's
+widths), a point of the frontier holds
 
 * the ε cap of the certificate (:func:`rled.analysis.epsilon_cap.max_epsilon`);
 * the certified settling time: ``rled tune`` (:func:`rled.analysis.tune.tune`, its
@@ -28,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rled.analysis.certify.uncertainty import Uncertainty
+from rled.analysis.certify.uncertainty import KINDS, ROBOT_KINDS
 from rled.analysis.epsilon_cap import max_epsilon, scenario_umax
 from rled.analysis.metrics import metrics
 from rled.analysis.tune import TuneSettings, tune
@@ -50,7 +52,9 @@ class FrontierPoint:
     Parameters
     ----------
     delta : float
-        Motor box half-width (K_a, R, L), relative.
+        Relative half-width of the chosen kinds.
+    kinds : tuple of str
+        The kinds δ applies to.
     radius : float
         r of (30).
     umax : float
@@ -69,6 +73,7 @@ class FrontierPoint:
     """
 
     delta: float
+    kinds: tuple[str, ...]
     radius: float
     umax: float
     max_epsilon: float
@@ -80,7 +85,8 @@ class FrontierPoint:
     def row(self) -> dict[str, Any]:
         """The point as a flat record (a CSV row, a JSON object)."""
         return {
-            "delta": self.delta, "radius": self.radius, "umax": self.umax,
+            "delta": self.delta, "kinds": " ".join(self.kinds), "radius": self.radius,
+            "umax": self.umax,
             "max_epsilon": self.max_epsilon, "binding": " ".join(self.binding),
             "settling": self.settling, "epsilon": self.epsilon,
         } | {
@@ -107,10 +113,55 @@ def grid(text: str, name: str) -> tuple[float, ...]:
     return values
 
 
+def check_kinds(kinds: Sequence[str], name: str = "--kinds") -> tuple[str, ...]:
+    """``kinds`` validated: each ``motors``, ``robot`` or one of :data:`KINDS`, once.
+
+    Parameters
+    ----------
+    kinds : sequence of str
+        The kinds.
+    name : str
+        The option, for messages.
+    """
+    allowed = ("motors", "robot", *KINDS)
+    out = tuple(dict.fromkeys(kinds))
+    for k in out:
+        if k not in allowed:
+            raise ParameterError(f"{name} entries must be among {', '.join(allowed)}; got {k!r}")
+    if not out:
+        raise ParameterError(f"{name} must name at least one parameter kind; got none")
+    return out
+
+
+def scenario_delta(sc: Scenario, kinds: Sequence[str]) -> float:
+    """The scenario's own half-width of ``kinds`` (the largest relative one), where its
+    gains sit on the frontier.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    kinds : sequence of str
+        As for :func:`frontier`.
+    """
+    expand = {"motors": ("torque_constant", "resistance", "inductance"), "robot": ROBOT_KINDS}
+    out = 0.0
+    for k in (m for kind in kinds for m in expand.get(kind, (kind,))):
+        if k == "back_emf_constant" and sc.uncertainty.back_emf_constant is None:
+            continue
+        params = sc.plant.robot.box_parameters()
+        if k in ROBOT_KINDS and k not in params:
+            continue
+        nominal = params[k] if k in ROBOT_KINDS else getattr(sc.plant.drives, k)
+        out = max(out, sc.uncertainty.relative_half_width(k, nominal))
+    return out
+
+
 def frontier(
     sc: Scenario,
     *,
     deltas: Sequence[float],
+    kinds: Sequence[str] = ("motors",),
     radii: Sequence[float] | None = None,
     umax: float | None = None,
     generations: int = GENERATIONS,
@@ -122,10 +173,13 @@ def frontier(
     Parameters
     ----------
     sc : Scenario
-        The scenario (``controller.kind`` must be "proposition1"); its robot
-        uncertainty is kept, its motor uncertainty replaced by each δ.
+        The scenario (``controller.kind`` must be "proposition1"); the widths of
+        ``kinds`` are replaced by each δ, the others kept.
     deltas : sequence of float
-        Motor box half-widths, each in [0, 1).
+        Relative half-widths, each in [0, 1).
+    kinds : sequence of str
+        The kinds δ applies to: ``motors`` (K_a, R, L), ``robot`` (masses, com,
+        inertias) or any of :data:`rled.analysis.certify.uncertainty.KINDS`.
     radii : sequence of float, optional
         Radii r of (30) (default: ``design.radius``).
     umax : float, optional
@@ -146,13 +200,14 @@ def frontier(
     for d in deltas:
         if scalar("--uncertainty", d, sign="nonnegative") >= 1.0:
             raise ParameterError(f"--uncertainty entries must lie in [0, 1); got {d!r}")
+    kinds = check_kinds(kinds)
     radii = tuple(scalar("--radius", r) for r in (radii or (sc.radius,)))
     limit = scenario_umax(sc, umax)
     points = []
     total, done = len(radii) * len(deltas), 0
     for r in radii:
         for d in sorted(deltas):
-            unc = Uncertainty(motors=d, robot=sc.uncertainty.robot)
+            unc = sc.uncertainty.scaled(kinds, d)
             cap = max_epsilon(
                 sc.plant, sc.controller, sc.initial_state, uncertainty=unc, umax=limit,
                 radius=r, bound_norm=sc.bound_norm, seed=seed,
@@ -177,7 +232,7 @@ def frontier(
                 gains = {k: np.atleast_1d(getattr(c, k)).tolist() for k in GAIN_NAMES}
             points.append(
                 FrontierPoint(
-                    delta=d, radius=r, umax=limit, max_epsilon=cap.max_epsilon,
+                    delta=d, kinds=kinds, radius=r, umax=limit, max_epsilon=cap.max_epsilon,
                     binding=cap.binding, settling=settling, epsilon=eps, gains=gains,
                 )
             )  # fmt: skip

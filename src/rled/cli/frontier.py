@@ -1,4 +1,4 @@
-"""``rled frontier [SCENARIO]``: the certified design frontier against motor uncertainty."""
+"""``rled frontier [SCENARIO]``: the certified design frontier against uncertainty."""
 
 from __future__ import annotations
 
@@ -7,13 +7,21 @@ import csv
 import json
 import math
 import sys
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from rled.analysis.cap_sensitivity import cap_sensitivity, varied_kinds
 from rled.analysis.certify.check import check
-from rled.analysis.frontier import frontier, grid, largest_uncertainty
+from rled.analysis.frontier import (
+    check_kinds,
+    frontier,
+    grid,
+    largest_uncertainty,
+    scenario_delta,
+)
 from rled.analysis.metrics import metrics
 from rled.cli.common import add_format, add_scenario, load, output_folder
 from rled.core.validation import scalar
@@ -28,20 +36,25 @@ def add(sub: Any) -> None:
     """Register the command's parser."""
     fr = sub.add_parser(
         "frontier",
-        help="largest certifiable epsilon and certified settling time against the motor "
-        "uncertainty box",
+        help="largest certifiable epsilon and certified settling time against the uncertainty box",
     )
     add_scenario(fr)
     fr.add_argument("--uncertainty", default=DELTAS,
-                    help=f"motor half-widths, comma-separated (default {DELTAS})")  # fmt: skip
+                    help=f"half-widths, comma-separated (default {DELTAS})")  # fmt: skip
+    fr.add_argument("--kinds", default="motors",
+                    help="parameter kinds the half-widths apply to, comma-separated: motors "
+                    "(K_a, R, L), robot, or torque_constant, resistance, inductance, "
+                    "back_emf_constant, rotor_inertia, masses, com, inertias (default "
+                    "motors; the others keep the scenario's widths)")  # fmt: skip
     fr.add_argument("--radius", default=None,
                     help="radii r of (30), comma-separated (default: design.radius)")  # fmt: skip
     fr.add_argument("--umax", type=float, default=None,
                     help="voltage limit [V] (default: motors.voltage_limit, else the peak "
                     "|u| of the scenario's own gains)")  # fmt: skip
     fr.add_argument("--target-settling", type=float, default=None,
-                    help="also report the largest uncertainty whose certified settling "
-                    "meets this [s]")  # fmt: skip
+                    help="also report the largest half-width whose certified settling "
+                    "meets this [s], and the epsilon cap's sensitivity to each kind's "
+                    "width in the scenario's box")  # fmt: skip
     fr.add_argument("--seed", type=int, default=0, help="seed of every search (default 0)")
     fr.add_argument("--out", type=Path, default=None,
                     help="output folder (default rled-out/<scenario>/frontier)")  # fmt: skip
@@ -54,21 +67,29 @@ def command(args: argparse.Namespace) -> int:
 
     sc = load(args)
     deltas = grid(args.uncertainty, "--uncertainty")
+    chosen = check_kinds([k.strip() for k in args.kinds.split(",") if k.strip()])
     radii = None if args.radius is None else grid(args.radius, "--radius")
     kinds = formats(args.format)
     if args.target_settling is not None:  # refused before minutes of search, not after
         scalar("--target-settling", args.target_settling)
     folder = output_folder(args.out, Path("rled-out") / sc.name / "frontier")
-    bar = tqdm(total=len(deltas) * len(radii or (1,)), desc="frontier", unit="point",
-               file=sys.stderr, disable=None)  # fmt: skip
+    steps = len(deltas) * len(radii or (1,))
+    if args.target_settling is not None:
+        steps += 1 + 2 * len(varied_kinds(sc.uncertainty))
+    bar = tqdm(total=steps, desc="frontier", unit="search", file=sys.stderr,
+               disable=None)  # fmt: skip
 
     def progress(done: int, total: int) -> None:
-        bar.update(done - bar.n)
+        bar.update(1)
 
+    sensitivity = None
     try:
         points = frontier(
-            sc, deltas=deltas, radii=radii, umax=args.umax, seed=args.seed, progress=progress
-        )
+            sc, deltas=deltas, kinds=chosen, radii=radii, umax=args.umax, seed=args.seed,
+            progress=progress,
+        )  # fmt: skip
+        if args.target_settling is not None and varied_kinds(sc.uncertainty):
+            sensitivity = cap_sensitivity(sc, umax=args.umax, seed=args.seed, progress=progress)
     finally:
         bar.close()
     rows = [p.row() for p in points]
@@ -84,6 +105,12 @@ def command(args: argparse.Namespace) -> int:
         best = largest_uncertainty(points, args.target_settling)
         result["target_settling"] = args.target_settling
         result["largest_uncertainty"] = {f"{r:g}": d for r, d in best.items()}
+        result["kinds"] = list(chosen)
+    if sensitivity is not None:
+        result["sensitivity"] = {
+            "max_epsilon": sensitivity.cap,
+            "kinds": [asdict(k) for k in sensitivity.kinds],
+        }
     atomic_write(folder / "frontier.csv", dump_csv)
     atomic_write(folder / "frontier.json", lambda f: json.dump(_finite(result), f, indent=2))
     own = metrics(sc.simulate(), sc.controller.q_desired).settling_time.max()
@@ -100,8 +127,9 @@ def command(args: argparse.Namespace) -> int:
         radius=sc.radius, bound_norm=sc.bound_norm,
     ).all_hold  # fmt: skip
     figure = frontier_figure(
-        curves, paper=(100 * sc.uncertainty.motors, float(own)), paper_certified=certified,
-        title=f"{sc.title}: certified frontier (umax {points[0].umax:g} V)",
+        curves, paper=(100 * scenario_delta(sc, chosen), float(own)), paper_certified=certified,
+        title=f"{sc.title}: certified frontier over {', '.join(chosen)} "
+        f"(umax {points[0].umax:g} V)",
     )  # fmt: skip
     written = save(figure, folder / "frontier", kinds)
     print(sc.title)
@@ -112,8 +140,23 @@ def command(args: argparse.Namespace) -> int:
     if args.target_settling is not None:
         for r, d in result["largest_uncertainty"].items():
             what = "none of the grid" if d != d else f"±{100 * d:g} %"
-            print(f"radius {r}: largest motor uncertainty certified to settle within "
-                  f"{args.target_settling:g} s: {what}")  # fmt: skip
+            print(f"radius {r}: largest uncertainty of {', '.join(chosen)} certified to "
+                  f"settle within {args.target_settling:g} s: {what}")  # fmt: skip
+    if sensitivity is not None:
+        print(
+            f"\nepsilon cap of the scenario's box ({sc.uncertainty.describe()}): "
+            f"{sensitivity.cap:.4f} 1/s; what each kind costs:"
+        )
+        print(
+            f"{'kind':<18} {'half-width':>10} {'cap if halved':>13} {'cap if exact':>12} "
+            f"{'d cap/d delta':>13}"
+        )
+        for k in sensitivity.kinds:
+            print(
+                f"{k.kind:<18} {100 * k.half_width:>9.3g}% {k.cap_halved:>13.4f} "
+                f"{k.cap_exact:>12.4f} {k.slope:>13.3f}"
+            )
+        print(f"measure first: {sensitivity.kinds[0].kind}")
     names = ", ".join(str(p) for p in [folder / "frontier.csv", folder / "frontier.json", *written])
     print(f"wrote {names}")
     return 0

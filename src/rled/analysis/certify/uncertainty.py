@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, TypeAlias
 
 import numpy as np
@@ -175,6 +175,47 @@ class Uncertainty:
             if k == "robot":
                 values.update({r: None for r in ROBOT_KINDS})
         return Uncertainty(**values)
+
+    def narrowed(self, kind: str, factor: float, nominal: Any) -> Uncertainty:
+        """A copy with ``kind``'s range shrunk towards the nominal value by ``factor``
+        (0: known exactly; ½: half the width), kept in the form it was given.
+
+        Parameters
+        ----------
+        kind : str
+            A parameter kind (:data:`KINDS`).
+        factor : float
+            Multiplies each end's distance from the nominal value.
+        nominal : array_like, shape (n,)
+            The nominal values (for absolute intervals).
+        """
+        w = self.width(kind)
+        if isinstance(w, float) or not isinstance(w[0], tuple):
+            new: Width = factor * w if isinstance(w, float) else tuple(factor * float(x) for x in w)
+        else:
+            p = np.asarray(nominal, dtype=float)
+            iv = self.interval(kind, p)
+            new = tuple(
+                (float(c - factor * (c - a)), float(c + factor * (b - c)))
+                for a, b, c in zip(iv.lo, iv.hi, p, strict=True)
+            )
+        values: dict[str, Any] = {kind: new}
+        return replace(self, **values)
+
+    def relative_half_width(self, kind: str, nominal: Any) -> float:
+        """The largest relative distance of ``kind``'s range from its nominal value.
+
+        Parameters
+        ----------
+        kind : str
+            A parameter kind (:data:`KINDS`).
+        nominal : array_like, shape (n,)
+            The nominal values.
+        """
+        p = np.asarray(nominal, dtype=float)
+        iv = self.interval(kind, p)
+        safe = np.where(p != 0.0, np.abs(p), 1.0)
+        return float(np.max(np.maximum(p - iv.lo, iv.hi - p) / safe))
 
     def as_dict(self) -> dict[str, Any]:
         """The widths as given (JSON-ready): the blankets and each kind set explicitly."""
