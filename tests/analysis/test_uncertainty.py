@@ -225,3 +225,14 @@ def test_sensitivity_slopes_and_ranking(
     for k in s.kinds:
         assert k.slope == pytest.approx(weights[k.kind])
         assert k.cap_exact == pytest.approx(s.cap + weights[k.kind] * k.half_width)
+
+
+def test_the_readme_example_box_loads_and_checks(tmp_path: Path) -> None:
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    start = readme.index("```toml\n[uncertainty]\ntorque_constant") + len("```toml\n")
+    block = readme[start : readme.index("```", start)]
+    path = scenario_with(tmp_path, block.removeprefix("[uncertainty]\n"))
+    sc = rled.load_scenario(path)
+    assert sc.uncertainty.width("resistance") == ((2.1, 2.5), (1.1, 1.3))
+    assert sc.uncertainty.width("rotor_inertia") == 0.05
+    assert main(["check", str(path)]) in (0, 1)  # it runs; the paper's gains fail (28b)
