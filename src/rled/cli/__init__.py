@@ -11,7 +11,18 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from rled.cli import check, compare, export, frontier, montecarlo, run, scenario, tune
+from rled.cli import (
+    check,
+    compare,
+    experiment,
+    export,
+    frontier,
+    identify,
+    montecarlo,
+    run,
+    scenario,
+    tune,
+)
 from rled.cli.common import Parser
 from rled.core.errors import RLEDError
 from rled.core.interrupts import interruptible
@@ -26,6 +37,8 @@ COMMANDS = {
     "montecarlo": montecarlo,
     "scenario": scenario,
     "export": export,
+    "experiment": experiment,
+    "identify": identify,
 }
 
 

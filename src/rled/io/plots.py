@@ -350,3 +350,34 @@ def frontier_figure(
     right.legend()
     fig.suptitle(title or "certified design frontier")
     return fig
+
+
+@_styled
+def identification_figure(
+    t: FloatArray, measured: FloatArray, predicted: FloatArray, title: str = ""
+) -> Figure:
+    """Measured against predicted armature current, and the residual, per joint.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time [s].
+    measured, predicted : ndarray, shape (N, n)
+        Logged current and the identified model's output-error prediction [A].
+    title : str
+        What was identified.
+    """
+    n = measured.shape[1]
+    fig = _figure(5.0 * n, 5.0)
+    axes = fig.subplots(2, n, squeeze=False, sharex=True)
+    for j in range(n):
+        axes[0, j].plot(t, measured[:, j], lw=0.6, color=_colour(0), label="measured")
+        axes[0, j].plot(t, predicted[:, j], lw=0.6, color=_colour(1), label="predicted")
+        axes[0, j].set_title(f"joint {j + 1}")
+        axes[0, j].set_ylabel("i [A]")
+        axes[0, j].legend(loc="upper right")
+        axes[1, j].plot(t, measured[:, j] - predicted[:, j], lw=0.4, color=_colour(2))
+        axes[1, j].set_xlabel("t [s]")
+        axes[1, j].set_ylabel("measured − predicted [A]")
+    fig.suptitle(title or "identification fit")
+    return fig

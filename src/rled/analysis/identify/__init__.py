@@ -1,0 +1,1 @@
+"""Identification from logs: excitation experiments and estimates of eq. (1)."""

@@ -1,0 +1,137 @@
+"""``rled identify DATA.csv [--scenario BASE] --out FILE.toml``: the motors from a log."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rled.analysis.identify.motor import MotorIdentification, identify_motors
+from rled.core.errors import ParameterError, RLEDError, RLEDWarning
+from rled.io.files import atomic_write
+from rled.io.logs import read_log
+from rled.io.plots import identification_figure, save
+from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_toml
+
+#: Above this share of the residual variance, quantization biases the fit (warned).
+QUANTIZATION_WARNING = 0.2
+
+
+def add(sub: Any) -> None:
+    """Register the command's parser."""
+    ident = sub.add_parser(
+        "identify",
+        help="estimate each motor's L, R and K_b from a log (eq. (1)) with confidence "
+        "intervals, and write a scenario with that box",
+    )
+    ident.add_argument("data", type=Path, help="CSV log: t, q1..qn, u1..un, i1..in")
+    ident.add_argument("--scenario", default=DEFAULT_SCENARIO,
+                       help="the robot, gear ratios, gains and limits the written scenario "
+                       f"keeps (default: {DEFAULT_SCENARIO})")  # fmt: skip
+    ident.add_argument("--confidence", type=float, default=0.99,
+                       help="simultaneous confidence of the intervals (default 0.99)")  # fmt: skip
+    ident.add_argument("--out", type=Path, required=True,
+                       help="the scenario to write (.toml); its report and fit figure go "
+                       "beside it")  # fmt: skip
+
+
+def command(args: argparse.Namespace) -> int:
+    """Identify, write the scenario, the report and the figure, print the estimates."""
+    out: Path = args.out
+    if out.is_dir():
+        raise RLEDError(f"--out {out} is a folder; give the path of the .toml file to write")
+    if not os.access(out.parent if str(out.parent) else Path("."), os.W_OK):
+        raise RLEDError(f"--out {out}: cannot write into {out.parent} (permission denied)")
+    sc = load_scenario(args.scenario)
+    log = read_log(args.data)
+    if log.n != sc.plant.n:
+        raise ParameterError(
+            f"{args.data}: the log has {log.n} joints; the scenario {sc.name!r} has {sc.plant.n}"
+        )
+    ident = identify_motors(log, args.confidence)
+    text = scenario_toml(
+        sc, title=f"{sc.title}, motors identified from {args.data.name}",
+        motors=identified_motors(ident, sc), uncertainty=identified_box(ident, sc),
+    )  # fmt: skip
+    stem = out.with_suffix("")
+    report = report_dict(ident, log.source, sc)
+    atomic_write(out, lambda f: f.write(text))
+    atomic_write(Path(f"{stem}-report.json"), lambda f: json.dump(report, f, indent=2))
+    assert log.i is not None  # identify_motors refuses a log without currents
+    predicted = np.column_stack([f.predicted for f in ident.joints])
+    fig = identification_figure(log.t, log.i, predicted, title=f"{args.data.name}: eq. (1) fit")
+    (figure,) = save(fig, Path(f"{stem}-fit"))
+    print(f"{log.source}: {ident.samples} samples every {log.sample_time:g} s; intervals at "
+          f"{100 * ident.confidence:g} % simultaneous confidence")  # fmt: skip
+    names = ("L [H]", "R [ohm]", "K_b [V s/rad]")
+    for j, fit in enumerate(ident.joints):
+        est = (fit.inductance, fit.resistance, fit.back_emf)
+        for k, name in enumerate(names):
+            print(f"  joint {j + 1} {name:<14} {est[k]:.6g}  [{fit.lo[k]:.6g}, {fit.hi[k]:.6g}]")
+        print(f"  joint {j + 1} residual rms {fit.residual_rms:.3g} A, lag-1 autocorrelation "
+              f"{fit.residual_lag1:.2f}")  # fmt: skip
+        if fit.quantization_share > QUANTIZATION_WARNING:
+            warnings.warn(
+                f"joint {j + 1}: position quantization explains "
+                f"{100 * fit.quantization_share:.0f} % of the residual variance; it biases "
+                "the fit, so the intervals may not hold the true values (use a finer "
+                "encoder or log the motor-side encoder)",
+                RLEDWarning,
+                stacklevel=1,
+            )
+    print(f"wrote {out}, {stem}-report.json, {figure}")
+    return 0
+
+
+def identified_motors(ident: MotorIdentification, sc: Scenario) -> dict[str, Any]:
+    """``[motors]`` values: L, R and K_a = K_e = K_b/N (SI power conservation)."""
+    n_gear = sc.plant.drives.gear_ratio
+    kb = np.array([f.back_emf for f in ident.joints])
+    return {
+        "inductance": [f.inductance for f in ident.joints],
+        "resistance": [f.resistance for f in ident.joints],
+        "torque_constant": (kb / n_gear).tolist(),
+        "back_emf_constant": None,
+    }
+
+
+def identified_box(ident: MotorIdentification, sc: Scenario) -> dict[str, Any]:
+    """``[uncertainty]``: absolute intervals of L, R, K_a; the base's robot widths kept."""
+    n_gear = sc.plant.drives.gear_ratio
+    table: dict[str, Any] = {
+        k: v
+        for k, v in dict(sc.document.get("uncertainty", {})).items()
+        if k not in ("motors", "torque_constant", "resistance", "inductance", "back_emf_constant")
+    }
+    table["inductance"] = [[float(f.lo[0]), float(f.hi[0])] for f in ident.joints]
+    table["resistance"] = [[float(f.lo[1]), float(f.hi[1])] for f in ident.joints]
+    table["torque_constant"] = [
+        [float(f.lo[2] / g), float(f.hi[2] / g)] for f, g in zip(ident.joints, n_gear, strict=True)
+    ]
+    return table
+
+
+def report_dict(ident: MotorIdentification, source: str, sc: Scenario) -> dict[str, Any]:
+    """The report: method, assumptions, per-joint estimates, intervals and residuals."""
+    from rled.analysis.identify import motor
+
+    return {
+        "data": source, "base_scenario": sc.name, "samples": ident.samples,
+        "confidence": ident.confidence,
+        "method": (motor.__doc__ or "").strip(),
+        "joints": [
+            {
+                "inductance": f.inductance, "resistance": f.resistance, "back_emf": f.back_emf,
+                "std": f.std.tolist(), "lo": f.lo.tolist(), "hi": f.hi.tolist(),
+                "initial_current": f.initial_current, "residual_rms": f.residual_rms,
+                "residual_lag1": f.residual_lag1, "condition": f.condition,
+                "quantization_share": f.quantization_share,
+            }
+            for f in ident.joints
+        ],
+    }  # fmt: skip

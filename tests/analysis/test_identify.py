@@ -1,0 +1,204 @@
+"""Identification of eq. (1) from logs (issue 15): on data no one typed, simulated from a
+known plant that differs from the scenario's, with a current sensor's noise and an
+encoder's quantization; coverage of the intervals measured over seeds."""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rled
+from rled.analysis.identify.excitation import experiment
+from rled.analysis.identify.motor import identify_motors
+from rled.cli import main
+from rled.control.playback import Playback
+from rled.io.logs import Log
+
+DATA = Path(__file__).parent.parent / "data"
+#: A current sensor's noise [A] and a 17-bit motor-side encoder (gear ratio 15).
+NOISE, COUNTS, GEAR = 0.01, 2**17, 15.0
+#: The robot's true motors: the scenario's nominal ones, off by a few per cent.
+TRUE = {"resistance": [1.07, 0.95], "inductance": [0.88, 1.1], "torque_constant": [1.04, 0.97]}
+
+
+@pytest.fixture(scope="module")
+def record(paper: rled.Scenario) -> tuple[rled.Scenario, rled.Trajectory]:
+    """The true plant under a 10 s experiment designed on the nominal scenario."""
+    ex = experiment(paper, duration=10.0, amplitude=20.0)
+    d = paper.plant.drives
+    ke = d.back_emf_constant * np.array(TRUE["torque_constant"])  # K_e = K_a still
+    drives = replace(d, **{k: getattr(d, k) * np.array(f) for k, f in TRUE.items()},
+                     back_emf_constant=ke)  # fmt: skip
+    true = replace(paper, plant=replace(paper.plant, drives=drives))
+    law = Playback(voltages=ex.voltages, sample_time=ex.sample_time)
+    traj = rled.simulate(true.plant, law, true.initial_state, duration=10.0 - ex.sample_time,
+                         output_interval=ex.sample_time, solver=true.solver)  # fmt: skip
+    return true, traj
+
+
+def measured(
+    traj: rled.Trajectory, seed: int, counts: int = COUNTS, rows: int | None = None
+) -> Log:
+    """What the robot's sensors log: quantized q, noisy i, the applied u."""
+    rng = np.random.default_rng(seed)
+    step = 2 * np.pi / (counts * GEAR)
+    k = slice(0, rows)
+    return Log(t=traj.t[k], q=np.round(traj.q[k] / step) * step, u=traj.voltage[k],
+               i=traj.current[k] + rng.normal(0.0, NOISE, traj.current[k].shape), dq=None,
+               source="simulated")  # fmt: skip
+
+
+def truth(true: rled.Scenario) -> np.ndarray:
+    d = true.plant.drives
+    return np.array([d.inductance, d.resistance, d.Kb]).T  # (n, 3): L, R, K_b
+
+
+def test_intervals_cover_the_true_motors_at_their_confidence(
+    record: tuple[rled.Scenario, rled.Trajectory],
+) -> None:
+    """100 seeds of sensor noise: the 99 % simultaneous box holds all six true values in
+    at least 95 of them (binomial: 95 or fewer of 100 at p ≥ 0.99 has probability 6e-4)."""
+    true, traj = record
+    exact = truth(true)
+    covered = 0
+    for seed in range(100):
+        fit = identify_motors(measured(traj, seed), confidence=0.99)
+        covered += all(
+            np.all((f.lo <= exact[j]) & (exact[j] <= f.hi)) for j, f in enumerate(fit.joints)
+        )
+    assert covered >= 95
+
+
+def test_intervals_shrink_with_longer_experiments(
+    record: tuple[rled.Scenario, rled.Trajectory],
+) -> None:
+    """A quarter of the record gives intervals about twice as wide (1/√N)."""
+    _, traj = record
+    short = identify_motors(measured(traj, 1, rows=2500))
+    full = identify_motors(measured(traj, 1))
+    for a, b in zip(short.joints, full.joints, strict=True):
+        ratio = (b.hi - b.lo) / (a.hi - a.lo)
+        assert np.all((ratio > 0.3) & (ratio < 0.7)), ratio
+
+
+def test_a_coarse_encoder_is_flagged(record: tuple[rled.Scenario, rled.Trajectory]) -> None:
+    """A 4096-count encoder: quantization, an input error, dominates the residual (its
+    share, computed from the encoder step alone, near 1), which is when the estimate is
+    biased; rled identify warns then."""
+    _, traj = record
+    coarse = identify_motors(measured(traj, 0, counts=4096))
+    fine = identify_motors(measured(traj, 0))
+    assert all(f.quantization_share > 0.5 for f in coarse.joints)
+    assert all(f.quantization_share < 0.05 for f in fine.joints)
+
+
+def write_log(path: Path, log: Log) -> Path:
+    n = log.n
+    cols = ["t", *(f"q{j + 1}" for j in range(n)), *(f"u{j + 1}" for j in range(n)),
+            *(f"i{j + 1}" for j in range(n))]  # fmt: skip
+    assert log.i is not None
+    data = np.column_stack([log.t, log.q, log.u, log.i])
+    np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.12g")
+    return path
+
+
+def test_cli_writes_a_scenario_that_check_and_tune_accept(
+    tmp_path: Path, record: tuple[rled.Scenario, rled.Trajectory],
+    capsys: pytest.CaptureFixture[str],
+) -> None:  # fmt: skip
+    true, traj = record
+    log = write_log(tmp_path / "log.csv", measured(traj, 7))
+    out = tmp_path / "identified.toml"
+    assert main(["identify", str(log), "--out", str(out)]) == 0
+    sc = rled.load_scenario(out)
+    exact = truth(true)
+    for kind, k in (("inductance", 0), ("resistance", 1)):
+        iv = sc.uncertainty.interval(kind, getattr(sc.plant.drives, kind))
+        assert np.all((iv.lo <= exact[:, k]) & (exact[:, k] <= iv.hi)), kind
+    ka = sc.uncertainty.interval("torque_constant", sc.plant.drives.torque_constant)
+    true_ka = true.plant.drives.torque_constant
+    assert np.all((ka.lo <= true_ka) & (true_ka <= ka.hi))
+    report = json.loads((tmp_path / "identified-report.json").read_text())
+    assert report["confidence"] == 0.99 and len(report["joints"]) == 2
+    assert (tmp_path / "identified-fit.png").stat().st_size > 10_000
+    assert main(["check", str(out)]) in (0, 1)
+    tuned = tmp_path / "tuned.toml"
+    assert main(["tune", str(out), "--generations", "3", "--out", str(tuned)]) == 0
+    assert rled.load_scenario(tuned).uncertainty == sc.uncertainty  # tuned on that box
+    capsys.readouterr()
+
+
+def test_three_link_urdf_motors(tmp_path: Path) -> None:
+    """The same on a three-joint URDF arm (its own scenario), one seed."""
+    text = (Path(__file__).parents[1] / "sim" / "test_compiled.py").read_text()
+    three = text[text.index('THREE = """') + 11 : text.index('"""', text.index('THREE = """') + 11)]
+    sc = rled.parse_scenario(three, name="three", base_dir=DATA)
+    ex = experiment(sc, duration=6.0, amplitude=15.0, max_excursion=3.0)
+    fit = identify_motors(measured(ex.predicted, 3))
+    exact = truth(sc)
+    for j, f in enumerate(fit.joints):
+        assert np.all((f.lo <= exact[j]) & (exact[j] <= f.hi)), j
+
+
+def lines(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    return path
+
+
+GOOD_HEAD = "t,q1,q2,u1,u2,i1,i2\n"
+
+
+def good_rows(k: int, t0: float = 0.0) -> str:
+    return "".join(
+        f"{t0 + 0.001 * r:.3f},{0.01 * r},{0.02 * r},1,{r % 3},0.1,0.2\n" for r in range(k)
+    )
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("t,q1,u1\n0,0,0\n0.001,0,0\n", r"the log has 1 joints; the scenario 'paper' has 2"),
+        ("t,q1,q2,u1\n0,0,0,0\n", r"missing column\(s\) u2"),
+        (GOOD_HEAD + "0,0,0,0,0,0\n", r"line 2 has 6 values; expected 7"),
+        (GOOD_HEAD + "0,0,0,0,0,0,nan\n", r"line 2, column i2: expected a finite number"),
+        (GOOD_HEAD + "0,0,0,0,0,0,x\n", r"line 2, column i2: expected a number; got 'x'"),
+        (GOOD_HEAD + good_rows(5) + "0.003,0,0,0,0,0,0\n", r"line 7: time does not increase"),
+        (GOOD_HEAD + good_rows(5) + good_rows(5, 0.01), r"line 7: the time step is 0.006 s"),
+        (GOOD_HEAD + good_rows(20), r"20 samples are too few for 4 parameters per joint"),
+        ("t,q1,q2,u1,u2\n" + "".join(f"{0.001 * r:.3f},0,0,1,1\n" for r in range(200)),
+         r"the motor side needs the currents i1..i2; the log has none"),
+        (GOOD_HEAD + "".join(f"{0.001 * r:.3f},0,0,1,1,0.5,0.5\n" for r in range(200)),
+         r"joint 1 has no voltage change: the data do not excite it \(a robot at rest\?\)"),
+    ],
+)  # fmt: skip
+def test_bad_logs_are_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, message: str
+) -> None:
+    path = lines(tmp_path, text)
+    assert main(["identify", str(path), "--out", str(tmp_path / "x.toml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and re.search(message, err[0]), err
+    assert not (tmp_path / "x.toml").exists()
+
+
+def test_experiment_cli_writes_a_table_within_limits(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "e"
+    assert main(["experiment", "--duration", "2", "--amplitude", "10", "--out", str(out)]) == 0
+    table = np.genfromtxt(out / "experiment.csv", delimiter=",", names=True)
+    assert table.size == 2000 and np.abs(table["u1"]).max() == pytest.approx(10.0)
+    summary = json.loads((out / "experiment.json").read_text())
+    assert max(summary["excursion"]) <= 1.0
+    # a limit the prediction breaks: no table, exit 1
+    out2 = tmp_path / "e2"
+    args = ["experiment", "--duration", "2", "--amplitude", "20", "--max-excursion", "0.01"]
+    assert main([*args, "--out", str(out2)]) == 1
+    assert "breaks a limit" in capsys.readouterr().err
+    assert not (out2 / "experiment.csv").exists()
