@@ -202,3 +202,40 @@ def test_experiment_cli_writes_a_table_within_limits(
     assert main([*args, "--out", str(out2)]) == 1
     assert "breaks a limit" in capsys.readouterr().err
     assert not (out2 / "experiment.csv").exists()
+
+
+@pytest.mark.parametrize("which", ["planar2", "urdf2", "urdf3"])
+def test_inertial_regressors_give_m_and_c(which: str, rng: np.random.Generator) -> None:
+    """Y_d(q, q̇, q̈) φ_d = M(q) q̈ + C(q, q̇) q̇, against each robot's own M and C."""
+    from rled.model.robots.urdf import URDFRobot
+
+    robot = {
+        "planar2": lambda: rled.PlanarTwoLink.reyes_kelly_2001(),
+        "urdf2": lambda: URDFRobot(path=Path(rled.__file__).parent / "scenarios"
+                                   / "reyes_kelly_2001.urdf"),
+        "urdf3": lambda: URDFRobot(path=DATA / "three_link.urdf"),
+    }[which]()  # fmt: skip
+    for _ in range(10):
+        q, dq, ddq = rng.normal(size=(3, robot.n))
+        want = robot.mass_matrix(q) @ ddq + robot.coriolis_matrix(q, dq) @ dq
+        got = robot.inertial_regressor(q, dq, ddq) @ robot.inertial_parameters
+        np.testing.assert_allclose(got, want, atol=1e-12 * max(1.0, np.abs(want).max()))
+
+
+def test_arm_side_gravity_parameters_and_what_is_not_identified(
+    record: tuple[rled.Scenario, rled.Trajectory],
+) -> None:
+    """π of the true arm lies in its 99 % box for every one of 20 noise seeds; the rotor
+    inertia of joint 1 is reported as not separated (its column, N² q̈₁, is a multiple
+    of the first inertial column, q̈₁), and no number is given for it."""
+    from rled.analysis.identify.arm import identify_arm
+
+    true, traj = record
+    pi = true.plant.robot.gravity_parameters
+    for seed in range(20):
+        log = measured(traj, seed)
+        arm = identify_arm(log, true.plant, identify_motors(log))
+        assert np.all((arm.lo <= pi) & (pi <= arm.hi)), (seed, arm.lo, arm.hi)
+        assert arm.unidentified == ("rotor_inertia[1]",) and arm.rank == arm.columns - 1
+    # θ* of (7) from the intervals encloses the true plant's θ*
+    assert np.all((arm.theta_lo <= true.plant.theta_star) & (true.plant.theta_star <= arm.theta_hi))

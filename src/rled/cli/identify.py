@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from rled.analysis.identify.arm import ArmFit, identify_arm
 from rled.analysis.identify.motor import MotorIdentification, identify_motors
 from rled.core.errors import ParameterError, RLEDError, RLEDWarning
 from rled.io.files import atomic_write
@@ -54,17 +55,21 @@ def command(args: argparse.Namespace) -> int:
             f"{args.data}: the log has {log.n} joints; the scenario {sc.name!r} has {sc.plant.n}"
         )
     ident = identify_motors(log, args.confidence)
+    arm = identify_arm(log, sc.plant, ident, confidence=args.confidence)
     text = scenario_toml(
         sc, title=f"{sc.title}, motors identified from {args.data.name}",
         motors=identified_motors(ident, sc), uncertainty=identified_box(ident, sc),
     )  # fmt: skip
     stem = out.with_suffix("")
-    report = report_dict(ident, log.source, sc)
+    report = report_dict(ident, log.source, sc) | {"arm": arm_dict(arm, sc)}
     atomic_write(out, lambda f: f.write(text))
     atomic_write(Path(f"{stem}-report.json"), lambda f: json.dump(report, f, indent=2))
     assert log.i is not None  # identify_motors refuses a log without currents
     predicted = np.column_stack([f.predicted for f in ident.joints])
-    fig = identification_figure(log.t, log.i, predicted, title=f"{args.data.name}: eq. (1) fit")
+    fig = identification_figure(
+        log.t, log.i, predicted, torque=(arm.t, arm.measured, arm.predicted),
+        title=f"{args.data.name}: eq. (1) and eq. (2) fits",
+    )  # fmt: skip
     (figure,) = save(fig, Path(f"{stem}-fit"))
     print(f"{log.source}: {ident.samples} samples every {log.sample_time:g} s; intervals at "
           f"{100 * ident.confidence:g} % simultaneous confidence")  # fmt: skip
@@ -84,8 +89,54 @@ def command(args: argparse.Namespace) -> int:
                 RLEDWarning,
                 stacklevel=1,
             )
+    _print_arm(arm, sc)
     print(f"wrote {out}, {stem}-report.json, {figure}")
     return 0
+
+
+def _print_arm(arm: ArmFit, sc: Scenario) -> None:
+    """π, θ*, what the data leave unidentified, and whether the scenario's robot fits."""
+    pi0 = sc.plant.robot.gravity_parameters
+    print(f"arm side (eq. (2), Savitzky-Golay window {arm.window:g} s; rank {arm.rank} of "
+          f"{arm.columns} columns, condition {arm.condition:.3g}):")  # fmt: skip
+    for k in range(pi0.size):
+        if not np.isfinite(arm.gravity[k]):
+            print(f"  gravity parameter {k + 1}: not identified by these data")
+            continue
+        print(f"  gravity parameter {k + 1} [N m] {arm.gravity[k]:.5g}  "
+              f"[{arm.lo[k]:.5g}, {arm.hi[k]:.5g}] (scenario's robot: {pi0[k]:.5g})")  # fmt: skip
+        if not arm.lo[k] <= pi0[k] <= arm.hi[k]:
+            warnings.warn(
+                f"gravity parameter {k + 1} of the scenario's robot, {pi0[k]:.5g} N m, lies "
+                f"outside the identified [{arm.lo[k]:.5g}, {arm.hi[k]:.5g}]: its masses or "
+                "centres of mass do not match the logged robot",
+                RLEDWarning,
+                stacklevel=2,
+            )
+    cells = ", ".join(
+        f"[{a:.4g}, {b:.4g}]" for a, b in zip(arm.theta_lo, arm.theta_hi, strict=True)
+    )
+    print(f"  theta* of (7) [V]: {cells}")
+    if arm.unidentified:
+        print(f"  not separated by these data (absorbed): {', '.join(arm.unidentified)}")
+
+
+def arm_dict(arm: ArmFit, sc: Scenario) -> dict[str, Any]:
+    """The arm side for the report (JSON: NaN and inf become null)."""
+
+    def finite(x: Any) -> list[float | None]:
+        return [float(v) if np.isfinite(v) else None for v in np.asarray(x)]
+
+    from rled.analysis.identify import arm as module
+
+    return {
+        "method": (module.__doc__ or "").strip(), "gravity": finite(arm.gravity),
+        "lo": finite(arm.lo), "hi": finite(arm.hi),
+        "scenario_gravity": sc.plant.robot.gravity_parameters.tolist(),
+        "theta_star_lo": finite(arm.theta_lo), "theta_star_hi": finite(arm.theta_hi),
+        "unidentified": list(arm.unidentified), "rank": arm.rank, "columns": arm.columns,
+        "condition": arm.condition, "window": arm.window,
+    }  # fmt: skip
 
 
 def identified_motors(ident: MotorIdentification, sc: Scenario) -> dict[str, Any]:

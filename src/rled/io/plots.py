@@ -354,9 +354,15 @@ def frontier_figure(
 
 @_styled
 def identification_figure(
-    t: FloatArray, measured: FloatArray, predicted: FloatArray, title: str = ""
+    t: FloatArray,
+    measured: FloatArray,
+    predicted: FloatArray,
+    *,
+    torque: tuple[FloatArray, FloatArray, FloatArray] | None = None,
+    title: str = "",
 ) -> Figure:
-    """Measured against predicted armature current, and the residual, per joint.
+    """Measured against predicted armature current, its residual, and (optionally) the
+    link torque K_b i against the arm model's, per joint.
 
     Parameters
     ----------
@@ -364,12 +370,21 @@ def identification_figure(
         Time [s].
     measured, predicted : ndarray, shape (N, n)
         Logged current and the identified model's output-error prediction [A].
+    torque : (ndarray, ndarray, ndarray), optional
+        Times (K,), measured and predicted torque (K, n) [N m] of the arm side.
     title : str
         What was identified.
     """
     n = measured.shape[1]
-    fig = _figure(5.0 * n, 5.0)
-    axes = fig.subplots(2, n, squeeze=False, sharex=True)
+    fig = _figure(5.0 * n, 7.5 if torque is not None else 5.0)
+    axes = fig.subplots(3 if torque is not None else 2, n, squeeze=False, sharex=True)
+    if torque is not None:
+        tk, tau, model = torque
+        for j in range(n):
+            axes[2, j].plot(tk, tau[:, j], ".", ms=2, color=_colour(0), label="K_b i")
+            axes[2, j].plot(tk, model[:, j], lw=0.6, color=_colour(1), label="eq. (2) fit")
+            axes[2, j].set_ylabel("τ [N m]")
+            axes[2, j].legend(loc="upper right")
     for j in range(n):
         axes[0, j].plot(t, measured[:, j], lw=0.6, color=_colour(0), label="measured")
         axes[0, j].plot(t, predicted[:, j], lw=0.6, color=_colour(1), label="predicted")
@@ -377,7 +392,7 @@ def identification_figure(
         axes[0, j].set_ylabel("i [A]")
         axes[0, j].legend(loc="upper right")
         axes[1, j].plot(t, measured[:, j] - predicted[:, j], lw=0.4, color=_colour(2))
-        axes[1, j].set_xlabel("t [s]")
         axes[1, j].set_ylabel("measured − predicted [A]")
+        axes[-1, j].set_xlabel("t [s]")
     fig.suptitle(title or "identification fit")
     return fig

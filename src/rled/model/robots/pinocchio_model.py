@@ -11,12 +11,13 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from rled.core.errors import ParameterError, RLEDError
+from rled.core.errors import ParameterError, RLEDError, ScenarioError
+from rled.core.validation import required
 
 
 def revolute_model(
@@ -73,6 +74,63 @@ def revolute_model(
                 "paper's model is for revolute joints only"
             )
     return model
+
+
+def urdf_table(t: Mapping[str, Any]) -> tuple[str, list[str] | None, dict[str, float]]:
+    """``robot.path``, ``robot.joints`` and ``robot.locked`` of a ``model = "urdf"`` table,
+    validated (:class:`~rled.core.errors.ScenarioError` naming the key).
+
+    Parameters
+    ----------
+    t : Mapping
+        The ``[robot]`` table.
+    """
+    for key in t:
+        if key not in ("model", "path", "joints", "locked"):
+            raise ScenarioError(
+                f"robot.{key} does not apply to robot.model = 'urdf' (the URDF "
+                "file holds the robot's parameters)"
+            )
+    path = required(t, "robot", "path")
+    if not isinstance(path, str):
+        raise ScenarioError(f"robot.path must be a file path string; got {path!r}")
+    joints = t.get("joints")
+    if joints is not None and (
+        not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints)
+    ):
+        raise ScenarioError(f"robot.joints must be a list of URDF joint names; got {joints!r}")
+    locked = t.get("locked", {})
+    if not isinstance(locked, dict) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+        for v in locked.values()
+    ):
+        raise ScenarioError(f"robot.locked must be a table of joint angles in rad; got {locked!r}")
+    return path, joints, locked
+
+
+def configuration(model: Any, q: Any) -> Any:
+    """Pinocchio configuration for joint angles q (cos, sin for continuous joints).
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        The model.
+    q : ndarray, shape (nv,)
+        Joint angles [rad].
+    """
+    import numpy as np
+
+    if model.nq == model.nv:
+        return np.array(q, dtype=float)
+    out = np.empty(model.nq)
+    for jid in range(1, model.njoints):
+        j = model.joints[jid]
+        angle = q[j.idx_v]
+        if j.nq == 2:
+            out[j.idx_q : j.idx_q + 2] = (math.cos(angle), math.sin(angle))
+        else:
+            out[j.idx_q] = angle
+    return out
 
 
 @contextmanager

@@ -239,6 +239,37 @@ class PlanarTwoLink:
         s12 = math.sin(q[0] + q[1])
         return np.array([[math.sin(q[0]), s12], [0.0, s12]])
 
+    @property
+    def inertial_parameters(self) -> FloatArray:
+        """φ = (θ1, θ2, θ3) [kg m²] with M11 = θ1 + 2θ2 cos q2, M12 = θ3 + θ2 cos q2,
+        M22 = θ3: θ1 = m1 lc1² + m2 (l1² + lc2²) + I1 + I2, θ2 = m2 l1 lc2,
+        θ3 = m2 lc2² + I2 (see :meth:`mass_matrix`)."""
+        (m1, m2), (lc1, lc2), (i1, i2) = self.masses, self.com, self.inertias
+        l1 = self.lengths[0]
+        return np.array(
+            [m1 * lc1**2 + m2 * (l1**2 + lc2**2) + i1 + i2, m2 * l1 * lc2, m2 * lc2**2 + i2]
+        )
+
+    def inertial_regressor(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
+        """Y_d, shape (2, 3), with M(q) q̈ + C(q, q̇) q̇ = Y_d φ (:attr:`inertial_parameters`).
+
+        Parameters
+        ----------
+        q, dq, ddq : ndarray, shape (n,)
+            Link positions [rad], rates [rad/s] and accelerations [rad/s²].
+        """
+        c2, s2 = math.cos(q[1]), math.sin(q[1])
+        return np.array(
+            [
+                [
+                    ddq[0],
+                    c2 * (2 * ddq[0] + ddq[1]) - s2 * (2 * dq[0] * dq[1] + dq[1] ** 2),
+                    ddq[1],
+                ],
+                [0.0, c2 * ddq[0] + s2 * dq[0] ** 2, ddq[0] + ddq[1]],
+            ]
+        )
+
     def gravity_gradient_bound(self) -> float:
         """k_g = n max_ij max_q |∂g_i/∂q_j| = 2 (a + b), exact for this bound.
 

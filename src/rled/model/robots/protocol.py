@@ -64,6 +64,15 @@ class Robot(Protocol):
         """Y(q), shape (n, p), with g(q) = Y(q) π."""
         ...
 
+    @property
+    def inertial_parameters(self) -> FloatArray:
+        """φ_d, shape (P,): constants with M(q) q̈ + C(q, q̇) q̇ = Y_d(q, q̇, q̈) φ_d."""
+        ...
+
+    def inertial_regressor(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
+        """Y_d(q, q̇, q̈), shape (n, P), for :attr:`inertial_parameters` (identification)."""
+        ...
+
     def gravity_gradient_bound(self) -> float:
         """k_g of property (6) [N m/rad]: ‖∂g/∂q‖ ≤ k_g for all q."""
         ...

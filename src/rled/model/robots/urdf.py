@@ -34,7 +34,6 @@ rigid-body dynamics.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -45,13 +44,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import qr
 
-from rled.core.errors import ParameterError, RLEDError, ScenarioError
+from rled.core.errors import ParameterError, RLEDError
 from rled.core.interval import Interval
-from rled.core.validation import FloatArray, frozen, required
+from rled.core.validation import FloatArray, frozen
 from rled.model.friction import Friction
 from rled.model.rigid_body import fourier_coefficients, trig_coefficients
 from rled.model.robots import urdf_box
-from rled.model.robots.pinocchio_model import revolute_model
+from rled.model.robots.pinocchio_model import configuration, revolute_model, urdf_table
 from rled.model.robots.protocol import RobotBounds, check_norm
 from rled.model.robots.trig_bounds import derivative_bounds, eigenvalue_bounds
 
@@ -121,30 +120,7 @@ class URDFRobot:
         base_dir : Path
             The folder relative paths start from (the scenario file's).
         """
-        for key in t:
-            if key not in ("model", "path", "joints", "locked"):
-                raise ScenarioError(
-                    f"robot.{key} does not apply to robot.model = 'urdf' (the URDF "
-                    "file holds the robot's parameters)"
-                )
-        path = required(t, "robot", "path")
-        if not isinstance(path, str):
-            raise ScenarioError(f"robot.path must be a file path string; got {path!r}")
-        joints = t.get("joints")
-        if joints is not None and (
-            not isinstance(joints, list)
-            or not joints
-            or not all(isinstance(j, str) for j in joints)
-        ):
-            raise ScenarioError(f"robot.joints must be a list of URDF joint names; got {joints!r}")
-        locked = t.get("locked", {})
-        if not isinstance(locked, dict) or not all(
-            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            for v in locked.values()
-        ):
-            raise ScenarioError(
-                f"robot.locked must be a table of joint angles in rad; got {locked!r}"
-            )
+        path, joints, locked = urdf_table(t)
         return cls(
             path=base_dir / path,
             joints=None if joints is None else tuple(joints),
@@ -159,18 +135,7 @@ class URDFRobot:
 
     def _config(self, q: FloatArray) -> FloatArray:
         """Pinocchio configuration for joint angles q (cos, sin for continuous joints)."""
-        m = self._model
-        if m.nq == m.nv:
-            return np.array(q, dtype=float)
-        out = np.empty(m.nq)
-        for jid in range(1, m.njoints):
-            j = m.joints[jid]
-            angle = q[j.idx_v]
-            if j.nq == 2:
-                out[j.idx_q : j.idx_q + 2] = (math.cos(angle), math.sin(angle))
-            else:
-                out[j.idx_q] = angle
-        return out
+        return np.asarray(configuration(self._model, q), dtype=float)
 
     # -- Robot protocol -----------------------------------------------------------------
     def mass_matrix(self, q: FloatArray) -> FloatArray:
@@ -226,12 +191,35 @@ class URDFRobot:
 
         return float(pin.computePotentialEnergy(self._model, self._data, self._config(q)))
 
-    def _full_regressor(self, q: FloatArray) -> FloatArray:
+    def _full_regressor(
+        self, q: FloatArray, dq: FloatArray | None = None, ddq: FloatArray | None = None
+    ) -> FloatArray:
         import pinocchio as pin
 
         z = np.zeros(self.n)
-        y = pin.computeJointTorqueRegressor(self._model, self._data, self._config(q), z, z)
+        y = pin.computeJointTorqueRegressor(
+            self._model, self._data, self._config(q), z if dq is None else dq,
+            z if ddq is None else ddq,
+        )  # fmt: skip
         return np.array(y).reshape(self.n, -1)  # Pinocchio returns 1-D for one joint
+
+    @property
+    def inertial_parameters(self) -> FloatArray:
+        """φ, shape (10 b,): every body's (m, m c, I_o) (``toDynamicParameters``)."""
+        return np.concatenate(
+            [self._model.inertias[k].toDynamicParameters() for k in range(1, self._model.njoints)]
+        )
+
+    def inertial_regressor(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
+        """Y_d, shape (n, 10 b), with M(q) q̈ + C(q, q̇) q̇ = Y_d φ: Pinocchio's joint-torque
+        regressor less its part at q̇ = q̈ = 0 (gravity).
+
+        Parameters
+        ----------
+        q, dq, ddq : ndarray, shape (n,)
+            Link positions [rad], rates [rad/s] and accelerations [rad/s²].
+        """
+        return self._full_regressor(q, dq, ddq) - self._full_regressor(q)
 
     def _build_regressor(self, rng: np.random.Generator) -> None:
         """Independent gravity columns (pivoted QR) and their base parameters π."""
@@ -241,9 +229,7 @@ class URDFRobot:
         diag = np.abs(np.diag(r))
         rank = int(np.sum(diag > 1e-9 * max(diag.max(), 1.0)))
         cols = np.sort(piv[:rank])
-        full_pi = np.concatenate(
-            [self._model.inertias[i].toDynamicParameters() for i in range(1, self._model.njoints)]
-        )
+        full_pi = self.inertial_parameters
         transfer, *_ = np.linalg.lstsq(stack[:, cols], stack, rcond=None)
         pi = transfer @ full_pi
         g_stack = np.concatenate([self.gravity(q) for q in qs])

@@ -1,0 +1,198 @@
+"""The arm side of identification: eq. (2) is linear in the robot's parameters.
+
+With K_m = N K_a = N K_e = K_b (SI power conservation, K_b from the motor side), the
+link torque is τ = K_b i, and eq. (2) reads
+
+    τ = Y_d(q, q̇, q̈) φ_d + Y(q) π + N² J q̈ + F_v q̇ + F_c tanh(q̇/w),
+
+with Y_d, φ_d the robot's inertial regressor (Pinocchio's joint-torque regressor for a
+URDF, the closed form for the two-link arm), Y(q) π its gravity parameterisation
+(Assumption 1), and per-joint rotor inertia and viscous and Coulomb friction.  q̇, q̈
+and a smoothed i come from one **Savitzky-Golay filter** (zero phase: a centred local
+polynomial of degree 4 over ``window`` seconds, ``scipy.signal.savgol_filter``); the
+gravity columns Y(q) are evaluated at every logged q and smoothed by the same filter as
+τ, so that the gravity term is filtered exactly (F(Y(q)) π = F(g(q))), not evaluated on
+a smoothed q.  The equations are taken every window length, so that their errors are
+nearly independent.  Which columns the data identify is decided by pivoted QR of the
+column-scaled regressor (rank at a relative tolerance of 1e-8): the inertial, rotor
+and friction columns the data do not separate are named and dropped (their effect is
+absorbed by the columns kept), and π is reported only where it stays independent of
+them.  π comes with Bonferroni-simultaneous intervals from weighted least squares
+(per-joint residual variances), and θ* of (7) follows by interval arithmetic with the
+motor side's R and K_b intervals.
+
+What biases it: the filter (the inertial terms are evaluated on smoothed signals, which
+is exact only for motion slow against the window), K_b taken as exact, friction other
+than viscous plus smoothed Coulomb, and an unmodelled payload.  On the paper's arm under
+``rled experiment``'s multisine the residual is mostly that filter mismatch, not sensor
+noise; the intervals count it as noise, so they come out wide rather than wrong (the
+estimate is within about 1.2 of its reported standard error of the truth, and varies
+across noise seeds by a tenth of it; ``tests/analysis/test_identify.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import qr
+from scipy.signal import savgol_filter
+from scipy.stats import t as student
+
+from rled.analysis.identify.motor import MotorIdentification
+from rled.core.errors import ParameterError
+from rled.core.interval import Interval
+from rled.core.validation import FloatArray
+from rled.io.logs import Log
+from rled.model.plant import Plant, adapted_parameters
+
+#: Relative tolerance of the rank decision.
+RANK_TOLERANCE = 1e-8
+#: Smoothing width of the Coulomb term's tanh [rad/s] (rled's default friction width).
+COULOMB_WIDTH = 0.01
+
+
+@dataclass(frozen=True, kw_only=True)
+class ArmFit:
+    """The gravity parameters and what the data identify.
+
+    Parameters
+    ----------
+    gravity : ndarray, shape (p,)
+        π [N m] (NaN where not identified).
+    lo, hi : ndarray, shape (p,)
+        Simultaneous confidence intervals of π.
+    theta_lo, theta_hi : ndarray, shape (m,)
+        The enclosure of θ* of (7) [V].
+    unidentified : tuple of str
+        Regressor columns the data do not separate (dropped).
+    rank, columns : int
+        Rank of the regressor and its number of columns.
+    condition : float
+        Condition number of the kept, column-scaled regressor.
+    window : float
+        Filter width [s].
+    t : ndarray, shape (K,)
+        Times of the equations used [s].
+    measured, predicted : ndarray, shape (K, n)
+        K_b i and the fitted model's torque there [N m].
+    """
+
+    gravity: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+    theta_lo: FloatArray
+    theta_hi: FloatArray
+    unidentified: tuple[str, ...]
+    rank: int
+    columns: int
+    condition: float
+    window: float
+    t: FloatArray
+    measured: FloatArray
+    predicted: FloatArray
+
+
+def identify_arm(
+    log: Log,
+    plant: Plant,
+    motors: MotorIdentification,
+    *,
+    confidence: float = 0.99,
+    window: float = 0.015,
+) -> ArmFit:
+    """Identify π (and the columns the data separate) from a log (module docstring).
+
+    Parameters
+    ----------
+    log : Log
+        With currents.
+    plant : Plant
+        The robot (its regressors) and gear ratios.
+    motors : MotorIdentification
+        The motor side (K_b, R).
+    confidence : float
+        Simultaneous confidence of π's intervals.
+    window : float
+        Savitzky-Golay width [s].
+
+    Raises
+    ------
+    ParameterError
+        A window too short or too long for the log, or too few equations.
+    """
+    assert log.i is not None
+    T, n = log.sample_time, plant.n
+    width = 2 * (round(window / T) // 2) + 1
+    if width < 7 or 3 * width > log.t.size:
+        raise ParameterError(
+            f"the arm side's filter window must span 7 samples to a third of the log; "
+            f"{window:g} s is {width} samples of {log.t.size}"
+        )
+
+    def smooth(x: FloatArray, deriv: int = 0) -> FloatArray:
+        return np.asarray(savgol_filter(x, width, 4, deriv=deriv, delta=T, axis=0))
+
+    q, dq, ddq = smooth(log.q), smooth(log.q, 1), smooth(log.q, 2)
+    kb = np.array([f.back_emf for f in motors.joints])
+    tau = smooth(log.i) * kb
+    keep = np.arange(width, log.t.size - width, width)
+    if keep.size * n < 4 * n * n + 20:
+        raise ParameterError(f"{log.source}: too few samples for the arm side ({keep.size})")
+    robot, gear = plant.robot, plant.drives.gear_ratio
+    p = robot.gravity_parameters.size
+    # Y(q) at every logged q, then the same filter as τ: F(Y(q)) π = F(g(q)) exactly
+    gravity = smooth(np.array([robot.gravity_regressor(x) for x in log.q]))
+    blocks = []
+    for k in keep:
+        eye = np.eye(n)
+        blocks.append(
+            np.hstack([
+                gravity[k], robot.inertial_regressor(q[k], dq[k], ddq[k]),
+                eye * gear**2 * ddq[k], eye * dq[k], eye * np.tanh(dq[k] / COULOMB_WIDTH),
+            ])
+        )  # fmt: skip
+    A = np.vstack(blocks)  # (K n, columns), rows joint-fastest
+    y = tau[keep].reshape(-1)
+    d = robot.inertial_parameters.size
+    names = (
+        [f"gravity[{j + 1}]" for j in range(p)] + [f"inertial[{j + 1}]" for j in range(d)]
+        + [f"{kind}[{j + 1}]" for kind in ("rotor_inertia", "viscous", "coulomb")
+           for j in range(n)]
+    )  # fmt: skip
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1.0
+    rest = A[:, p:] / scale[p:]
+    _, r, piv = qr(rest, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(r))
+    rank_rest = int(np.sum(diag > RANK_TOLERANCE * diag.max()))
+    kept = np.sort(np.concatenate([np.arange(p), p + piv[:rank_rest]]))
+    unidentified = tuple(names[c] for c in range(p, A.shape[1]) if c not in set(kept))
+    B = A[:, kept] / scale[kept]
+    sv = np.linalg.svd(B, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    gravity_ok = cond < 1.0 / RANK_TOLERANCE
+    # weighted least squares with per-joint residual variances (two steps)
+    coef = np.linalg.lstsq(B, y, rcond=None)[0]
+    sigma = np.sqrt(np.mean((y - B @ coef).reshape(-1, n) ** 2, axis=0))
+    w = np.tile(1.0 / sigma, keep.size)
+    coef = np.linalg.lstsq(B * w[:, None], y * w, rcond=None)[0]
+    resid = (y - B @ coef) * w
+    dof = B.shape[0] - B.shape[1]
+    cov = float(resid @ resid) / dof * np.linalg.inv((B * w[:, None]).T @ (B * w[:, None]))
+    est = coef[:p] / scale[:p]
+    std = np.sqrt(np.diag(cov)[:p]) / scale[:p]
+    quantile = float(student.ppf(0.5 + 0.5 * (1.0 - (1.0 - confidence) / p), dof))
+    lo, hi = est - quantile * std, est + quantile * std
+    if not gravity_ok:
+        est, lo, hi = np.full(p, np.nan), np.full(p, -np.inf), np.full(p, np.inf)
+    r_iv = Interval([f.lo[1] for f in motors.joints], [f.hi[1] for f in motors.joints])
+    kb_iv = Interval([f.lo[2] for f in motors.joints], [f.hi[2] for f in motors.joints])
+    theta = adapted_parameters(r_iv / kb_iv, Interval(lo, hi), plant.columns)
+    predicted = (B @ coef).reshape(-1, n)
+    return ArmFit(
+        gravity=est, lo=lo, hi=hi, theta_lo=theta.lo, theta_hi=theta.hi,
+        unidentified=unidentified, rank=p + rank_rest, columns=A.shape[1], condition=cond,
+        window=width * T, t=log.t[keep], measured=tau[keep], predicted=predicted,
+    )  # fmt: skip
