@@ -128,8 +128,8 @@ def command(args: argparse.Namespace) -> int:
     ).all_hold  # fmt: skip
     figure = frontier_figure(
         curves, paper=(100 * scenario_delta(sc, chosen), float(own)), paper_certified=certified,
-        title=f"{sc.title}: certified frontier over {', '.join(chosen)} "
-        f"(umax {points[0].umax:g} V)",
+        title=f"{sc.title}: certified frontier (umax {points[0].umax:g} V)",
+        what=("motor" if chosen == ("motors",) else ", ".join(chosen)) + " uncertainty",
     )  # fmt: skip
     written = save(figure, folder / "frontier", kinds)
     print(sc.title)

@@ -318,8 +318,9 @@ def frontier_figure(
     paper: tuple[float, float] | None = None,
     paper_certified: bool = True,
     title: str = "",
+    what: str = "motor uncertainty",
 ) -> Figure:
-    """Certified settling time and ε cap against the motor box half-width.
+    """Certified settling time and ε cap against the box half-width of some kinds.
 
     Parameters
     ----------
@@ -332,6 +333,8 @@ def frontier_figure(
         Whether those gains pass the check on their box (the legend says so).
     title : str
         What the frontier is of.
+    what : str
+        The half-width's kinds, for the axis label.
     """
     fig = _figure(10.5, 4.0)
     left, right = fig.subplots(1, 2)
@@ -342,9 +345,9 @@ def frontier_figure(
     if paper is not None:
         own = "scenario's own gains" + ("" if paper_certified else " (not certified)")
         left.plot(*paper, "*", ms=12, color="black", label=own)
-    left.set_xlabel("motor uncertainty ±δ [%]")
+    left.set_xlabel(f"{what} ±δ [%]")
     left.set_ylabel("certified 2 % settling [s]")
-    right.set_xlabel("motor uncertainty ±δ [%]")
+    right.set_xlabel(f"{what} ±δ [%]")
     right.set_ylabel("largest certifiable ε [1/s]")
     left.legend()
     right.legend()
