@@ -133,16 +133,24 @@ def test_cli_writes_a_scenario_that_check_and_tune_accept(
     capsys.readouterr()
 
 
-def test_three_link_urdf_motors(tmp_path: Path) -> None:
+def test_three_link_urdf(tmp_path: Path) -> None:
     """The same on a three-joint URDF arm (its own scenario), one seed."""
     text = (Path(__file__).parents[1] / "sim" / "test_compiled.py").read_text()
     three = text[text.index('THREE = """') + 11 : text.index('"""', text.index('THREE = """') + 11)]
     sc = rled.parse_scenario(three, name="three", base_dir=DATA)
     ex = experiment(sc, duration=6.0, amplitude=15.0, max_excursion=3.0)
-    fit = identify_motors(measured(ex.predicted, 3))
+    log = measured(ex.predicted, 3)
+    fit = identify_motors(log)
     exact = truth(sc)
     for j, f in enumerate(fit.joints):
         assert np.all((f.lo <= exact[j]) & (exact[j] <= f.hi)), j
+    # the arm side through Pinocchio's regressor: π inside, the structural zeros named
+    from rled.analysis.identify.arm import identify_arm
+
+    arm = identify_arm(log, sc.plant, fit)
+    pi = sc.plant.robot.gravity_parameters
+    assert np.all((arm.lo <= pi) & (pi <= arm.hi))
+    assert "rotor_inertia[1]" in arm.unidentified and arm.rank < arm.columns
 
 
 def lines(tmp_path: Path, text: str) -> Path:

@@ -21,6 +21,8 @@ from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario
 
 #: Above this share of the residual variance, quantization biases the fit (warned).
 QUANTIZATION_WARNING = 0.2
+#: Above this condition number of a motor fit, the excitation is called poor (warned).
+POOR_EXCITATION = 1e4
 
 
 def add(sub: Any) -> None:
@@ -80,6 +82,13 @@ def command(args: argparse.Namespace) -> int:
             print(f"  joint {j + 1} {name:<14} {est[k]:.6g}  [{fit.lo[k]:.6g}, {fit.hi[k]:.6g}]")
         print(f"  joint {j + 1} residual rms {fit.residual_rms:.3g} A, lag-1 autocorrelation "
               f"{fit.residual_lag1:.2f}")  # fmt: skip
+        if fit.condition > POOR_EXCITATION:
+            warnings.warn(
+                f"joint {j + 1}: the motor fit is poorly conditioned ({fit.condition:.3g}): "
+                "the excitation barely separates L, R and K_b (rled experiment)",
+                RLEDWarning,
+                stacklevel=1,
+            )
         if fit.quantization_share > QUANTIZATION_WARNING:
             warnings.warn(
                 f"joint {j + 1}: position quantization explains "
@@ -134,7 +143,9 @@ def arm_dict(arm: ArmFit, sc: Scenario) -> dict[str, Any]:
         "lo": finite(arm.lo), "hi": finite(arm.hi),
         "scenario_gravity": sc.plant.robot.gravity_parameters.tolist(),
         "theta_star_lo": finite(arm.theta_lo), "theta_star_hi": finite(arm.theta_hi),
-        "unidentified": list(arm.unidentified), "rank": arm.rank, "columns": arm.columns,
+        "unidentified": list(arm.unidentified),
+        "others": {k: {"estimate": e, "std": sd} for k, (e, sd) in arm.others.items()},
+        "rank": arm.rank, "columns": arm.columns,
         "condition": arm.condition, "window": arm.window,
     }  # fmt: skip
 

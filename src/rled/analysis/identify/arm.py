@@ -67,6 +67,10 @@ class ArmFit:
         The enclosure of θ* of (7) [V].
     unidentified : tuple of str
         Regressor columns the data do not separate (dropped).
+    others : dict
+        The kept inertial, rotor and friction columns: name → (estimate, standard
+        error), each absorbing the dropped columns it is collinear with (SI units of
+        its column: kg m², kg m, kg, N m s/rad, N m).
     rank, columns : int
         Rank of the regressor and its number of columns.
     condition : float
@@ -85,6 +89,7 @@ class ArmFit:
     theta_lo: FloatArray
     theta_hi: FloatArray
     unidentified: tuple[str, ...]
+    others: dict[str, tuple[float, float]]
     rank: int
     columns: int
     condition: float
@@ -181,8 +186,12 @@ def identify_arm(
     resid = (y - B @ coef) * w
     dof = B.shape[0] - B.shape[1]
     cov = float(resid @ resid) / dof * np.linalg.inv((B * w[:, None]).T @ (B * w[:, None]))
-    est = coef[:p] / scale[:p]
-    std = np.sqrt(np.diag(cov)[:p]) / scale[:p]
+    est_all = coef / scale[kept]
+    std_all = np.sqrt(np.diag(cov)) / scale[kept]
+    others = {
+        names[c]: (float(est_all[k]), float(std_all[k])) for k, c in enumerate(kept) if c >= p
+    }
+    est, std = est_all[:p], std_all[:p]
     quantile = float(student.ppf(0.5 + 0.5 * (1.0 - (1.0 - confidence) / p), dof))
     lo, hi = est - quantile * std, est + quantile * std
     if not gravity_ok:
@@ -193,6 +202,7 @@ def identify_arm(
     predicted = (B @ coef).reshape(-1, n)
     return ArmFit(
         gravity=est, lo=lo, hi=hi, theta_lo=theta.lo, theta_hi=theta.hi,
-        unidentified=unidentified, rank=p + rank_rest, columns=A.shape[1], condition=cond,
+        unidentified=unidentified, others=others, rank=p + rank_rest, columns=A.shape[1],
+        condition=cond,
         window=width * T, t=log.t[keep], measured=tau[keep], predicted=predicted,
     )  # fmt: skip
