@@ -34,9 +34,10 @@ def ideal_arm(paper: rled.Scenario) -> rled.Plant:
     )
 
 
-#: The baselines whose theory says they reach q_d on the torque-driven arm (plain PD does
-#: not: it stops at its gravity offset, tested below).
-REACHING = [k for k in KINDS[1:] if k != "pd"]
+#: The torque-level baselines whose theory says they reach q_d on the torque-driven arm
+#: (plain PD does not: it stops at its gravity offset, tested below; the cascade has its
+#: own current loop and its own tests, test_cascade.py).
+REACHING = [k for k in KINDS[1:] if k not in ("pd", "cascade")]
 
 
 @pytest.mark.parametrize("kind", REACHING)
@@ -167,6 +168,8 @@ def test_cli_compare(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert set(doc) == set(KINDS)
     assert "diverged" in doc["pi2d"]  # reported, not hidden
     assert {"settling_time", "overshoot", "electrical_energy"} <= set(doc["pid"])
+    assert doc["cascade"]["needs"]["sensors"] == "q, dq, i"  # what each law needs
+    assert "measures" in text
     assert (out / "comparison.png").read_bytes()[:4] == b"\x89PNG"
 
 

@@ -15,6 +15,19 @@ if TYPE_CHECKING:
     from rled.io.scenario import Scenario
 
 
+#: What each law needs to run: the sensors, and what it must know of the plant (hats:
+#: nominal values, used as if exact).  From each law's own module docstring.
+NEEDS: dict[str, tuple[str, str]] = {
+    "proposition1": ("q, dq", "bounds on the motor and robot parameters (Remark 2); g's structure"),
+    "pd_gravity": ("q, dq", "g(q); R, K_m, K_b"),
+    "pid": ("q, dq", "R, K_m, K_b"),
+    "pi2d": ("q", "R, K_m, K_b"),
+    "adaptive_pd": ("q, dq", "g's structure; R, K_m, K_b"),
+    "pd": ("q, dq", "R, K_m, K_b"),
+    "cascade": ("q, dq, i", "g(q); L, R, K_m, K_b"),
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class LawRun:
     """One law's run, or the error that stopped it.
@@ -126,10 +139,12 @@ def comparison_dict(runs: Sequence[LawRun]) -> dict[str, Any]:
     """
     rows: dict[str, Any] = {}
     for r in runs:
+        needs = {"sensors": NEEDS[r.kind][0], "model": NEEDS[r.kind][1]}
         if r.metrics is None:
-            rows[r.kind] = {"diverged": str(r.error)}
+            rows[r.kind] = {"diverged": str(r.error), "needs": needs}
         else:
             rows[r.kind] = {
+                "needs": needs,
                 **summary_dict(r.metrics),
                 "overshoot": r.metrics.overshoot.tolist(),
                 "electrical_energy": r.metrics.electrical_energy.tolist(),

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from rled.analysis.compare import compare, comparison_dict, legend_labels, parse_kinds
+from rled.analysis.compare import NEEDS, compare, comparison_dict, legend_labels, parse_kinds
 from rled.cli.common import add_format, add_scenario, add_solver, load, output_folder
 from rled.control.registry import KINDS
 from rled.core.validation import FloatArray
@@ -48,7 +48,8 @@ def command(args: argparse.Namespace) -> int:
     print(sc.title)
     print(
         "every law in continuous time on the scenario's plant, from its initial state; "
-        "baselines through the static motor model u = R Km^-1 tau + Kb dq"
+        "torque-level baselines through the static motor model u = R Km^-1 tau + Kb dq, "
+        "the cascade through its PI current loop"
     )
     print(
         f"{'controller':<13} {'2% settling [s]':>17} {'overshoot [%]':>15} "
@@ -70,6 +71,10 @@ def command(args: argparse.Namespace) -> int:
             f"{cells(m.final_error, '.1e'):>20} {cells(m.peak_voltage, '.1f'):>15} "
             f"{cells(m.peak_current, '.1f'):>14} {cells(m.electrical_energy, '.1f'):>15}"
         )
+    print(f"\n{'controller':<13} {'measures':<10} needs to know")
+    for r in runs:
+        sensors, model = NEEDS[r.kind]
+        print(f"{r.kind:<13} {sensors:<10} {model}")
     text = json.dumps(comparison_dict(runs), indent=2) + "\n"
     atomic_write(out / "comparison.json", lambda f: f.write(text))
     drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}

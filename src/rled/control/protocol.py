@@ -7,6 +7,11 @@ A controller the compiled path can run says so by declaring its parameter rows, 
 name, in ``compiled_rows()`` (:class:`CompiledController`); others run on the
 reference path.
 
+A law that also measures the armature currents (a servo drive's current loop, the RLED
+laws that need i) says so with ``measures_current = True``; its ``derivative`` and
+``voltage`` then take the currents as a keyword, ``i`` (:func:`measures_current`), and
+it runs on the reference path.
+
 A discrete (sampled-data) regulator has a sample time, keeps its state inside, and is
 driven by ``reset()`` and ``step(q, q̇) -> u`` once per sample; the simulator holds u
 between samples (zero-order hold).
@@ -126,6 +131,18 @@ def compiled_rows(controller: Controller | DiscreteController) -> Mapping[str, A
     # every member and cost about 0.3 ms per simulate call (profiled)
     rows = getattr(controller, "compiled_rows", None)
     return None if rows is None or is_discrete(controller) else rows()
+
+
+def measures_current(controller: Controller | DiscreteController) -> bool:
+    """Whether ``controller`` feeds back the armature currents: its ``derivative`` and
+    ``voltage`` take them as the keyword ``i``, shape (n,) [A].
+
+    Parameters
+    ----------
+    controller : Controller or DiscreteController
+        Any controller.
+    """
+    return bool(getattr(controller, "measures_current", False))
 
 
 def is_discrete(controller: Controller | DiscreteController) -> TypeGuard[DiscreteController]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from rled.control.baselines.adaptive_pd import AdaptivePD
+from rled.control.baselines.cascade import Cascade
 from rled.control.baselines.pd import PD
 from rled.control.baselines.pd_gravity import PDGravity
 from rled.control.baselines.pi2d import PI2D
@@ -27,6 +28,7 @@ CONTROLLERS: dict[str, Callable[[Plant, Proposition1], Controller]] = {
     "pi2d": PI2D.from_proposition1,
     "adaptive_pd": AdaptivePD.from_proposition1,
     "pd": PD.from_proposition1,
+    "cascade": Cascade.from_proposition1,
 }
 
 #: The kinds, in the order ``rled compare`` runs them.

@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from rled.control.protocol import Controller
+from rled.control.protocol import Controller, measures_current
 from rled.core.errors import ParameterError
 from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray, vector
@@ -132,10 +132,14 @@ def simulate_reference(
 def _applied(plant: Plant, controller: Controller, t: FloatArray, y: FloatArray) -> FloatArray:
     """The voltages the drivers apply at the stacked states y (T, 3n + k), shape (T, n)."""
     n = plant.n
-    q, dq, xc = y[:, n : 2 * n], y[:, 2 * n : 3 * n], y[:, 3 * n :]
+    i, q, dq, xc = y[:, :n], y[:, n : 2 * n], y[:, 2 * n : 3 * n], y[:, 3 * n :]
+    extra = measures_current(controller)
     return np.array(
         [
-            plant.applied_voltage(y[k, : 3 * n], controller.voltage(tk, xc[k], q[k], dq[k]))
+            plant.applied_voltage(
+                y[k, : 3 * n],
+                controller.voltage(tk, xc[k], q[k], dq[k], **({"i": i[k]} if extra else {})),
+            )
             for k, tk in enumerate(t)
         ]
     ).reshape(len(t), n)
@@ -152,6 +156,7 @@ def closed_loop(
     n3 = 3 * plant.n
     n = plant.n
     count = [0]
+    extra = measures_current(controller)  # the law reads the currents too
 
     def rhs(t: float, y: FloatArray) -> FloatArray:
         count[0] += 1
@@ -159,7 +164,8 @@ def closed_loop(
             raise _BudgetExceededError(t)
         x, xc = y[:n3], y[n3:]
         q, dq = x[n : 2 * n], x[2 * n :]
-        u = controller.voltage(t, xc, q, dq)
-        return np.concatenate((plant._dynamics(x, u), controller.derivative(t, xc, q, dq)))
+        kw = {"i": x[:n]} if extra else {}
+        u = controller.voltage(t, xc, q, dq, **kw)
+        return np.concatenate((plant._dynamics(x, u), controller.derivative(t, xc, q, dq, **kw)))
 
     return rhs
