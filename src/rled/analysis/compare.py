@@ -25,6 +25,7 @@ NEEDS: dict[str, tuple[str, str]] = {
     "adaptive_pd": ("q, dq", "g's structure; R, K_m, K_b"),
     "pd": ("q, dq", "R, K_m, K_b"),
     "cascade": ("q, dq, i", "g(q); L, R, K_m, K_b"),
+    "tarn": ("q, dq, i", "the exact model: M, C, g; L, R, K_m, K_b"),
 }
 
 

@@ -15,6 +15,7 @@ from rled.control.baselines.pd import PD
 from rled.control.baselines.pd_gravity import PDGravity
 from rled.control.baselines.pi2d import PI2D
 from rled.control.baselines.pid import PID
+from rled.control.baselines.tarn import Tarn
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import Controller
 from rled.core.validation import choice
@@ -29,6 +30,7 @@ CONTROLLERS: dict[str, Callable[[Plant, Proposition1], Controller]] = {
     "adaptive_pd": AdaptivePD.from_proposition1,
     "pd": PD.from_proposition1,
     "cascade": Cascade.from_proposition1,
+    "tarn": Tarn.from_proposition1,
 }
 
 #: The kinds, in the order ``rled compare`` runs them.

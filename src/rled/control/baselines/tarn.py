@@ -1,0 +1,189 @@
+"""Tarn et al.'s nonlinear feedback with the motor dynamics: exact linearisation of the
+third-order model (the paper's [2]: T. J. Tarn, A. K. Bejczy, X. Yun, Z. Li, "Effect of
+motor dynamics on nonlinear feedback robot arm control", IEEE Trans. Robot. Autom. 7(1),
+1991).
+
+The paper was not at hand; the law below is the exact input-output linearisation of
+eqs. (1)-(2) that [2] describes (output q, relative degree three per joint), derived
+here.  With τ_id(q, q̇, q̈) = D(q) q̈ + C(q, q̇) q̇ + g(q) the nominal inverse dynamics,
+eq. (2) gives q̈ = D⁻¹(K_m i − C q̇ − g) (from the measured current), and
+differentiating it once, K_m di/dt = D q⃛ + (∂τ_id/∂q) q̇ + (∂τ_id/∂q̇) q̈.  Asking
+q⃛ = v and using eq. (1):
+
+    u = L K_m⁻¹ [D v + (∂τ_id/∂q) q̇ + (∂τ_id/∂q̇) q̈] + R i + K_b q̇,
+    v = −k₂ q̈ − k₁ q̇ − k₀ q̃,
+
+so that with the nominal model every joint's error obeys e⃛ + k₂ ë + k₁ ė + k₀ e = 0.
+The directional derivative of τ_id is taken by central differences of the robot's own
+M, C, g (step 1e-6 relative), so any robot model serves.  Gains by one stated
+procedure: a triple pole at −λ_j per joint, k₀ = λ³, k₁ = 3λ², k₂ = 3λ, with λ_j the
+natural frequency of the torque-level PD + g design, (K_p,j / D_jj(q_d))^½ (the gains
+of :mod:`rled.control.baselines.torque`): the same outer speed, none tuned to lose.
+
+Needs: position, velocity and current measurement; the exact model (M, C, g and L, R,
+K_m, K_b).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+
+from rled.control.baselines.torque import TorqueGains
+from rled.control.proposition1 import Proposition1
+from rled.core.errors import RLEDError
+from rled.core.validation import FloatArray
+from rled.model.drives import Drives
+from rled.model.plant import Plant
+from rled.model.robots.protocol import Robot
+
+#: Relative step of the central difference of τ_id.
+STEP = 1e-6
+
+
+@dataclass(frozen=True, kw_only=True)
+class Tarn:
+    """Exact linearisation of the third-order model (module docstring).
+
+    Parameters
+    ----------
+    poles : ndarray, shape (n,)
+        λ_j of the triple pole per joint [1/s].
+    q_desired : ndarray, shape (n,)
+        q_d [rad].
+    robot : Robot
+        The nominal robot.
+    drives : Drives
+        The nominal motors (L, R, K_m, K_b, N J N).
+    """
+
+    poles: FloatArray
+    q_desired: FloatArray
+    robot: Robot
+    drives: Drives
+    #: the simulator passes the armature currents (:func:`rled.control.protocol.measures_current`)
+    measures_current = True
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.q_desired.size)
+
+    @property
+    def n_states(self) -> int:
+        """None: a static law of (q, q̇, i)."""
+        return 0
+
+    def initial_state(self) -> FloatArray:
+        """Empty."""
+        return np.zeros(0)
+
+    def inverse_dynamics(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
+        """τ_id = D(q) q̈ + C(q, q̇) q̇ + g(q) [N m], D with the rotors.
+
+        Parameters
+        ----------
+        q, dq, ddq : ndarray, shape (n,)
+            Link positions, rates and accelerations.
+        """
+        r = self.robot
+        d = r.mass_matrix(q) + np.diag(self.drives.reflected_inertia)
+        return np.asarray(d @ ddq + r.coriolis_matrix(q, dq) @ dq + r.gravity(q))
+
+    def acceleration(self, q: FloatArray, dq: FloatArray, i: FloatArray) -> FloatArray:
+        """q̈ = D⁻¹(K_m i − C q̇ − g), the model's acceleration at the measured current.
+
+        Parameters
+        ----------
+        q, dq : ndarray, shape (n,)
+            Link positions [rad] and rates [rad/s].
+        i : ndarray, shape (n,)
+            Measured currents [A].
+        """
+        r = self.robot
+        d = r.mass_matrix(q) + np.diag(self.drives.reflected_inertia)
+        rhs = self.drives.Km * i - r.coriolis_matrix(q, dq) @ dq - r.gravity(q)
+        return np.asarray(np.linalg.solve(d, rhs))
+
+    def derivative(
+        self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
+    ) -> FloatArray:
+        """Empty (no state).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        xc : ndarray, shape (0,)
+            No state.
+        q, dq : ndarray, shape (n,)
+            Link positions [rad] and rates [rad/s].
+        i : ndarray, shape (n,)
+            Measured currents [A].
+        """
+        return np.zeros(0)
+
+    def voltage(
+        self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
+    ) -> FloatArray:
+        """u of the module docstring [V].
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        xc : ndarray, shape (0,)
+            No state.
+        q, dq : ndarray, shape (n,)
+            Link positions [rad] and rates [rad/s].
+        i : ndarray, shape (n,)
+            Measured currents [A] (required: the law measures them).
+        """
+        if i is None:
+            raise RLEDError(
+                "Tarn's law measures the armature currents; this simulation path does not "
+                "pass them (run it on the reference path, continuous time)"
+            )
+        lam = self.poles
+        ddq = self.acceleration(q, dq, i)
+        v = -3 * lam * ddq - 3 * lam**2 * dq - lam**3 * (q - self.q_desired)
+        h = STEP * max(1.0, float(np.abs(q).max()))
+        rate = (
+            self.inverse_dynamics(q + h * dq, dq + h * ddq, ddq)
+            - self.inverse_dynamics(q - h * dq, dq - h * ddq, ddq)
+        ) / (2 * h)
+        d = self.robot.mass_matrix(q) + np.diag(self.drives.reflected_inertia)
+        di = (d @ v + rate) / self.drives.Km
+        dr = self.drives
+        return np.asarray(dr.inductance * di + dr.resistance * i + dr.Kb * dq)
+
+    def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
+        """None.
+
+        Parameters
+        ----------
+        xc : ndarray, shape (..., 0)
+            No state.
+        """
+        return MappingProxyType({})
+
+    @classmethod
+    def from_proposition1(cls, plant: Plant, c: Proposition1) -> Tarn:
+        """λ_j = (K_p,j / D_jj(q_d))^½ from the stated torque gains (module docstring).
+
+        Parameters
+        ----------
+        plant : Plant
+            The nominal plant (what the designer knows, here exactly).
+        c : Proposition1
+            Proposition 1's gains, from which K_p follows.
+        """
+        kp = TorqueGains.of(plant, c).Kp
+        d = plant.robot.mass_matrix(c.q_desired) + np.diag(plant.drives.reflected_inertia)
+        return cls(
+            poles=np.sqrt(kp / np.diag(d)), q_desired=c.q_desired, robot=plant.robot,
+            drives=plant.drives,
+        )  # fmt: skip
