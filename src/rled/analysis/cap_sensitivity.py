@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from rled.analysis.certify.uncertainty import KINDS, ROBOT_KINDS, Uncertainty
+from rled.analysis.certify.uncertainty import KINDS, Uncertainty, nominal_values
 from rled.analysis.epsilon_cap import max_epsilon, scenario_umax
 from rled.core.errors import ParameterError
 
@@ -77,11 +77,7 @@ def varied_kinds(unc: Uncertainty) -> tuple[str, ...]:
     unc : Uncertainty
         The box.
     """
-    return tuple(
-        k
-        for k in KINDS
-        if unc.uncertain(k) and not (k == "back_emf_constant" and unc.back_emf_constant is None)
-    )
+    return tuple(k for k in KINDS if unc.varies_alone(k))
 
 
 def cap_sensitivity(
@@ -140,9 +136,7 @@ def cap_sensitivity(
     base = cap_of(sc.uncertainty)
     out = []
     for k in kinds:
-        nominal = (
-            sc.plant.robot.box_parameters()[k] if k in ROBOT_KINDS else getattr(sc.plant.drives, k)
-        )
+        nominal = nominal_values(sc.plant, k)
         delta = sc.uncertainty.relative_half_width(k, nominal)
         halved = max(base, cap_of(sc.uncertainty.narrowed(k, 0.5, nominal)))
         exact = max(halved, cap_of(sc.uncertainty.narrowed(k, 0.0, nominal)))

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rled.analysis.certify.uncertainty import KINDS, ROBOT_KINDS
+from rled.analysis.certify.uncertainty import KINDS, ROBOT_KINDS, nominal_values
 from rled.analysis.epsilon_cap import max_epsilon, scenario_umax
 from rled.analysis.metrics import metrics
 from rled.analysis.tune import TuneSettings, tune
@@ -147,13 +147,9 @@ def scenario_delta(sc: Scenario, kinds: Sequence[str]) -> float:
     expand = {"motors": ("torque_constant", "resistance", "inductance"), "robot": ROBOT_KINDS}
     out = 0.0
     for k in (m for kind in kinds for m in expand.get(kind, (kind,))):
-        if k == "back_emf_constant" and sc.uncertainty.back_emf_constant is None:
-            continue
-        params = sc.plant.robot.box_parameters()
-        if k in ROBOT_KINDS and k not in params:
-            continue
-        nominal = params[k] if k in ROBOT_KINDS else getattr(sc.plant.drives, k)
-        out = max(out, sc.uncertainty.relative_half_width(k, nominal))
+        nominal = nominal_values(sc.plant, k)
+        if sc.uncertainty.varies_alone(k) and nominal is not None:
+            out = max(out, sc.uncertainty.relative_half_width(k, nominal))
     return out
 
 

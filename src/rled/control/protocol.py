@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Protocol, TypeGuard, runtime_checkable
 
+from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray
 
 
@@ -143,6 +144,25 @@ def measures_current(controller: Controller | DiscreteController) -> bool:
         Any controller.
     """
     return bool(getattr(controller, "measures_current", False))
+
+
+def measured_current(i: FloatArray | None, law: str) -> FloatArray:
+    """``i``, for a law that measures the currents; an :class:`RLEDError` naming ``law``
+    where the caller passed none (a path that does not feed currents back).
+
+    Parameters
+    ----------
+    i : ndarray, shape (n,), optional
+        The currents the simulator passed [A].
+    law : str
+        The law, for the message.
+    """
+    if i is None:
+        raise RLEDError(
+            f"{law} measures the armature currents; this simulation path does not pass "
+            "them (run it on the reference path, continuous time)"
+        )
+    return i
 
 
 def is_discrete(controller: Controller | DiscreteController) -> TypeGuard[DiscreteController]:

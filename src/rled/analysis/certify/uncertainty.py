@@ -117,6 +117,17 @@ class Uncertainty:
             return w > 0.0
         return any((x[0] < x[1]) if isinstance(x, tuple) else x > 0.0 for x in w)
 
+    def varies_alone(self, kind: str) -> bool:
+        """Whether ``kind`` varies as a parameter of its own (a K_e tied to K_a does not).
+
+        Parameters
+        ----------
+        kind : str
+            A parameter kind.
+        """
+        tied = kind == "back_emf_constant" and self.back_emf_constant is None
+        return self.uncertain(kind) and not tied
+
     @property
     def exact(self) -> bool:
         """No parameter varies: the box is the nominal plant."""
@@ -386,6 +397,23 @@ class MotorBox:
         return cls(x=inductance / r, Kb=ke * n_gear, kmr=ka * n_gear / r, resistance=r)
 
 
+def nominal_values(plant: Plant, kind: str) -> FloatArray | None:
+    """The nominal values of ``kind`` per joint or link (``None``: the robot has no such
+    box parameter).
+
+    Parameters
+    ----------
+    plant : Plant
+        Nominal plant.
+    kind : str
+        A parameter kind (:data:`KINDS`).
+    """
+    if kind in ROBOT_KINDS:
+        params = plant.robot.box_parameters()
+        return np.asarray(params[kind]) if kind in params else None
+    return np.asarray(getattr(plant.drives, kind))
+
+
 def parameter_ranges(unc: Uncertainty, plant: Plant) -> dict[str, tuple[FloatArray, FloatArray]]:
     """Every uncertain physical parameter's range per joint or link, by kind.
 
@@ -396,13 +424,10 @@ def parameter_ranges(unc: Uncertainty, plant: Plant) -> dict[str, tuple[FloatArr
     plant : Plant
         Nominal plant.
     """
-    d = plant.drives
     out: dict[str, tuple[FloatArray, FloatArray]] = {}
     for k in MOTOR_KINDS:
-        if k == "back_emf_constant" and unc.back_emf_constant is None:
-            continue  # tied to K_a
-        if unc.uncertain(k):
-            iv = unc.interval(k, getattr(d, k))
+        if unc.varies_alone(k):
+            iv = unc.interval(k, nominal_values(plant, k))
             out[k] = (iv.lo, iv.hi)
     box: Mapping[str, Interval] = unc.robot_box(plant)
     out.update({k: (iv.lo, iv.hi) for k, iv in box.items()})

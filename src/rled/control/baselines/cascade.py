@@ -30,7 +30,7 @@ import numpy as np
 
 from rled.control.baselines.torque import StaticMotorModel, TorqueGains
 from rled.control.proposition1 import Proposition1
-from rled.core.errors import RLEDError
+from rled.control.protocol import measured_current
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.robots.protocol import Robot
@@ -110,7 +110,7 @@ class Cascade:
         i : ndarray, shape (n,)
             Measured armature currents [A] (required: the law measures them).
         """
-        return self.current_reference(q, dq) - _measured(i)
+        return self.current_reference(q, dq) - measured_current(i, "the cascade law")
 
     def voltage(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
@@ -128,7 +128,7 @@ class Cascade:
         i : ndarray, shape (n,)
             Measured armature currents [A] (required: the law measures them).
         """
-        error = self.current_reference(q, dq) - _measured(i)
+        error = self.current_reference(q, dq) - measured_current(i, "the cascade law")
         a = self.bandwidth
         return np.asarray(
             a * self.inductance * error + a * self.motor.resistance * xc + self.motor.Kb * dq
@@ -162,12 +162,3 @@ class Cascade:
             inductance=np.array(d.inductance),
             bandwidth=BANDWIDTH_RATIO * d.resistance / d.inductance,
         )  # fmt: skip
-
-
-def _measured(i: FloatArray | None) -> FloatArray:
-    if i is None:
-        raise RLEDError(
-            "the cascade law measures the armature currents; this simulation path does not "
-            "pass them (run it on the reference path, continuous time)"
-        )
-    return i

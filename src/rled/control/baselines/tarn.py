@@ -34,7 +34,7 @@ import numpy as np
 
 from rled.control.baselines.torque import TorqueGains
 from rled.control.proposition1 import Proposition1
-from rled.core.errors import RLEDError
+from rled.control.protocol import measured_current
 from rled.core.validation import FloatArray
 from rled.model.drives import Drives
 from rled.model.plant import Plant
@@ -142,11 +142,7 @@ class Tarn:
         i : ndarray, shape (n,)
             Measured currents [A] (required: the law measures them).
         """
-        if i is None:
-            raise RLEDError(
-                "Tarn's law measures the armature currents; this simulation path does not "
-                "pass them (run it on the reference path, continuous time)"
-            )
+        i = measured_current(i, "Tarn's law")
         lam = self.poles
         ddq = self.acceleration(q, dq, i)
         v = -3 * lam * ddq - 3 * lam**2 * dq - lam**3 * (q - self.q_desired)
