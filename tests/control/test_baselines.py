@@ -209,3 +209,25 @@ def test_cli_bad_hardware_values_exit_2(
         assert main([command, str(path), "--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and message in err[0]
+
+
+def test_cli_compare_robustness_runs_every_law_on_the_same_plants(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "short.toml"
+    path.write_text(rled.embedded_scenarios()["paper"].replace("duration = 50.0", "duration = 3.0"))
+    out = tmp_path / "cmp"
+    args = ["compare", str(path), "--controllers", "pd_gravity,cascade", "--samples", "3"]
+    assert main([*args, "--out", str(out)]) == 0
+    doc = json.loads((out / "comparison.json").read_text())
+    for kind in ("pd_gravity", "cascade"):
+        rob = doc["robustness"][kind]
+        assert rob["samples"] == 3 and rob["counts"]["samples"] == 3
+    heads = [(out / "robustness" / k / "samples.csv").read_text().splitlines() for k in
+             ("pd_gravity", "cascade")]  # fmt: skip
+    cols = heads[0][0].split(",")
+    params = [c for c, name in enumerate(cols) if name.startswith("motors.")]
+    assert params  # the same draws for both laws
+    for a, b in zip(heads[0][1:], heads[1][1:], strict=True):
+        assert [a.split(",")[c] for c in params] == [b.split(",")[c] for c in params]
+    assert "converged" in capsys.readouterr().out

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from functools import partial
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rled.analysis.metrics import Metrics, metrics, summary_dict
@@ -12,6 +14,7 @@ from rled.core.errors import ParameterError, SimulationError
 from rled.sim.trajectory import Trajectory
 
 if TYPE_CHECKING:
+    from rled.analysis.montecarlo.runner import MonteCarloRun
     from rled.io.scenario import Scenario
 
 
@@ -94,10 +97,53 @@ def compare(sc: Scenario, kinds: Sequence[str]) -> list[LawRun]:
     return out
 
 
+def robustness(
+    sc: Scenario,
+    kinds: Sequence[str],
+    *,
+    samples: int,
+    seed: int,
+    out: Path,
+    workers: int = 1,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> dict[str, MonteCarloRun]:
+    """How each law degrades over the scenario's box: a Monte Carlo of ``samples``
+    plants per law (:func:`rled.analysis.montecarlo.runner.montecarlo`), every law
+    designed for the nominal plant and run in continuous time, as :func:`compare` runs
+    it; the plants are the same for every law (one seed).  Each law's run goes to
+    ``out/<kind>/`` and is resumed there if it was cut short.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario and its ``[uncertainty]`` box.
+    kinds : sequence of str
+        Controller kinds.
+    samples : int
+        Plants per law.
+    seed : int
+        Seed of the draws.
+    out : Path
+        Folder of the per-law runs.
+    workers : int
+        Worker processes.
+    progress : callable, optional
+        ``progress(kind, done, total)``.
+    """
+    from rled.analysis.montecarlo.runner import montecarlo
+
+    runs = {}
+    for kind in kinds:
+        law = replace(sc, kind=kind, sample_time=None, sensors=None)  # continuous, as compare
+        runs[kind] = montecarlo(
+            law, samples=samples, seed=seed, out=out / kind, resume=True, workers=workers,
+            progress=None if progress is None else partial(progress, kind),
+        )  # fmt: skip
+    return runs
+
+
 def _until(sc: Scenario, kind: str, exc: SimulationError) -> Trajectory | None:
     """The run of a law that failed, up to just before it failed (to draw it), if known."""
-    from dataclasses import replace
-
     if not exc.t > 0.0:
         return None
     duration = 0.999 * exc.t

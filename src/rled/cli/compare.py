@@ -9,11 +9,19 @@ from typing import Any
 
 import numpy as np
 
-from rled.analysis.compare import NEEDS, compare, comparison_dict, legend_labels, parse_kinds
+from rled.analysis.compare import (
+    NEEDS,
+    compare,
+    comparison_dict,
+    legend_labels,
+    parse_kinds,
+    robustness,
+)
 from rled.cli.common import add_format, add_scenario, add_solver, load, output_folder
 from rled.control.registry import KINDS
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, integer
 from rled.io.files import atomic_write
+from rled.io.scenario import Scenario
 
 
 def add(sub: Any) -> None:
@@ -35,6 +43,14 @@ def add(sub: Any) -> None:
         default=None,
         help="output folder (default: rled-out/<scenario>/compare/)",
     )
+    cmp.add_argument(
+        "--samples", type=int, default=0,
+        help="also run each law on this many plants drawn in the scenario's uncertainty "
+        "box (a Monte Carlo per law, in OUT/robustness/<kind>/; default 0: none)",
+    )  # fmt: skip
+    cmp.add_argument("--seed", type=int, default=0, help="seed of those draws (default 0)")
+    cmp.add_argument("--workers", type=int, default=1,
+                     help="worker processes of those runs (default 1)")  # fmt: skip
 
 
 def command(args: argparse.Namespace) -> int:
@@ -75,7 +91,11 @@ def command(args: argparse.Namespace) -> int:
     for r in runs:
         sensors, model = NEEDS[r.kind]
         print(f"{r.kind:<13} {sensors:<10} {model}")
-    text = json.dumps(comparison_dict(runs), indent=2) + "\n"
+    result = comparison_dict(runs)
+    if args.samples:
+        integer("--samples", args.samples)
+        result["robustness"] = _robustness(sc, kinds, args, out / "robustness")
+    text = json.dumps(result, indent=2) + "\n"
     atomic_write(out / "comparison.json", lambda f: f.write(text))
     drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}
     fig = comparison_figure(
@@ -83,5 +103,47 @@ def command(args: argparse.Namespace) -> int:
         failed=[r.kind for r in runs if r.error is not None],
     )  # fmt: skip
     paths = save(fig, out / "comparison", figure_kinds)
+    if args.samples:
+        paths.append(out / "robustness")
     print(f"wrote {', '.join(str(p) for p in [out / 'comparison.json', *paths])}")
     return 0
+
+
+def _robustness(sc: Scenario, kinds: list[str], args: argparse.Namespace, folder: Path) -> Any:
+    """Run the Monte Carlo of every law, print its table, return its JSON."""
+    import sys
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=args.samples * len(kinds), desc="robustness", unit="run",
+               file=sys.stderr, disable=None)  # fmt: skip
+    seen: dict[str, int] = {}
+
+    def progress(kind: str, done: int, total: int) -> None:
+        bar.update(done - seen.get(kind, 0))
+        seen[kind] = done
+
+    try:
+        runs = robustness(sc, kinds, samples=args.samples, seed=args.seed, out=folder,
+                          workers=args.workers, progress=progress)  # fmt: skip
+    finally:
+        bar.close()
+    print(f"\nover {args.samples} plants of the box ({sc.uncertainty.describe()}), seed "
+          f"{args.seed}; settling percentiles over the runs that converged:")  # fmt: skip
+    print(f"{'controller':<13} {'converged':>10} {'settling p50 [s]':>18} {'p95 [s]':>15} "
+          f"{'peak |u| p95 [V]':>18}")  # fmt: skip
+    out: dict[str, Any] = {}
+    for kind, run in runs.items():
+        summary = run.summary
+        settle = summary["settling_time"]
+        volts = summary["peak_voltage"]
+        assert isinstance(settle, dict) and isinstance(volts, dict)
+
+        def cells(table: dict[str, Any], key: str, fmt: str) -> str:
+            return " ".join("-" if v is None else format(v[key], fmt) for v in table.values())
+
+        print(f"{kind:<13} {f'{run.converged}/{run.samples}':>10} "
+              f"{cells(settle, 'p50', '.2f'):>18} {cells(settle, 'p95', '.2f'):>15} "
+              f"{cells(volts, 'p95', '.0f'):>18}")  # fmt: skip
+        out[kind] = {"converged": run.converged, "samples": run.samples, **summary}
+    return out

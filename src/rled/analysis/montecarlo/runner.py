@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rled.analysis.metrics import batch_metrics, metrics
+from rled.analysis.metrics import Metrics, batch_metrics, metrics
 from rled.analysis.montecarlo.sampling import Parameter, draw, sample_plant, uncertain_parameters
 from rled.analysis.montecarlo.store import (
     append_rows,
@@ -51,7 +51,7 @@ from rled.analysis.montecarlo.store import (
     row,
     summarise,
 )
-from rled.core.errors import ParameterError, RLEDError
+from rled.core.errors import ParameterError, RLEDError, SimulationError
 from rled.core.validation import FloatArray, integer
 from rled.io.files import atomic_write
 from rled.io.plots import save
@@ -157,7 +157,10 @@ def montecarlo(
     summary = summarise(cols, data, sc.plant.n)
     text = json.dumps(summary, indent=2) + "\n"
     atomic_write(out / "summary.json", lambda f: f.write(text))
-    nominal = metrics(sc.simulate(), sc.controller.q_desired)
+    try:  # the nominal plant's run, marked on the histograms
+        nominal: Metrics | None = metrics(sc.simulate(), sc.controller.q_desired)
+    except SimulationError:  # a law that fails on it too (its samples say so)
+        nominal = None
     title = f"{sc.title}: {samples} plants of the box ({sc.uncertainty.describe()})"
     fig = histograms(cols, data, sc.plant.n, nominal, title)
     save(fig, out / "histograms", formats)

@@ -129,7 +129,9 @@ def summarise(cols: list[str], data: FloatArray, n: int) -> dict[str, object]:
     return out
 
 
-def histograms(cols: list[str], data: FloatArray, n: int, nominal: Metrics, title: str) -> Figure:
+def histograms(
+    cols: list[str], data: FloatArray, n: int, nominal: Metrics | None, title: str
+) -> Figure:
     """The histograms figure of ``samples.csv`` (settling time, peak |u|, peak |i| of
     each joint), the nominal plant's values and the percentiles marked.
 
@@ -141,8 +143,8 @@ def histograms(cols: list[str], data: FloatArray, n: int, nominal: Metrics, titl
         The rows.
     n : int
         Joints.
-    nominal : Metrics
-        The nominal plant's run.
+    nominal : Metrics or None
+        The nominal plant's run (``None``: it failed, nothing is marked).
     title : str
         What was sampled.
     """
@@ -150,13 +152,10 @@ def histograms(cols: list[str], data: FloatArray, n: int, nominal: Metrics, titl
 
     columns, marks = {}, {}
     for j in range(n):
-        for key, unit, nom in (
-            ("settling_time", "s", nominal.settling_time),
-            ("peak_voltage", "V", nominal.peak_voltage),
-            ("peak_current", "A", nominal.peak_current),
-        ):
+        for key, unit in (("settling_time", "s"), ("peak_voltage", "V"), ("peak_current", "A")):
             label = f"{key.replace('_', ' ')}, joint {j + 1} [{unit}]"
             columns[label] = data[:, cols.index(f"{key}_{j + 1}")]
+            nom = np.full(n, np.nan) if nominal is None else getattr(nominal, key)
             if np.isfinite(nom[j]):
                 marks[label] = float(nom[j])
     return histogram_figure(columns, marks, title=title)
