@@ -28,6 +28,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from rled.control.baselines.current import CurrentLaw
 from rled.control.baselines.torque import StaticMotorModel, TorqueGains
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import measured_current
@@ -40,7 +41,7 @@ BANDWIDTH_RATIO = 10.0
 
 
 @dataclass(frozen=True, kw_only=True)
-class Cascade:
+class Cascade(CurrentLaw):
     """PD + ĝ torque loop over a PI current loop (module docstring).
 
     Parameters
@@ -66,22 +67,11 @@ class Cascade:
     motor: StaticMotorModel
     inductance: FloatArray
     bandwidth: FloatArray
-    #: the simulator passes the armature currents (:func:`rled.control.protocol.measures_current`)
-    measures_current = True
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return int(self.q_desired.size)
 
     @property
     def n_states(self) -> int:
         """The current loops' integrators ∫(i* − i) dt, one per joint."""
         return self.n
-
-    def initial_state(self) -> FloatArray:
-        """The integrators start at zero."""
-        return np.zeros(self.n)
 
     def current_reference(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """i* = K̂_m⁻¹ (−K_p q̃ − K_d q̇ + ĝ(q)) [A].

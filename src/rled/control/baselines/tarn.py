@@ -26,12 +26,11 @@ K_m, K_b).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import numpy as np
 
+from rled.control.baselines.current import CurrentLaw
 from rled.control.baselines.torque import TorqueGains
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import measured_current
@@ -45,7 +44,7 @@ STEP = 1e-6
 
 
 @dataclass(frozen=True, kw_only=True)
-class Tarn:
+class Tarn(CurrentLaw):
     """Exact linearisation of the third-order model (module docstring).
 
     Parameters
@@ -64,22 +63,6 @@ class Tarn:
     q_desired: FloatArray
     robot: Robot
     drives: Drives
-    #: the simulator passes the armature currents (:func:`rled.control.protocol.measures_current`)
-    measures_current = True
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return int(self.q_desired.size)
-
-    @property
-    def n_states(self) -> int:
-        """None: a static law of (q, q̇, i)."""
-        return 0
-
-    def initial_state(self) -> FloatArray:
-        """Empty."""
-        return np.zeros(0)
 
     def inverse_dynamics(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
         """τ_id = D(q) q̈ + C(q, q̇) q̇ + g(q) [N m], D with the rotors.
@@ -107,24 +90,6 @@ class Tarn:
         d = r.mass_matrix(q) + np.diag(self.drives.reflected_inertia)
         rhs = self.drives.Km * i - r.coriolis_matrix(q, dq) @ dq - r.gravity(q)
         return np.asarray(np.linalg.solve(d, rhs))
-
-    def derivative(
-        self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
-    ) -> FloatArray:
-        """Empty (no state).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        xc : ndarray, shape (0,)
-            No state.
-        q, dq : ndarray, shape (n,)
-            Link positions [rad] and rates [rad/s].
-        i : ndarray, shape (n,)
-            Measured currents [A].
-        """
-        return np.zeros(0)
 
     def voltage(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
@@ -155,16 +120,6 @@ class Tarn:
         di = (d @ v + rate) / self.drives.Km
         dr = self.drives
         return np.asarray(dr.inductance * di + dr.resistance * i + dr.Kb * dq)
-
-    def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
-        """None.
-
-        Parameters
-        ----------
-        xc : ndarray, shape (..., 0)
-            No state.
-        """
-        return MappingProxyType({})
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> Tarn:
