@@ -183,10 +183,16 @@ def _execute(
         yield from _execute_dask(sc, params, blocks, client)
     elif workers > 1:
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+        # futures submitted by hand, not pool.map: on an interrupt map cancels the pending
+        # ones, and once the workers are killed CPython 3.11's manager thread sets
+        # BrokenProcessPool on every pending future, raising InvalidStateError (a
+        # traceback on stderr) on the cancelled ones.  Uncancelled, they just break.
+        futures = [pool.submit(run_chunk, sc, params, block) for block in blocks]
         try:
-            yield from pool.map(run_chunk, [sc] * len(blocks), [params] * len(blocks), blocks)
+            for future in futures:
+                yield future.result()
         except BaseException:  # Ctrl-C, or the caller stopped early: stop the workers now
-            pool.shutdown(wait=False, cancel_futures=True)
+            pool.shutdown(wait=False)
             for child in multiprocessing.active_children():
                 child.terminate()
             raise
