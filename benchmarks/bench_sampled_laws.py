@@ -1,0 +1,60 @@
+"""The largest sample time at which each law still converges on the paper's example
+(issue 18): Proposition 1 in its Tustin form with measured q̇, the torque-level
+baselines by emulation (:mod:`rled.control.emulated`).
+
+Run by hand: ``python benchmarks/bench_sampled_laws.py``.  "Converges", as in
+``bench_sampled.py``: a 30 s sampled run whose every joint settles into its 2 % band;
+bisection on T between 0.05 ms and 8 ms to 0.05 ms.  The laws that measure current
+(cascade, Tarn) are not run: the sampled loop measures q and q̇ only.  Plain PD is not
+run either: it settles at its gravity offset, never within 2 % of q_d.
+"""
+
+from __future__ import annotations
+
+import time
+
+import rled
+from common import machine
+from rled.control.emulated import Emulated
+from rled.control.sampled import SampledProposition1
+
+KINDS = ("proposition1", "pd_gravity", "pid", "adaptive_pd", "pi2d")
+
+
+def regulator(sc: rled.Scenario, kind: str, T: float) -> rled.DiscreteController:
+    if kind == "proposition1":
+        return SampledProposition1(sc.controller, T, velocity="measured")
+    return Emulated(sc.regulator(kind), T)
+
+
+def converges(sc: rled.Scenario, kind: str, T: float) -> bool:
+    try:
+        traj = rled.simulate(sc.plant, regulator(sc, kind, T), sc.initial_state, duration=30.0,
+                             output_interval=T * round(0.05 / T), solver=sc.solver)  # fmt: skip
+    except rled.SimulationError:
+        return False
+    return rled.metrics(traj, sc.controller.q_desired).converged
+
+
+def main() -> None:
+    sc = rled.load_scenario("paper")
+    print(machine())
+    for kind in KINDS:
+        start = time.perf_counter()
+        lo, hi = 5e-5, 8e-3
+        if not converges(sc, kind, lo):
+            print(f"{kind:<13} does not converge even at T = {lo * 1e3:g} ms")
+            continue
+        if converges(sc, kind, hi):
+            print(f"{kind:<13} converges at T = {hi * 1e3:g} ms, the top of the search")
+            continue
+        while hi - lo > 5e-5:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if converges(sc, kind, mid) else (lo, mid)
+        took = time.perf_counter() - start
+        print(f"{kind:<13} converges up to T = {lo * 1e3:.2f} ms (not at {hi * 1e3:.2f} ms); "
+              f"{took:.0f} s")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""Any continuous law as a sampled-data regulator, by emulation.
+
+The textbook first design of a digital controller from a continuous one (Franklin,
+Powell & Workman, *Digital Control of Dynamic Systems*, 3rd ed., 1998, Sec. 6.1-6.2):
+sample q and q̇ every T, hold u_k = k(t_k, x_c,k, q_k, q̇_k) over [kT, (k + 1)T), and
+advance the law's own state (integrators, filters, estimates) by forward Euler,
+x_c,k+1 = x_c,k + T ẋ_c(t_k, x_c,k, q_k, q̇_k).  It is how the baselines are taken to
+the sampled loop for comparison; Proposition 1 has its own Tustin form
+(:mod:`rled.control.sampled`), which keeps its filter stable for every T.  Forward Euler
+keeps a filter pole −a stable only for T < 2/a.
+
+A law that measures the armature currents is refused: the sampled loop measures q and
+q̇ only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rled.control.protocol import Controller, measures_current
+from rled.core.errors import ParameterError
+from rled.core.validation import FloatArray, scalar
+
+
+@dataclass
+class Emulated:
+    """``law`` sampled every ``sample_time`` (module docstring); a
+    :class:`rled.control.protocol.DiscreteController`.
+
+    Parameters
+    ----------
+    law : Controller
+        The continuous law.
+    sample_time : float
+        T [s].
+    """
+
+    law: Controller
+    sample_time: float
+    _xc: FloatArray = field(init=False, repr=False)
+    _k: int = field(default=0, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.sample_time = scalar("controller.sample_time", self.sample_time)
+        if measures_current(self.law):
+            raise ParameterError(
+                f"{type(self.law).__name__} measures the armature currents; the sampled loop "
+                "measures q and dq only"
+            )
+        self._xc = self.law.initial_state()
+
+    @property
+    def n(self) -> int:
+        """Number of joints it drives."""
+        return self.law.n
+
+    def reset(self) -> None:
+        """Back to the law's initial state and t = 0."""
+        self._xc, self._k = self.law.initial_state(), 0
+
+    def step(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """u_k, then the state's forward-Euler step.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Measured link positions [rad].
+        dq : ndarray, shape (n,)
+            Measured link rates [rad/s].
+        """
+        t = self._k * self.sample_time
+        u = np.array(self.law.voltage(t, self._xc, q, dq))
+        self._xc = self._xc + self.sample_time * self.law.derivative(t, self._xc, q, dq)
+        self._k += 1
+        return u
+
+    def recorded_states(self) -> Mapping[str, FloatArray]:
+        """The law's named states after the step."""
+        return self.law.named_states(self._xc)
