@@ -4,7 +4,8 @@ baselines by emulation (:mod:`rled.control.emulated`).
 
 Run by hand: ``python benchmarks/bench_sampled_laws.py``.  "Converges", as in
 ``bench_sampled.py``: a 30 s sampled run whose every joint settles into its 2 % band;
-bisection on T between 0.05 ms and 8 ms to 0.05 ms.  The laws that measure current
+bisection on T between 0.1 ms (below, the 30 s run needs more than the
+solver's evaluation budget) and 8 ms, to 0.05 ms.  The laws that measure current
 (cascade, Tarn) are not run: the sampled loop measures q and q̇ only.  Plain PD is not
 run either: it settles at its gravity offset, never within 2 % of q_d.
 """
@@ -41,7 +42,7 @@ def main() -> None:
     print(machine())
     for kind in KINDS:
         start = time.perf_counter()
-        lo, hi = 5e-5, 8e-3
+        lo, hi = 1e-4, 8e-3
         if not converges(sc, kind, lo):
             print(f"{kind:<13} does not converge even at T = {lo * 1e3:g} ms")
             continue
