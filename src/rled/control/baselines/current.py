@@ -12,31 +12,17 @@ from types import MappingProxyType
 
 import numpy as np
 
+from rled.control.baselines.torque import BaselineLaw
 from rled.core.validation import FloatArray
 
 
-class CurrentLaw:
+class CurrentLaw(BaselineLaw):
     """Mixin of a law of (q, q̇, i): a subclass (a frozen dataclass) has ``q_desired`` and
     defines ``voltage(t, xc, q, dq, i=None)``; a law with state also overrides
     ``n_states``, ``derivative`` and ``named_states``."""
 
-    q_desired: FloatArray
     #: the simulator passes the armature currents
     measures_current = True
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return int(self.q_desired.size)
-
-    @property
-    def n_states(self) -> int:
-        """Dimension of the law's own state (none by default)."""
-        return 0
-
-    def initial_state(self) -> FloatArray:
-        """The law's state starts at zero."""
-        return np.zeros(self.n_states)
 
     def derivative(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None

@@ -139,16 +139,11 @@ class TorqueGains:
         return cls(Kp=kp, Kd=kd, Ki=c.epsilon * kp, Gamma=gamma, motor=motor)
 
 
-class TorqueLaw(Controller):
-    """Mixin of a torque-level law behind the static motor model.
-
-    A subclass (a frozen dataclass) has ``q_desired`` and ``motor`` fields, ``n_states``,
-    and defines ``torque(xc, q, dq)`` and ``derivative``; this supplies the rest of the
-    :class:`~rled.control.protocol.Controller` protocol.
-    """
+class BaselineLaw:
+    """Mixin of every baseline: its joint count from ``q_desired``, and a state (none by
+    default) that starts at zero."""
 
     q_desired: FloatArray
-    motor: StaticMotorModel
 
     @property
     def n(self) -> int:
@@ -163,6 +158,17 @@ class TorqueLaw(Controller):
     def initial_state(self) -> FloatArray:
         """Integrators, filters and estimates start at zero."""
         return np.zeros(self.n_states)
+
+
+class TorqueLaw(BaselineLaw, Controller):
+    """Mixin of a torque-level law behind the static motor model.
+
+    A subclass (a frozen dataclass) has ``q_desired`` and ``motor`` fields, ``n_states``,
+    and defines ``torque(xc, q, dq)`` and ``derivative``; this supplies the rest of the
+    :class:`~rled.control.protocol.Controller` protocol.
+    """
+
+    motor: StaticMotorModel
 
     def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
         """τ of the law [N m]; defined by each law.
