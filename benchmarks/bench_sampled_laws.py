@@ -8,6 +8,10 @@ bisection on T between 0.1 ms (below, the 30 s run needs more than the
 solver's evaluation budget) and 8 ms, to 0.05 ms.  The laws that measure current
 (cascade, Tarn) are not run: the sampled loop measures q and q̇ only.  Plain PD is not
 run either: it settles at its gravity offset, never within 2 % of q_d.
+
+Then, at T = 1 ms, the same laws with imperfect sensors (``rled.Sensors``): a
+4096-count motor-side encoder and 0.01 rad/s of velocity noise, one seed: whether each
+still converges, its settling time and its final error.
 """
 
 from __future__ import annotations
@@ -28,13 +32,20 @@ def regulator(sc: rled.Scenario, kind: str, T: float) -> rled.DiscreteController
     return Emulated(sc.regulator(kind), T)
 
 
-def converges(sc: rled.Scenario, kind: str, T: float) -> bool:
+def run(sc: rled.Scenario, kind: str, T: float, sensors: rled.Sensors | None = None
+        ) -> rled.Metrics | None:  # fmt: skip
     try:
         traj = rled.simulate(sc.plant, regulator(sc, kind, T), sc.initial_state, duration=30.0,
-                             output_interval=T * round(0.05 / T), solver=sc.solver)  # fmt: skip
+                             output_interval=T * round(0.05 / T), solver=sc.solver,
+                             sensors=sensors)  # fmt: skip
     except rled.SimulationError:
-        return False
-    return rled.metrics(traj, sc.controller.q_desired).converged
+        return None
+    return rled.metrics(traj, sc.controller.q_desired)
+
+
+def converges(sc: rled.Scenario, kind: str, T: float) -> bool:
+    m = run(sc, kind, T)
+    return m is not None and m.converged
 
 
 def main() -> None:
@@ -55,6 +66,17 @@ def main() -> None:
         took = time.perf_counter() - start
         print(f"{kind:<13} converges up to T = {lo * 1e3:.2f} ms (not at {hi * 1e3:.2f} ms); "
               f"{took:.0f} s")  # fmt: skip
+    print("T = 1 ms, 4096-count motor encoder, 0.01 rad/s velocity noise:")
+    for kind in KINDS:
+        sensors = rled.Sensors(sc.plant.drives.gear_ratio, counts_per_revolution=4096,
+                               velocity_noise=0.01, seed=0)  # fmt: skip
+        m = run(sc, kind, 1e-3, sensors)
+        if m is None:
+            print(f"{kind:<13} diverges")
+            continue
+        settle = " / ".join(f"{x:.2f}" for x in m.settling_time)
+        final = " / ".join(f"{x:.1e}" for x in m.final_error)
+        print(f"{kind:<13} converged {m.converged}, settling {settle} s, final error {final} rad")
 
 
 if __name__ == "__main__":
