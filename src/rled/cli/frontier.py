@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -25,7 +24,7 @@ from rled.analysis.frontier import (
 from rled.analysis.metrics import metrics
 from rled.cli.common import add_format, add_scenario, load, output_folder
 from rled.core.validation import scalar
-from rled.io.files import atomic_write
+from rled.io.files import atomic_write, json_ready
 from rled.io.plots import formats, frontier_figure, save
 
 #: The default grid of motor half-widths.
@@ -112,7 +111,7 @@ def command(args: argparse.Namespace) -> int:
             "kinds": [asdict(k) for k in sensitivity.kinds],
         }
     atomic_write(folder / "frontier.csv", dump_csv)
-    atomic_write(folder / "frontier.json", lambda f: json.dump(_finite(result), f, indent=2))
+    atomic_write(folder / "frontier.json", lambda f: json.dump(json_ready(result), f, indent=2))
     own = metrics(sc.simulate(), sc.controller.q_desired).settling_time.max()
     curves = {}
     for r in dict.fromkeys(p.radius for p in points):
@@ -160,14 +159,3 @@ def command(args: argparse.Namespace) -> int:
     names = ", ".join(str(p) for p in [folder / "frontier.csv", folder / "frontier.json", *written])
     print(f"wrote {names}")
     return 0
-
-
-def _finite(value: Any) -> Any:
-    """JSON has no inf or NaN: they become null."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_finite(v) for v in value]
-    return value

@@ -14,7 +14,7 @@ import numpy as np
 from rled.analysis.identify.arm import ArmFit, identify_arm
 from rled.analysis.identify.motor import MotorIdentification, identify_motors
 from rled.core.errors import ParameterError, RLEDError, RLEDWarning
-from rled.io.files import atomic_write
+from rled.io.files import atomic_write, json_ready
 from rled.io.logs import read_log
 from rled.io.plots import identification_figure, save
 from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_toml
@@ -65,7 +65,7 @@ def command(args: argparse.Namespace) -> int:
     stem = out.with_suffix("")
     report = report_dict(ident, log.source, sc) | {"arm": arm_dict(arm, sc)}
     atomic_write(out, lambda f: f.write(text))
-    atomic_write(Path(f"{stem}-report.json"), lambda f: json.dump(report, f, indent=2))
+    atomic_write(Path(f"{stem}-report.json"), lambda f: json.dump(json_ready(report), f, indent=2))
     assert log.i is not None  # identify_motors refuses a log without currents
     predicted = np.column_stack([f.predicted for f in ident.joints])
     fig = identification_figure(
@@ -131,18 +131,14 @@ def _print_arm(arm: ArmFit, sc: Scenario) -> None:
 
 
 def arm_dict(arm: ArmFit, sc: Scenario) -> dict[str, Any]:
-    """The arm side for the report (JSON: NaN and inf become null)."""
-
-    def finite(x: Any) -> list[float | None]:
-        return [float(v) if np.isfinite(v) else None for v in np.asarray(x)]
-
+    """The arm side for the report."""
     from rled.analysis.identify import arm as module
 
     return {
-        "method": (module.__doc__ or "").strip(), "gravity": finite(arm.gravity),
-        "lo": finite(arm.lo), "hi": finite(arm.hi),
+        "method": (module.__doc__ or "").strip(), "gravity": arm.gravity,
+        "lo": arm.lo, "hi": arm.hi,
         "scenario_gravity": sc.plant.robot.gravity_parameters.tolist(),
-        "theta_star_lo": finite(arm.theta_lo), "theta_star_hi": finite(arm.theta_hi),
+        "theta_star_lo": arm.theta_lo, "theta_star_hi": arm.theta_hi,
         "unidentified": list(arm.unidentified),
         "others": {k: {"estimate": e, "std": sd} for k, (e, sd) in arm.others.items()},
         "rank": arm.rank, "columns": arm.columns,

@@ -132,8 +132,7 @@ def predict(theta: FloatArray, u: FloatArray, v: FloatArray, T: float) -> FloatA
     """
     inductance, resistance, kb, i0 = theta
     tau = inductance / resistance
-    a = math.exp(-T / tau)
-    beta = (1.0 - a) / resistance
+    a, beta = _held(inductance, resistance, T)
     slope = np.gradient(v, T)
     c = T / -math.expm1(-T / tau) - tau - 0.5 * T
     w = np.append(u - kb * (v + c * slope), 0.0)
@@ -211,8 +210,7 @@ def identify_motors(log: Log, confidence: float = 0.99) -> MotorIdentification:
         lag1 = float(np.corrcoef(r[:-1], r[1:])[0, 1])
         steps = np.abs(np.diff(log.q[:, j]))
         delta = float(steps[steps > 0].min())
-        a = math.exp(-R * T / L)
-        beta = (1.0 - a) / R
+        a, beta = _held(L, R, T)
         share = sol.x[2] ** 2 * delta**2 / 12.0 * 2.0 * beta**2 / ((1.0 + a) * T**2) / sigma2
         fits.append(
             MotorFit(
@@ -224,6 +222,12 @@ def identify_motors(log: Log, confidence: float = 0.99) -> MotorIdentification:
             )
         )  # fmt: skip
     return MotorIdentification(joints=tuple(fits), confidence=confidence, samples=N)
+
+
+def _held(inductance: float, resistance: float, T: float) -> tuple[float, float]:
+    """a = exp(−R T/L) and β = (1 − a)/R of the interval's exact recursion."""
+    a = math.exp(-resistance * T / inductance)
+    return a, (1.0 - a) / resistance
 
 
 def _equation_error_start(
