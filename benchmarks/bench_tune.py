@@ -6,9 +6,10 @@ the target of issue 3 is gains certified over the ±10 % motor box with radius 1
 peak |u| ≤ 160 V that settle at least 3× faster, found in under 60 s.
 
 Each seed's search runs twice in this process: as it did before issue 16 (candidates on
-LSODA, the linearisation by central differences of the Python right-hand side) and as
-it does now (RODAS on the generated kernels, their exact Jacobian); the winners must be
-the same.
+LSODA, the linearisation by central differences of the Python right-hand side, each
+population's certificate in numpy's vectorised interval arithmetic) and as it does now
+(RODAS on the generated kernels, their exact Jacobian, the certificate's compiled
+kernel); the winners must be the same.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ def main() -> None:
         f"paper gains: settling {base_ts:.2f} s, peak |u| {base_u:.1f} V, "
         f"certified over the box: {base_ok}"
     )
-    paths = {"before": {"method": "LSODA", "kernel": "generic"}, "now": {}}
+    paths = {"before": {"method": "LSODA", "kernel": "generic", "certificate": "numpy"}, "now": {}}
     for seed in (0, 1, 2):
         took, found = {}, {}
         for name, kw in paths.items():

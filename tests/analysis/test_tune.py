@@ -106,7 +106,8 @@ def test_the_exact_linearisation_is_the_differenced_one(paper: rled.Scenario) ->
 
 def test_the_search_paths_agree(paper: rled.Scenario) -> None:
     """The default search (RODAS on generated kernels, exact linearisation) and the one
-    before it (LSODA, differenced linearisation) pick the same gains."""
+    before it (LSODA, differenced linearisation, the certificate in numpy) pick the same
+    gains."""
 
     def run(**kw: str) -> rled.Proposition1:
         return tune(
@@ -115,7 +116,7 @@ def test_the_search_paths_agree(paper: rled.Scenario) -> None:
             settings=TuneSettings(umax=160.0, radius=1.0, seed=5, **SMALL, **kw),  # type: ignore[arg-type]
         ).controller  # fmt: skip
 
-    new, old = run(), run(method="LSODA", kernel="generic")
+    new, old = run(), run(method="LSODA", kernel="generic", certificate="numpy")
     for key in ("KP", "KD", "KV", "Gamma", "A", "B"):
         np.testing.assert_allclose(getattr(new, key), getattr(old, key), rtol=1e-9)
 

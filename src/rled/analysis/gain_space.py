@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from rled.analysis.certify.conditions import CONDITIONS, evaluate
+from rled.analysis.certify.conditions import CONDITIONS, evaluate, gap
 from rled.analysis.certify.remark2 import Gains, derive
 from rled.analysis.certify.uncertainty import MotorBox
 from rled.control.proposition1 import Proposition1
@@ -68,7 +68,7 @@ class GainSpace:
 
 def gaps(
     space: GainSpace, controller: Proposition1, box: MotorBox, bounds: RobotBounds,
-    radius: float, x: FloatArray,
+    radius: float, x: FloatArray, *, compiled: bool = True,
 ) -> FloatArray:  # fmt: skip
     """How far each candidate misses each condition: max(0, 1 − lhs/rhs) (or a scaled
     −lhs where rhs is 0), shape (len(CONDITIONS), S) for S candidates x (S, d); all
@@ -88,15 +88,16 @@ def gaps(
         r of condition (30).
     x : ndarray, shape (S, d)
         Candidates.
+    compiled : bool
+        Evaluate the population in the compiled kernel
+        (:mod:`rled.analysis.certify.compiled`), else in numpy's vectorised interval
+        arithmetic; the two give the same gaps to the bit.
     """
     g = space.gains(x)
+    if compiled:
+        from rled.analysis.certify.compiled import certified_gaps
+
+        return certified_gaps(g, controller.phi_desired, box, bounds, radius)
     with np.errstate(all="ignore"):
         v = evaluate(g, derive(g, controller.phi_desired, box), box, bounds, radius)
-        out = np.empty((len(CONDITIONS), x.shape[0]))
-        for k, (cid, _) in enumerate(CONDITIONS):
-            lhs, rhs = v.lhs[cid], v.rhs[cid]
-            gap = np.where(
-                rhs > 0, 1.0 - lhs / np.where(rhs > 0, rhs, 1.0), -lhs / (np.abs(lhs) + 1.0)
-            )
-            out[k] = np.maximum(0.0, np.nan_to_num(gap, nan=10.0, posinf=10.0, neginf=10.0))
-    return out
+        return np.array([gap(v.lhs[cid], v.rhs[cid]) for cid, _ in CONDITIONS])

@@ -46,6 +46,9 @@ if TYPE_CHECKING:
     from rled.analysis.certify.check import CheckReport
     from rled.io.scenario import Scenario
 
+#: Where a population's certificate can be evaluated (:class:`TuneSettings`).
+CERTIFICATES = ("compiled", "numpy")
+
 #: Looser tolerance used while searching (the winner is re-simulated by the caller).
 SEARCH_SOLVER = SolverOptions(rtol=1e-6, atol=1e-8)
 
@@ -82,6 +85,10 @@ class TuneSettings:
         (:func:`rled.analysis.linearize.decay_rate`).
     bound_norm : {"paper", "frobenius"}
         Form of k_g and k_c in the conditions (:data:`rled.model.robots.protocol.BOUND_NORMS`).
+    certificate : {"compiled", "numpy"}
+        Where each population's certificate is evaluated: the compiled kernel
+        (:mod:`rled.analysis.certify.compiled`) or numpy's vectorised interval arithmetic;
+        the same gaps to the bit, so the same search (:func:`rled.analysis.gain_space.gaps`).
     """
 
     umax: float
@@ -96,6 +103,7 @@ class TuneSettings:
     method: str | None = None
     kernel: str = "generated"
     bound_norm: str = "paper"
+    certificate: str = "compiled"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "umax", scalar("--umax", self.umax))
@@ -104,6 +112,7 @@ class TuneSettings:
             positive_integer("--generations" if key == "generations" else key, getattr(self, key))
         integer("--seed", self.seed, low=0)
         choice("--solver", self.solver, SOLVERS)
+        choice("certificate", self.certificate, CERTIFICATES)
         replace(SEARCH_SOLVER, solver=self.solver, method=self.method, kernel=self.kernel)
         check_norm(self.bound_norm, "design.bounds")
         if scalar("spread", self.spread) <= 1.0:
@@ -164,10 +173,13 @@ def tune(
     checked = [0]
     report = progress or (lambda stage, done, total: None)
     exact = settings.kernel == "generated"
+    compiled = settings.certificate == "compiled"
 
     def violation(x: FloatArray) -> FloatArray:
         checked[0] += x.shape[0]
-        return np.asarray(gaps(space, controller, box, bounds, settings.radius, x).sum(axis=0))
+        return np.asarray(
+            gaps(space, controller, box, bounds, settings.radius, x, compiled=compiled).sum(axis=0)
+        )
 
     def objective(xt: FloatArray) -> FloatArray:
         x = xt.T

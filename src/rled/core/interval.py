@@ -21,12 +21,68 @@ from rled.core.validation import FloatArray
 _INF = np.inf
 
 
-def _down(v: FloatArray) -> FloatArray:
+def _down(v: Any) -> Any:
     return np.nextafter(v, -_INF)
 
 
-def _up(v: FloatArray) -> FloatArray:
+def _up(v: Any) -> Any:
     return np.nextafter(v, _INF)
+
+
+# -- the operations on (lo, hi) pairs ---------------------------------------------------
+# One definition of each operation for two callers: the Interval class below applies
+# them to numpy arrays, and the certificate's compiled search kernel
+# (:mod:`rled.analysis.certify.compiled`) to scalars inside numba, which registers them.
+# They are therefore branch-free: a choice goes through :func:`select`.
+
+
+def select(condition: Any, a: Any, b: Any) -> Any:
+    """``a`` where ``condition`` holds, else ``b`` (``numpy.where``; the compiled kernel
+    overloads it with the scalar ``a if condition else b``)."""
+    return np.where(condition, a, b)
+
+
+def add(alo: Any, ahi: Any, blo: Any, bhi: Any) -> tuple[Any, Any]:
+    """[a] + [b], rounded outwards."""
+    return _down(alo + blo), _up(ahi + bhi)
+
+
+def sub(alo: Any, ahi: Any, blo: Any, bhi: Any) -> tuple[Any, Any]:
+    """[a] − [b], rounded outwards."""
+    return _down(alo - bhi), _up(ahi - blo)
+
+
+def mul(alo: Any, ahi: Any, blo: Any, bhi: Any) -> tuple[Any, Any]:
+    """[a] × [b]: the least and largest of the four end-point products, rounded outwards
+    (a NaN product, 0 × ∞, propagates)."""
+    p, q, r, s = alo * blo, alo * bhi, ahi * blo, ahi * bhi
+    lo = np.minimum(np.minimum(p, q), np.minimum(r, s))
+    hi = np.maximum(np.maximum(p, q), np.maximum(r, s))
+    return _down(lo), _up(hi)
+
+
+def recip(lo: Any, hi: Any) -> tuple[Any, Any]:
+    """1 / [a]; (−∞, ∞) where [a] contains zero (divisions by zero must not trap)."""
+    straddles = (lo <= 0) & (hi >= 0)
+    return select(straddles, -_INF, _down(1.0 / hi)), select(straddles, _INF, _up(1.0 / lo))
+
+
+def div(alo: Any, ahi: Any, blo: Any, bhi: Any) -> tuple[Any, Any]:
+    """[a] / [b] = [a] × (1 / [b])."""
+    rlo, rhi = recip(blo, bhi)
+    return mul(alo, ahi, rlo, rhi)
+
+
+def square(lo: Any, hi: Any) -> tuple[Any, Any]:
+    """[a]², the exact range (not [a] × [a]), rounded outwards."""
+    a, b = lo * lo, hi * hi
+    least = select((lo <= 0) & (hi >= 0), 0.0, np.minimum(a, b))
+    return _down(least), _up(np.maximum(a, b))
+
+
+def sqrt(lo: Any, hi: Any) -> tuple[Any, Any]:
+    """√[a] over its non-negative part (negative ends clip to 0), rounded outwards."""
+    return _down(np.sqrt(np.maximum(lo, 0.0))), _up(np.sqrt(np.maximum(hi, 0.0)))
 
 
 class Interval:
@@ -66,7 +122,7 @@ class Interval:
     # -- arithmetic --------------------------------------------------------------------
     def __add__(self, other: Interval | Any) -> Interval:
         o = Interval.of(other)
-        return Interval(_down(self.lo + o.lo), _up(self.hi + o.hi))
+        return Interval(*add(self.lo, self.hi, o.lo, o.hi))
 
     __radd__ = __add__
 
@@ -75,27 +131,21 @@ class Interval:
 
     def __sub__(self, other: Interval | Any) -> Interval:
         o = Interval.of(other)
-        return Interval(_down(self.lo - o.hi), _up(self.hi - o.lo))
+        return Interval(*sub(self.lo, self.hi, o.lo, o.hi))
 
     def __rsub__(self, other: Any) -> Interval:
         return Interval.of(other) - self
 
     def __mul__(self, other: Interval | Any) -> Interval:
         o = Interval.of(other)
-        a, b, c, d = self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi
-        lo = np.minimum(np.minimum(a, b), np.minimum(c, d))
-        hi = np.maximum(np.maximum(a, b), np.maximum(c, d))
-        return Interval(_down(lo), _up(hi))
+        return Interval(*mul(self.lo, self.hi, o.lo, o.hi))
 
     __rmul__ = __mul__
 
     def reciprocal(self) -> Interval:
         """1 / self; (−∞, ∞) where the interval contains zero."""
-        straddles = (self.lo <= 0) & (self.hi >= 0)
         with np.errstate(divide="ignore", over="ignore"):  # 1/tiny → ±inf is the right bound
-            lo = np.where(straddles, -_INF, _down(1.0 / self.hi))
-            hi = np.where(straddles, _INF, _up(1.0 / self.lo))
-        return Interval(lo, hi)
+            return Interval(*recip(self.lo, self.hi))
 
     def __truediv__(self, other: Interval | Any) -> Interval:
         return self * Interval.of(other).reciprocal()
@@ -105,15 +155,11 @@ class Interval:
 
     def square(self) -> Interval:
         """self², exact range (not self × self)."""
-        a, b = self.lo**2, self.hi**2
-        lo = np.where((self.lo <= 0) & (self.hi >= 0), 0.0, np.minimum(a, b))
-        return Interval(_down(lo), _up(np.maximum(a, b)))
+        return Interval(*square(self.lo, self.hi))
 
     def sqrt(self) -> Interval:
         """√self over the non-negative part (negative ends clip to 0)."""
-        return Interval(
-            _down(np.sqrt(np.maximum(self.lo, 0.0))), _up(np.sqrt(np.maximum(self.hi, 0.0)))
-        )
+        return Interval(*sqrt(self.lo, self.hi))
 
     # -- reductions --------------------------------------------------------------------
     def min(self, axis: int = -1) -> Interval:

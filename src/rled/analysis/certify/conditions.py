@@ -11,12 +11,13 @@ All matrices are diagonal, so λ_m and λ_M are the smallest and largest diagona
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from rled.analysis.certify.remark2 import Derived, Gains
 from rled.analysis.certify.uncertainty import MotorBox
-from rled.core.interval import Interval
+from rled.core import interval as iv
 from rled.core.validation import FloatArray
 from rled.model.robots.protocol import RobotBounds
 
@@ -58,7 +59,12 @@ class ConditionValues:
 
 def certified_radius(B: FloatArray, bounds: RobotBounds) -> FloatArray:
     """Largest r satisfying (30): (½ λm(B) d_m − d_M) / (2 k_c), shape (...)."""
-    return np.asarray((0.5 * np.min(B, axis=-1) * bounds.d_m - bounds.d_M) / (2.0 * bounds.k_c))
+    return np.asarray(radius_of(np.min(B, axis=-1), bounds.d_m, bounds.d_M, bounds.k_c))
+
+
+def radius_of(B_min: Any, dm: float, dM: float, kc: float) -> Any:
+    """(30)'s left side (½ λm(B) d_m − d_M) / (2 k_c) from λm(B) [1/s]."""
+    return (0.5 * B_min * dm - dM) / (2.0 * kc)
 
 
 def evaluate(
@@ -79,49 +85,95 @@ def evaluate(
     radius : float
         r of condition (30).
     """
-    kg, dm, dM = bounds.k_g, bounds.d_m, bounds.d_M
     eps = np.asarray(gains.epsilon, dtype=float)
-    ones = np.ones_like(eps)
     kpp, kd = derived.KP_prime, derived.KD
-    lm_kpp, lm_kd_ab = kpp.min(), (kd * (gains.A / gains.B)).min()
-    lm_kd_b = (kd / gains.B).min()
-    lM_kd = kd.max()
-    lM_A = np.max(gains.A, axis=-1)
-    lhs: dict[str, Interval | FloatArray] = {
-        "10a": np.min(gains.B, axis=-1),
-        "10b": ones,
-        "25": lm_kpp,
-        "26a": 0.5 * (lm_kpp / dM).sqrt(),
-        "26b": 0.5 * (lm_kd_b / dM).sqrt(),
-        "28a": lm_kpp,
-        "28b": (lm_kpp - kg) * lm_kd_ab / (kpp.max() + lM_kd + kg).square(),
-        "29a": lm_kd_ab,
-        "29b": (kd * gains.A).min() * dm / (2.0 * (lM_A * dM) ** 2),
-        "30": certified_radius(gains.B, bounds),
-        "31": lm_kd_ab / (2.0 * lM_kd),
-        "32": derived.F2.min(),
-        "Kv": derived.Kv.min(),
-        "KP_low": derived.KP_low.min(),
-        "KD_low": derived.KD_low.min(),
-    }
-    rhs: dict[str, FloatArray] = {
-        "10a": 2.0 * dM / dm * ones,
-        "10b": (box.x * gains.A).max().hi,
-        "25": 4.0 * kg * ones,
-        "26a": eps,
-        "26b": eps,
-        "28a": kg * ones,
-        "28b": eps,
-        "29a": 0.0 * ones,
-        "29b": eps,
-        "30": radius * ones,
-        "31": eps,
-        "32": 0.0 * ones,
-        "Kv": 0.0 * ones,
-        "KP_low": 0.0 * ones,
-        "KD_low": 0.0 * ones,
-    }
-    low = {k: (v.lo if isinstance(v, Interval) else np.asarray(v)) for k, v in lhs.items()}
-    # a NaN bound (from an unbounded enclosure) must never certify anything
-    low = {k: np.where(np.isnan(v), -np.inf, v) for k, v in low.items()}
-    return ConditionValues(lhs=low, rhs={k: np.asarray(v, dtype=float) for k, v in rhs.items()})
+    kpp_min, kpp_max = kpp.min(), kpp.max()
+    kd_ab, kd_b = (kd * (gains.A / gains.B)).min(), (kd / gains.B).min()
+    kd_max, kd_a = kd.max(), (kd * gains.A).min()
+    lhs = np.empty((len(CONDITIONS), *eps.shape))
+    rhs = np.empty_like(lhs)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        sides(
+            lhs, rhs, np.min(gains.B, axis=-1), np.max(gains.A, axis=-1),
+            (box.x * gains.A).max().hi, kpp_min.lo, kpp_min.hi, kpp_max.lo, kpp_max.hi,
+            kd_max.lo, kd_max.hi, kd_ab.lo, kd_ab.hi, kd_b.lo, kd_b.hi, kd_a.lo, kd_a.hi,
+            derived.F2.min().lo, derived.Kv.min().lo, derived.KP_low.min().lo,
+            derived.KD_low.min().lo, eps, bounds.k_g, bounds.d_m, bounds.d_M, bounds.k_c, radius,
+        )  # fmt: skip
+    ids = [cid for cid, _ in CONDITIONS]
+    return ConditionValues(
+        lhs={cid: np.asarray(lhs[k]) for k, cid in enumerate(ids)},
+        rhs={cid: np.asarray(rhs[k]) for k, cid in enumerate(ids)},
+    )
+
+
+def sides(
+    lhs: Any, rhs: Any, B_min: Any, A_max: Any, xA_max: Any,
+    kpp_min_lo: Any, kpp_min_hi: Any, kpp_max_lo: Any, kpp_max_hi: Any,
+    kd_max_lo: Any, kd_max_hi: Any, kd_ab_lo: Any, kd_ab_hi: Any, kd_b_lo: Any, kd_b_hi: Any,
+    kd_a_lo: Any, kd_a_hi: Any, f2_min: Any, kv_min: Any, kpl_min: Any, kdl_min: Any,
+    eps: Any, kg: float, dm: float, dM: float, kc: float, radius: float,
+) -> None:  # fmt: skip
+    """Every condition's worst-case sides from the reduced enclosures, into lhs and rhs.
+
+    The one definition of the conditions' formulas (:data:`CONDITIONS`):
+    :func:`evaluate` calls it on numpy arrays of a batch, and the search's compiled
+    kernel (:mod:`rled.analysis.certify.compiled`) on one candidate's scalars.  The
+    interval arguments come as (lo, hi) ends: λm(K'_P), λM(K'_P), λM(K_D), λm(K_D B⁻¹A),
+    λm(K_D B⁻¹), λm(K_D A); of F2, K_v, K̲_P, K̲_D only the least lower end counts.
+
+    Parameters
+    ----------
+    lhs, rhs : ndarray, shape (len(CONDITIONS), ...)
+        Receive the lower bound of each left side (NaN, from an unbounded enclosure,
+        becomes −∞: it must never certify) and the upper bound of each right side.
+    B_min, A_max : float or ndarray
+        λm(B) and λM(A) [1/s].
+    xA_max : float or ndarray
+        Upper bound of λM(L R⁻¹ A).
+    kpp_min_lo, kpp_min_hi, kpp_max_lo, kpp_max_hi : float or ndarray
+        λm(K'_P) and λM(K'_P) [N m/rad].
+    kd_max_lo, kd_max_hi : float or ndarray
+        λM(K_D) [N m s/rad].
+    kd_ab_lo, kd_ab_hi, kd_b_lo, kd_b_hi, kd_a_lo, kd_a_hi : float or ndarray
+        λm(K_D B⁻¹A), λm(K_D B⁻¹), λm(K_D A).
+    f2_min, kv_min, kpl_min, kdl_min : float or ndarray
+        Lower ends of λm(F2), λm(K_v), λm(K̲_P), λm(K̲_D).
+    eps : float or ndarray
+        ε [1/s].
+    kg, dm, dM, kc : float
+        The robot bounds k_g, d_m, d_M, k_c.
+    radius : float
+        r of condition (30).
+    """
+    half_kpp_dm = iv.mul(*iv.sqrt(*iv.div(kpp_min_lo, kpp_min_hi, dM, dM)), 0.5, 0.5)
+    half_kdb_dm = iv.mul(*iv.sqrt(*iv.div(kd_b_lo, kd_b_hi, dM, dM)), 0.5, 0.5)
+    top = iv.mul(*iv.sub(kpp_min_lo, kpp_min_hi, kg, kg), kd_ab_lo, kd_ab_hi)
+    bottom = iv.square(*iv.add(*iv.add(kpp_max_lo, kpp_max_hi, kd_max_lo, kd_max_hi), kg, kg))
+    a_dM = A_max * dM
+    scale29 = 2.0 * (a_dM * a_dM)
+    low = (
+        B_min, 1.0 + 0.0 * eps, kpp_min_lo, half_kpp_dm[0], half_kdb_dm[0], kpp_min_lo,
+        iv.div(*top, *bottom)[0], kd_ab_lo,
+        iv.div(*iv.mul(kd_a_lo, kd_a_hi, dm, dm), scale29, scale29)[0],
+        radius_of(B_min, dm, dM, kc),
+        iv.div(kd_ab_lo, kd_ab_hi, *iv.mul(kd_max_lo, kd_max_hi, 2.0, 2.0))[0],
+        f2_min, kv_min, kpl_min, kdl_min,
+    )  # fmt: skip
+    for k in range(len(low)):
+        lhs[k] = iv.select(low[k] != low[k], -np.inf, low[k])
+    zero = 0.0 * eps
+    high = (
+        2.0 * dM / dm + zero, xA_max, 4.0 * kg + zero, eps, eps, kg + zero, eps, zero, eps,
+        radius + zero, eps, zero, zero, zero, zero,
+    )  # fmt: skip
+    for k in range(len(high)):
+        rhs[k] = high[k]
+
+
+def gap(lhs: Any, rhs: Any) -> Any:
+    """How far a candidate misses one condition: max(0, 1 − lhs/rhs) where rhs > 0, else
+    max(0, −lhs/(|lhs| + 1)); 10 where that is not finite; 0 when it holds."""
+    g = iv.select(rhs > 0, 1.0 - lhs / iv.select(rhs > 0, rhs, 1.0), -lhs / (np.abs(lhs) + 1.0))
+    g = iv.select(g != g, 10.0, g)
+    return np.maximum(0.0, iv.select(np.abs(g) == np.inf, 10.0, g))

@@ -31,6 +31,7 @@ import numpy as np
 
 from rled.analysis.certify.uncertainty import MotorBox
 from rled.control.proposition1 import Proposition1, psi
+from rled.core import interval as iv
 from rled.core.interval import Interval
 from rled.core.validation import FloatArray
 
@@ -110,28 +111,13 @@ def derive(
     Derived
         Enclosures, shape (..., n).
     """
-    k = 1 if box.x.degenerate else pieces
-    edges = np.linspace(box.x.lo, box.x.hi, k + 1)  # (k+1, n)
-    x = Interval(np.concatenate([edges[:-1]] * 2), np.concatenate([edges[1:]] * 2))  # (2k, n)
-    kb = np.concatenate(
-        [
-            np.broadcast_to(box.Kb.lo, (k, box.Kb.lo.size)),
-            np.broadcast_to(box.Kb.hi, (k, box.Kb.hi.size)),
-        ]
-    )  # (2k, n)
+    xlo, xhi, kb = pieces_of(box, pieces)
     g = _with_piece_axis(gains)
-    eps = g.epsilon
     psi = gains.psi(phi_desired)[..., None, :]
-    exps = x * eps * psi
-    f4 = g.B / (1.0 - x * g.A)
-    f3 = exps + (g.KD + eps * kb)
-    f1 = f3 * f4 + (g.KP - eps * kb + psi) - exps
-    f2 = (1.0 - x * eps + x * eps * f4).reciprocal()
-    kv = (g.KV - x * f1) * f2
-    kp_low = (g.KP - eps * kb) - eps * kv - exps
-    kd_low = (eps * kv + exps + (g.KD + eps * kb)) / (1.0 - x * g.A)
-    hull = [v.hull(axis=-2) for v in (f1, f2, f3, f4, kv, kp_low, kd_low)]
-    f1h, f2h, f3h, f4h, kvh, kplh, kdlh = hull
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        ends = piece(xlo, xhi, kb, g.epsilon, psi, g.KP, g.KD, g.KV, g.A, g.B)
+    parts = [Interval(ends[2 * j], ends[2 * j + 1]) for j in range(7)]
+    f1h, f2h, f3h, f4h, kvh, kplh, kdlh = [v.hull(axis=-2) for v in parts]
     return Derived(
         Psi=Interval(gains.psi(phi_desired)),
         F1=f1h,
@@ -144,6 +130,76 @@ def derive(
         KP_prime=box.kmr * kplh,
         KD=box.kmr * kdlh,
     )
+
+
+def pieces_of(box: MotorBox, pieces: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The pieces Remark 2 is evaluated on: each joint's L/R range cut into ``pieces``
+    sub-intervals (one when the range is a point), each with K_b at its lower and at its
+    upper end.
+
+    Parameters
+    ----------
+    box : MotorBox
+        Ranges of L/R and K_b per joint.
+    pieces : int
+        Sub-intervals of L/R per joint.
+
+    Returns
+    -------
+    xlo, xhi, kb : ndarray, shape (2k, n)
+        The pieces' L/R ends [s] and K_b [V s/rad]: the k pieces at K_b's lower end,
+        then the k at its upper end.
+    """
+    k = 1 if box.x.degenerate else pieces
+    edges = np.linspace(box.x.lo, box.x.hi, k + 1)  # (k+1, n)
+    n = box.Kb.lo.size
+    kb = np.concatenate([np.broadcast_to(box.Kb.lo, (k, n)), np.broadcast_to(box.Kb.hi, (k, n))])
+    return np.concatenate([edges[:-1]] * 2), np.concatenate([edges[1:]] * 2), kb
+
+
+def piece(
+    xlo: Any, xhi: Any, kb: Any, eps: Any, psi: Any, KP: Any, KD: Any, KV: Any, A: Any, B: Any
+) -> tuple[Any, ...]:
+    """Remark 2's (32) on one piece: L/R in [xlo, xhi] and K_b at one end point.
+
+    The one definition of the enclosure: :func:`derive` evaluates it on numpy arrays of
+    every piece and gain set at once, and the search's compiled kernel
+    (:mod:`rled.analysis.certify.compiled`) on scalars, with the same operations in the
+    same order, hence the same bounds to the bit.
+
+    Parameters
+    ----------
+    xlo, xhi : float or ndarray
+        The piece of L/R [s].
+    kb : float or ndarray
+        K_b [V s/rad] (an end point: the quantities are affine in it).
+    eps, psi : float or ndarray
+        ε [1/s] and diag Ψ [V].
+    KP, KD, KV, A, B : float or ndarray
+        The implemented gains' diagonals (A and B [1/s]).
+
+    Returns
+    -------
+    tuple
+        Lower and upper ends of F1, F2, F3, F4, K_v, K̲_P, K̲_D, in that order (14 values,
+        of the arguments' broadcast shape).
+    """
+    exps = iv.mul(*iv.mul(xlo, xhi, eps, eps), psi, psi)  # x ε Ψ
+    den = iv.sub(1.0, 1.0, *iv.mul(xlo, xhi, A, A))  # I − LR⁻¹A
+    inv_den = iv.recip(*den)
+    f4 = iv.mul(B, B, *inv_den)
+    kd_eps = KD + eps * kb
+    f3 = iv.add(*exps, kd_eps, kd_eps)
+    kp_eps = KP - eps * kb + psi
+    f1 = iv.sub(*iv.add(*iv.mul(*f3, *f4), kp_eps, kp_eps), *exps)
+    xe = iv.mul(xlo, xhi, eps, eps)
+    f2 = iv.recip(*iv.add(*iv.sub(1.0, 1.0, *xe), *iv.mul(*xe, *f4)))
+    kv = iv.mul(*iv.sub(KV, KV, *iv.mul(xlo, xhi, *f1)), *f2)
+    kp_kb = KP - eps * kb
+    eps_kv = iv.mul(*kv, eps, eps)
+    kp_low = iv.sub(*iv.sub(kp_kb, kp_kb, *eps_kv), *exps)
+    kd_low = iv.mul(*iv.add(*iv.add(*eps_kv, *exps), kd_eps, kd_eps), *inv_den)
+    return (*f1, *f2, *f3, *f4, *kv, *kp_low, *kd_low)
 
 
 def implementable_gains(
