@@ -3,6 +3,9 @@
 Run by hand: ``python benchmarks/bench_check.py``.  Candidates are random gain sets
 around the paper's, checked over the ±10 % motor box (16 L/R pieces per joint).  The
 baseline is ``rled.analysis.certify.check.check`` called once per candidate in this process.
+Each batch runs on numpy's vectorised interval arithmetic (``derive`` and ``evaluate``)
+and on the searches' compiled kernel (``certified_gaps``, which also forms the gaps; the
+same bounds to the bit), the kernel compiled or loaded from its cache before timing.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import numpy as np
 import rled
 from common import best_time, machine
 from rled.analysis.certify.check import check
+from rled.analysis.certify.compiled import certified_gaps
 from rled.analysis.certify.conditions import evaluate
 from rled.analysis.certify.remark2 import Gains, derive
 from rled.analysis.certify.uncertainty import MotorBox
@@ -45,12 +49,18 @@ def main() -> None:
         ]
     )
     base_rate = loop_n / loop
-    print(f"{'batch':>7} {'time [s]':>9} {'sets/s':>10} {'vs one-by-one':>14}")
-    print(f"{'1 (loop)':>7} {loop:>9.3f} {base_rate:>10.0f} {1.0:>13.1f}x")
+    certified_gaps(candidates(c, 10, rng), c.phi_desired, box, bounds, 1.0)
+    print(f"{'batch':>8} {'path':>9} {'time [s]':>9} {'sets/s':>10} {'vs one-by-one':>14}")
+    print(f"{'1 (loop)':>8} {'check':>9} {loop:>9.3f} {base_rate:>10.0f} {1.0:>13.1f}x")
     for k in (100, 1000, 10000):
         g = candidates(c, k, rng)
-        t = best_time(lambda g=g: evaluate(g, derive(g, c.phi_desired, box), box, bounds, 1.0))
-        print(f"{k:>7} {t:>9.3f} {k / t:>10.0f} {k / t / base_rate:>13.1f}x")
+        paths = {
+            "numpy": lambda g=g: evaluate(g, derive(g, c.phi_desired, box), box, bounds, 1.0),
+            "compiled": lambda g=g: certified_gaps(g, c.phi_desired, box, bounds, 1.0),
+        }
+        for name, run in paths.items():
+            t = best_time(run)
+            print(f"{k:>8} {name:>9} {t:>9.3f} {k / t:>10.0f} {k / t / base_rate:>13.1f}x")
 
 
 if __name__ == "__main__":
