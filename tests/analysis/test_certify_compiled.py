@@ -3,12 +3,15 @@ asked for."""
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numba
 import numpy as np
 import pytest
 
 import rled
 from rled.analysis.certify import compiled
+from rled.analysis.certify.remark2 import piece
 from rled.analysis.certify.uncertainty import MotorBox, Uncertainty
 from rled.analysis.gain_space import GainSpace, gaps
 from rled.analysis.tune import TuneSettings, tune
@@ -55,8 +58,8 @@ def test_the_compiled_gaps_are_numpys_to_the_bit(
 def test_the_bit_pattern_nextafter_is_numpys() -> None:
     """The kernel's own outward rounding against numpy.nextafter on the special values
     (signed zeros, subnormals, the largest finite, infinities, NaN) and random ones."""
-    down = numba.njit(lambda v: iv._down(v))
-    up = numba.njit(lambda v: iv._up(v))
+    down = numba.njit(lambda v: iv.down(v))
+    up = numba.njit(lambda v: iv.up(v))
     tiny, big = np.finfo(float).tiny, np.finfo(float).max
     special = [0.0, -0.0, 5e-324, -5e-324, tiny, -tiny, 1.0, -1.0, big, -big, np.inf, -np.inf]
     rng = np.random.default_rng(7)
@@ -90,3 +93,32 @@ def test_the_certificate_path_asked_for_is_the_path_that_ran(
         search("compiled")
     with pytest.raises(rled.ParameterError, match=r"certificate.*'fast'"):
         TuneSettings(umax=160.0, certificate="fast")
+
+
+def test_a_point_piece_encloses_remark_2_in_exact_arithmetic() -> None:
+    """On a piece of zero width only rounding separates the ends, so each of Remark 2's
+    quantities, computed in exact rational arithmetic from the module's (32), must lie
+    between them: every operation, sums of exact numbers included, rounds outwards."""
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        x, kb, eps, psi = (float(v) for v in rng.uniform([1e-3, 1, 0.05, 0], [6e-3, 20, 2, 300]))
+        KP, KD, KV, A, B = (
+            float(v) for v in rng.uniform([50, 50, 10, 20, 5], [900, 900, 300, 150, 60])
+        )
+        ends = piece(x, x, kb, eps, psi, KP, KD, KV, A, B)
+        X, Kb, E, P = Fraction(x), Fraction(kb), Fraction(eps), Fraction(psi)
+        f4 = Fraction(B) / (1 - X * Fraction(A))
+        f3 = Fraction(KD) + E * Kb + E * X * P
+        f1 = Fraction(KP) - E * Kb - E * X * P + f3 * f4 + P
+        f2 = 1 / (1 - E * X + E * X * f4)
+        kv = (Fraction(KV) - X * f1) * f2
+        kp_low = Fraction(KP) - E * Kb - E * kv - E * X * P
+        kd_low = (Fraction(KD) + E * Kb + E * kv + E * X * P) / (1 - X * Fraction(A))
+        for k, exact in enumerate((f1, f2, f3, f4, kv, kp_low, kd_low)):
+            assert Fraction(float(ends[2 * k])) <= exact <= Fraction(float(ends[2 * k + 1])), (
+                k,
+                x,
+                kb,
+                eps,
+                psi,
+            )

@@ -21,11 +21,13 @@ from rled.core.validation import FloatArray
 _INF = np.inf
 
 
-def _down(v: Any) -> Any:
+def down(v: Any) -> Any:
+    """The next float below v (rounds a computed lower end outwards)."""
     return np.nextafter(v, -_INF)
 
 
-def _up(v: Any) -> Any:
+def up(v: Any) -> Any:
+    """The next float above v (rounds a computed upper end outwards)."""
     return np.nextafter(v, _INF)
 
 
@@ -44,12 +46,12 @@ def select(condition: Any, a: Any, b: Any) -> Any:
 
 def add(alo: Any, ahi: Any, blo: Any, bhi: Any) -> tuple[Any, Any]:
     """[a] + [b], rounded outwards."""
-    return _down(alo + blo), _up(ahi + bhi)
+    return down(alo + blo), up(ahi + bhi)
 
 
 def sub(alo: Any, ahi: Any, blo: Any, bhi: Any) -> tuple[Any, Any]:
     """[a] − [b], rounded outwards."""
-    return _down(alo - bhi), _up(ahi - blo)
+    return down(alo - bhi), up(ahi - blo)
 
 
 def mul(alo: Any, ahi: Any, blo: Any, bhi: Any) -> tuple[Any, Any]:
@@ -58,13 +60,13 @@ def mul(alo: Any, ahi: Any, blo: Any, bhi: Any) -> tuple[Any, Any]:
     p, q, r, s = alo * blo, alo * bhi, ahi * blo, ahi * bhi
     lo = np.minimum(np.minimum(p, q), np.minimum(r, s))
     hi = np.maximum(np.maximum(p, q), np.maximum(r, s))
-    return _down(lo), _up(hi)
+    return down(lo), up(hi)
 
 
 def recip(lo: Any, hi: Any) -> tuple[Any, Any]:
     """1 / [a]; (−∞, ∞) where [a] contains zero (divisions by zero must not trap)."""
     straddles = (lo <= 0) & (hi >= 0)
-    return select(straddles, -_INF, _down(1.0 / hi)), select(straddles, _INF, _up(1.0 / lo))
+    return select(straddles, -_INF, down(1.0 / hi)), select(straddles, _INF, up(1.0 / lo))
 
 
 def div(alo: Any, ahi: Any, blo: Any, bhi: Any) -> tuple[Any, Any]:
@@ -77,12 +79,12 @@ def square(lo: Any, hi: Any) -> tuple[Any, Any]:
     """[a]², the exact range (not [a] × [a]), rounded outwards."""
     a, b = lo * lo, hi * hi
     least = select((lo <= 0) & (hi >= 0), 0.0, np.minimum(a, b))
-    return _down(least), _up(np.maximum(a, b))
+    return down(least), up(np.maximum(a, b))
 
 
 def sqrt(lo: Any, hi: Any) -> tuple[Any, Any]:
     """√[a] over its non-negative part (negative ends clip to 0), rounded outwards."""
-    return _down(np.sqrt(np.maximum(lo, 0.0))), _up(np.sqrt(np.maximum(hi, 0.0)))
+    return down(np.sqrt(np.maximum(lo, 0.0))), up(np.sqrt(np.maximum(hi, 0.0)))
 
 
 class Interval:

@@ -60,7 +60,7 @@ def _float(typingctx: Any, b: Any) -> Any:
     return types.float64(types.int64), codegen
 
 
-@overload(iv._down)
+@overload(iv.down)
 def _down(v: Any) -> Any:
     """``numpy.nextafter(v, −∞)`` on a scalar, by its bit pattern (numpy's ufunc is a
     call per value, the largest cost of the kernel): the next float below v."""
@@ -75,7 +75,7 @@ def _down(v: Any) -> Any:
     return impl
 
 
-@overload(iv._up)
+@overload(iv.up)
 def _up(v: Any) -> Any:
     """``numpy.nextafter(v, ∞)`` on a scalar: the next float above v."""
 
@@ -185,7 +185,7 @@ def population_gaps(
                     hull[2 * h + 1] = np.maximum(hull[2 * h + 1], ends[2 * h + 1])
             kpp = iv.mul(kmr_lo[j], kmr_hi[j], hull[10], hull[11])  # K'_P = K_m R⁻¹ K̲_P
             kd = iv.mul(kmr_lo[j], kmr_hi[j], hull[12], hull[13])  # K_D = K_m R⁻¹ K̲_D
-            kd_ab = iv.mul(kd[0], kd[1], a / b, a / b)
+            kd_ab = iv.mul(kd[0], kd[1], *iv.div(a, a, b, b))
             kd_b = iv.div(kd[0], kd[1], b, b)
             kd_a = iv.mul(kd[0], kd[1], a, a)
             B_min, A_max = np.minimum(B_min, b), np.maximum(A_max, a)

@@ -18,6 +18,7 @@ import numpy as np
 from rled.analysis.certify.remark2 import Derived, Gains
 from rled.analysis.certify.uncertainty import MotorBox
 from rled.core import interval as iv
+from rled.core.interval import Interval
 from rled.core.validation import FloatArray
 from rled.model.robots.protocol import RobotBounds
 
@@ -63,8 +64,9 @@ def certified_radius(B: FloatArray, bounds: RobotBounds) -> FloatArray:
 
 
 def radius_of(B_min: Any, dm: float, dM: float, kc: float) -> Any:
-    """(30)'s left side (½ λm(B) d_m − d_M) / (2 k_c) from λm(B) [1/s]."""
-    return (0.5 * B_min * dm - dM) / (2.0 * kc)
+    """(30)'s left side (½ λm(B) d_m − d_M) / (2 k_c) from λm(B) [1/s], rounded down."""
+    top = iv.sub(*iv.mul(0.5 * B_min, 0.5 * B_min, dm, dm), dM, dM)
+    return iv.down(top[0] / (2.0 * kc))  # k_c ≥ 0 exact: ±∞ when 0 (no Coriolis)
 
 
 def evaluate(
@@ -88,7 +90,8 @@ def evaluate(
     eps = np.asarray(gains.epsilon, dtype=float)
     kpp, kd = derived.KP_prime, derived.KD
     kpp_min, kpp_max = kpp.min(), kpp.max()
-    kd_ab, kd_b = (kd * (gains.A / gains.B)).min(), (kd / gains.B).min()
+    kd_ab = (kd * Interval(*iv.div(gains.A, gains.A, gains.B, gains.B))).min()
+    kd_b = (kd / gains.B).min()
     kd_max, kd_a = kd.max(), (kd * gains.A).min()
     lhs = np.empty((len(CONDITIONS), *eps.shape))
     rhs = np.empty_like(lhs)
@@ -150,12 +153,11 @@ def sides(
     half_kdb_dm = iv.mul(*iv.sqrt(*iv.div(kd_b_lo, kd_b_hi, dM, dM)), 0.5, 0.5)
     top = iv.mul(*iv.sub(kpp_min_lo, kpp_min_hi, kg, kg), kd_ab_lo, kd_ab_hi)
     bottom = iv.square(*iv.add(*iv.add(kpp_max_lo, kpp_max_hi, kd_max_lo, kd_max_hi), kg, kg))
-    a_dM = A_max * dM
-    scale29 = 2.0 * (a_dM * a_dM)
+    scale29 = iv.mul(*iv.square(*iv.mul(A_max, A_max, dM, dM)), 2.0, 2.0)
     low = (
         B_min, 1.0 + 0.0 * eps, kpp_min_lo, half_kpp_dm[0], half_kdb_dm[0], kpp_min_lo,
         iv.div(*top, *bottom)[0], kd_ab_lo,
-        iv.div(*iv.mul(kd_a_lo, kd_a_hi, dm, dm), scale29, scale29)[0],
+        iv.div(*iv.mul(kd_a_lo, kd_a_hi, dm, dm), *scale29)[0],
         radius_of(B_min, dm, dM, kc),
         iv.div(kd_ab_lo, kd_ab_hi, *iv.mul(kd_max_lo, kd_max_hi, 2.0, 2.0))[0],
         f2_min, kv_min, kpl_min, kdl_min,
@@ -163,9 +165,10 @@ def sides(
     for k in range(len(low)):
         lhs[k] = iv.select(low[k] != low[k], -np.inf, low[k])
     zero = 0.0 * eps
+    ratio = iv.div(2.0 * dM, 2.0 * dM, dm, dm)[1] + zero  # 2 d_M / d_m, rounded up
     high = (
-        2.0 * dM / dm + zero, xA_max, 4.0 * kg + zero, eps, eps, kg + zero, eps, zero, eps,
-        radius + zero, eps, zero, zero, zero, zero,
+        ratio, xA_max, 4.0 * kg + zero, eps, eps, kg + zero, eps, zero, eps, radius + zero, eps,
+        zero, zero, zero, zero,
     )  # fmt: skip
     for k in range(len(high)):
         rhs[k] = high[k]

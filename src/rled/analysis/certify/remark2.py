@@ -165,7 +165,8 @@ def piece(
     The one definition of the enclosure: :func:`derive` evaluates it on numpy arrays of
     every piece and gain set at once, and the search's compiled kernel
     (:mod:`rled.analysis.certify.compiled`) on scalars, with the same operations in the
-    same order, hence the same bounds to the bit.
+    same order, hence the same bounds to the bit.  Every operation is an interval one,
+    rounded outwards, the sums and products of exact numbers (K̄_D + εK_b) included.
 
     Parameters
     ----------
@@ -188,17 +189,17 @@ def piece(
     den = iv.sub(1.0, 1.0, *iv.mul(xlo, xhi, A, A))  # I − LR⁻¹A
     inv_den = iv.recip(*den)
     f4 = iv.mul(B, B, *inv_den)
-    kd_eps = KD + eps * kb
-    f3 = iv.add(*exps, kd_eps, kd_eps)
-    kp_eps = KP - eps * kb + psi
-    f1 = iv.sub(*iv.add(*iv.mul(*f3, *f4), kp_eps, kp_eps), *exps)
+    eps_kb = iv.mul(eps, eps, kb, kb)  # every sum of exact numbers rounds outwards too
+    kd_eps = iv.add(KD, KD, *eps_kb)
+    f3 = iv.add(*exps, *kd_eps)
+    kp_kb = iv.sub(KP, KP, *eps_kb)
+    f1 = iv.sub(*iv.add(*iv.mul(*f3, *f4), *iv.add(*kp_kb, psi, psi)), *exps)
     xe = iv.mul(xlo, xhi, eps, eps)
     f2 = iv.recip(*iv.add(*iv.sub(1.0, 1.0, *xe), *iv.mul(*xe, *f4)))
     kv = iv.mul(*iv.sub(KV, KV, *iv.mul(xlo, xhi, *f1)), *f2)
-    kp_kb = KP - eps * kb
     eps_kv = iv.mul(*kv, eps, eps)
-    kp_low = iv.sub(*iv.sub(kp_kb, kp_kb, *eps_kv), *exps)
-    kd_low = iv.mul(*iv.add(*iv.add(*eps_kv, *exps), kd_eps, kd_eps), *inv_den)
+    kp_low = iv.sub(*iv.sub(*kp_kb, *eps_kv), *exps)
+    kd_low = iv.mul(*iv.add(*iv.add(*eps_kv, *exps), *kd_eps), *inv_den)
     return (*f1, *f2, *f3, *f4, *kv, *kp_low, *kd_low)
 
 
