@@ -154,24 +154,30 @@ def sides(
     top = iv.mul(*iv.sub(kpp_min_lo, kpp_min_hi, kg, kg), kd_ab_lo, kd_ab_hi)
     bottom = iv.square(*iv.add(*iv.add(kpp_max_lo, kpp_max_hi, kd_max_lo, kd_max_hi), kg, kg))
     scale29 = iv.mul(*iv.square(*iv.mul(A_max, A_max, dM, dM)), 2.0, 2.0)
-    low = (
-        B_min, 1.0 + 0.0 * eps, kpp_min_lo, half_kpp_dm[0], half_kdb_dm[0], kpp_min_lo,
-        iv.div(*top, *bottom)[0], kd_ab_lo,
-        iv.div(*iv.mul(kd_a_lo, kd_a_hi, dm, dm), *scale29)[0],
-        radius_of(B_min, dm, dM, kc),
-        iv.div(kd_ab_lo, kd_ab_hi, *iv.mul(kd_max_lo, kd_max_hi, 2.0, 2.0))[0],
-        f2_min, kv_min, kpl_min, kdl_min,
-    )  # fmt: skip
-    for k in range(len(low)):
-        lhs[k] = iv.select(low[k] != low[k], -np.inf, low[k])
     zero = 0.0 * eps
-    ratio = iv.div(2.0 * dM, 2.0 * dM, dm, dm)[1] + zero  # 2 d_M / d_m, rounded up
-    high = (
-        ratio, xA_max, 4.0 * kg + zero, eps, eps, kg + zero, eps, zero, eps, radius + zero, eps,
-        zero, zero, zero, zero,
-    )  # fmt: skip
-    for k in range(len(high)):
-        rhs[k] = high[k]
+    # one entry per condition, in the order of CONDITIONS: (left side's lower bound,
+    # right side's upper bound)
+    pairs = (
+        (B_min, iv.div(2.0 * dM, 2.0 * dM, dm, dm)[1] + zero),  # 10a
+        (1.0 + zero, xA_max),  # 10b
+        (kpp_min_lo, 4.0 * kg + zero),  # 25
+        (half_kpp_dm[0], eps),  # 26a
+        (half_kdb_dm[0], eps),  # 26b
+        (kpp_min_lo, kg + zero),  # 28a
+        (iv.div(*top, *bottom)[0], eps),  # 28b
+        (kd_ab_lo, zero),  # 29a
+        (iv.div(*iv.mul(kd_a_lo, kd_a_hi, dm, dm), *scale29)[0], eps),  # 29b
+        (radius_of(B_min, dm, dM, kc), radius + zero),  # 30
+        (iv.div(kd_ab_lo, kd_ab_hi, *iv.mul(kd_max_lo, kd_max_hi, 2.0, 2.0))[0], eps),  # 31
+        (f2_min, zero),  # 32
+        (kv_min, zero),  # Kv
+        (kpl_min, zero),  # KP_low
+        (kdl_min, zero),  # KD_low
+    )
+    for k in range(len(pairs)):
+        low, high = pairs[k]
+        lhs[k] = iv.select(low != low, -np.inf, low)
+        rhs[k] = high
 
 
 def gap(lhs: Any, rhs: Any) -> Any:
