@@ -13,7 +13,9 @@ path:
    reference path on 40 samples with the same 2 workers; accuracy of the compiled
    batch on ten perturbed samples against tight single references;
 3. cost per simulated second for n = 2 (the paper's arm), 3 (tests/data/three_link.urdf)
-   and 6 (the UR5 scenario), compiled and reference, one run each;
+   and 6 (the UR5 scenario), compiled and reference, at rtol 1e-8 and at 1e-6 (the
+   tolerance that keeps the Section 4 run within 1e-6 rad), best of 3 (the reference
+   path one run);
 4. the sampled-data loop (T = 1 ms, 10 s, best of 3 after compiling): under RODAS
    (generic or generated kernels) the loop compiled whole (regulator and plant); under
    LSODA the compiled plant in the Python loop (the path of issue 16's baseline); on
@@ -163,21 +165,22 @@ duration = 10.0
 
 
 def joints() -> None:
-    print("\n3. cost per simulated second, compiled path, rtol 1e-8 (10 s runs, best of 3)")
-    print(f"{'n':>2} {'robot':<28} {'RODAS+gen':>10} {'RODAS':>8} {'LSODA':>8} {'reference':>10}"
-          " [ms per simulated s]")  # fmt: skip
     cases = [
         (2, "paper (closed form)", rled.load_scenario("paper")),
         (3, "tests/data/three_link.urdf", scenario_n(3, DATA / "three_link.urdf")),
         (6, "UR5 (scenario ur5)", rled.load_scenario("ur5")),
     ]
-    for n, name, sc in cases:
-        sc = replace(sc, duration=10.0)
-        t = [best_time(with_solver(sc, path, 1e-8, 1e-10, method, kernel).simulate,
-                       repeat=1 if path == "reference" else 3)
-             for path, method, kernel in PATHS]  # fmt: skip
-        t_r, t_l, t_c, t_g = (1e3 * x / 10.0 for x in t)
-        print(f"{n:>2} {name:<28} {t_g:>10.2f} {t_c:>8.2f} {t_l:>8.2f} {t_r:>10.1f}")
+    for rtol, atol in reversed(TOLERANCES):
+        print(f"\n3. cost per simulated second, rtol {rtol:g} (10 s runs, best of 3)")
+        print(f"{'n':>2} {'robot':<28} {'RODAS+gen':>10} {'RODAS':>8} {'LSODA':>8} "
+              f"{'reference':>10} [ms per simulated s]")  # fmt: skip
+        for n, name, sc in cases:
+            sc = replace(sc, duration=10.0)
+            t = [best_time(with_solver(sc, path, rtol, atol, method, kernel).simulate,
+                           repeat=1 if path == "reference" else 3)
+                 for path, method, kernel in PATHS]  # fmt: skip
+            t_r, t_l, t_c, t_g = (1e3 * x / 10.0 for x in t)
+            print(f"{n:>2} {name:<28} {t_g:>10.2f} {t_c:>8.2f} {t_l:>8.2f} {t_r:>10.1f}")
 
 
 def sampled() -> None:

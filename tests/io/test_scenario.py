@@ -34,7 +34,7 @@ def test_missing_optional_values_take_defaults() -> None:
     assert sc.uncertainty.motors == 0.0 and sc.uncertainty.robot == 0.0 and sc.radius == 1.0
     assert sc.solver.method is None
     assert (sc.solver.compiled_method, sc.solver.reference_method) == (None, "LSODA")
-    assert sc.solver.kernel == "generated"
+    assert sc.solver.kernel == "auto"
 
 
 def test_initial_state_order() -> None:

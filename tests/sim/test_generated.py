@@ -178,6 +178,29 @@ def test_by_default_a_loop_too_large_to_generate_runs_lsoda(paper: rled.Scenario
     assert traj.stats.method.endswith("generic kernel")
 
 
+def test_generated_asked_for_generates_a_loop_of_any_size(
+    paper: rled.Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With the size limit below the paper's trace (406 nodes), "auto" treats its loop as
+    large (LSODA by default, the UR5's case), while "generated" still generates it and
+    the run is the one "auto" gives under the real limit; "generic" stays generic."""
+    small = rled.simulate(paper.plant, paper.controller, paper.initial_state, duration=0.5,
+                          solver=rled.SolverOptions())  # fmt: skip
+    monkeypatch.setattr(generated, "MAX_NODES", 100)
+    runs = {
+        kernel: rled.simulate(paper.plant, paper.controller, paper.initial_state,
+                              duration=0.5, solver=rled.SolverOptions(kernel=kernel))
+        for kernel in ("auto", "generated", "generic")
+    }  # fmt: skip
+    assert runs["auto"].stats.method.startswith("LSODA")
+    assert runs["generated"].stats.method.endswith("generated kernel")
+    assert runs["generic"].stats.method.endswith("generic kernel")
+    np.testing.assert_array_equal(runs["generated"].q, small.q)
+    refused = "kernel must be one of auto, generated, generic; got 'fast'"
+    with pytest.raises(rled.ParameterError, match=refused):
+        rled.SolverOptions(kernel="fast")
+
+
 def test_an_unwritable_cache_falls_back_to_the_generic_kernels(
     paper: rled.Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -17,7 +17,9 @@ from rled.sim.packing import CompiledModel, laws_of
 from rled.sim.reference import closed_loop
 
 
-def decay_rate(plant: Plant, controller: Proposition1, *, exact: bool = True) -> float:
+def decay_rate(
+    plant: Plant, controller: Proposition1, *, exact: bool = True, any_size: bool = False
+) -> float:
     """Slowest non-zero decay rate [1/s] of the closed loop linearised at its equilibrium.
 
     The equilibrium is q = q_d, q̇ = 0, i = K_m⁻¹ g(q_d), ϑ = 0, θ̂ = θ̄ (the reachable
@@ -35,6 +37,8 @@ def decay_rate(plant: Plant, controller: Proposition1, *, exact: bool = True) ->
         The regulator.
     exact : bool
         Use the generated kernels' exact Jacobian where there is one.
+    any_size : bool
+        Generate them for a loop of any size (``simulation.kernel = "generated"``).
     """
     c = controller
     theta_bar = reachable_parameters(c, plant.theta_star)
@@ -47,14 +51,15 @@ def decay_rate(plant: Plant, controller: Proposition1, *, exact: bool = True) ->
             theta_bar,
         )
     )
-    eig = np.linalg.eigvals(loop_jacobian(plant, c, y, exact=exact))
+    eig = np.linalg.eigvals(loop_jacobian(plant, c, y, exact=exact, any_size=any_size))
     eig = eig[np.abs(eig) > 1e-7 * np.abs(eig).max()]
     return float(-eig.real.max())
 
 
 def loop_jacobian(
-    plant: Plant, controller: Proposition1, y: FloatArray, *, exact: bool = True
-) -> FloatArray:
+    plant: Plant, controller: Proposition1, y: FloatArray, *, exact: bool = True,
+    any_size: bool = False,
+) -> FloatArray:  # fmt: skip
     """∂f/∂y of the closed loop y = (i, q, q̇, ϑ, θ̂) at y, shape (w, w).
 
     Parameters
@@ -67,11 +72,13 @@ def loop_jacobian(
         The loop state.
     exact : bool
         The generated kernels' exact Jacobian where there is one (else differences).
+    any_size : bool
+        Generate them for a loop of any size.
     """
     laws = laws_of([controller])
     if exact and laws is not None:
         model = CompiledModel.pack([plant], laws)
-        module = generated.loop_module(model.params, model.ints, model.width)
+        module = generated.loop_module(model.params, model.ints, model.width, any_size=any_size)
         if module is not None:
             jac = np.empty((y.size, y.size))
             module.jacobian(np.asarray(y, dtype=float), model.params[0], jac)

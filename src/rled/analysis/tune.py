@@ -79,7 +79,7 @@ class TuneSettings:
         Simulation path of the candidates' runs (:mod:`rled.sim.compiled` by default).
     method : {None, "RODAS", "LSODA"}
         The compiled path's integrator for them (``None``: its default).
-    kernel : {"generated", "generic"}
+    kernel : {"auto", "generated", "generic"}
         RODAS's kernels for them, and the linearisation's Jacobian: the generated
         kernels' exact one, or central differences of the loop's right-hand side
         (:func:`rled.analysis.linearize.decay_rate`).
@@ -101,7 +101,7 @@ class TuneSettings:
     spread: float = 30.0
     solver: str = "compiled"
     method: str | None = None
-    kernel: str = "generated"
+    kernel: str = "auto"
     bound_norm: str = "paper"
     certificate: str = "compiled"
 
@@ -172,7 +172,7 @@ def tune(
     )
     checked = [0]
     report = progress or (lambda stage, done, total: None)
-    exact = settings.kernel == "generated"
+    exact, any_size = settings.kernel != "generic", settings.kernel == "generated"
     compiled = settings.certificate == "compiled"
 
     def violation(x: FloatArray) -> FloatArray:
@@ -186,7 +186,9 @@ def tune(
         viol = violation(x)
         out = 10.0 + viol
         for j in np.flatnonzero(viol == 0):
-            out[j] = -decay_rate(plant, space.controller(controller, x[j]), exact=exact)
+            out[j] = -decay_rate(
+                plant, space.controller(controller, x[j]), exact=exact, any_size=any_size
+            )
         return out
 
     generation = [0]
@@ -266,7 +268,7 @@ def tune(
     return TuneResult(
         controller=winner,
         metrics=best_m,
-        decay_rate=decay_rate(plant, winner, exact=exact),
+        decay_rate=decay_rate(plant, winner, exact=exact, any_size=any_size),
         candidates_checked=checked[0],
         simulations=simulations[0],
     )

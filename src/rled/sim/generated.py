@@ -48,12 +48,14 @@ IntArray = kernels.IntArray
 #: Kernels run in Python while tracing (numba dispatchers called by ``sample_rhs``).
 _DISPATCHERS = ("_row_blocks", "_loop_voltage")
 
-#: Largest trace (nodes of f, ∂f/∂y and the voltage) that is generated.  Beyond it the
-#: Jacobian's straight-line code takes minutes to compile (measured: the UR5's 26,000
-#: lines, 64 s), and the generic kernels serve instead.
+#: Largest trace (nodes of f, ∂f/∂y and the voltage) generated unless asked for
+#: (``simulation.kernel = "generated"``).  Beyond it the Jacobian's straight-line code
+#: takes about a minute to compile, once (measured: the UR5's 22,404 nodes, 26,000
+#: lines, 49-64 s, 0.6 GB), and by default the generic kernels serve instead.
 MAX_NODES = 5_000
 
 _loaded: dict[str, ModuleType] = {}
+_traces: dict[tuple[Any, ...], tuple[Any, int] | None] = {}
 _kernels: dict[tuple[Any, ...], ModuleType | None] = {}
 
 
@@ -282,10 +284,12 @@ def _cached(text: str) -> ModuleType | None:
         return None
 
 
-def loop_module(params: FloatArray, ints: IntArray, width: int) -> ModuleType | None:
+def loop_module(
+    params: FloatArray, ints: IntArray, width: int, *, any_size: bool = False
+) -> ModuleType | None:
     """The generated module for these loops (:func:`source`: its ``loop``, ``batch`` and
-    ``voltages``), or ``None`` where the loop does not trace or its trace exceeds
-    :data:`MAX_NODES`.
+    ``voltages``), or ``None`` where the loop does not trace or (unless ``any_size``) its
+    trace exceeds :data:`MAX_NODES`.
 
     Parameters
     ----------
@@ -295,17 +299,23 @@ def loop_module(params: FloatArray, ints: IntArray, width: int) -> ModuleType | 
         Their structure.
     width : int
         State size w.
+    any_size : bool
+        Generate a trace of any size (a large one compiles for about a minute, once).
     """
     bound = bound_entries(params)
     key = (ints.tobytes(), params.shape[1], tuple(sorted(bound.items())), width)
-    if key not in _kernels:
+    if key not in _traces:
         try:
             traced = traced_loop(ints, params.shape[1], bound, width)
         except trace.UntraceableError:
-            _kernels[key] = None
+            _traces[key] = None
         else:
             outputs, jac, voltage = traced
             wanted = outputs + [v for row in jac for v in row] + voltage
-            small = len(trace.live(wanted)) <= MAX_NODES
-            _kernels[key] = _cached(source(*traced)) if small else None
+            _traces[key] = (traced, len(trace.live(wanted)))
+    found = _traces[key]
+    if found is None or not (any_size or found[1] <= MAX_NODES):
+        return None
+    if key not in _kernels:
+        _kernels[key] = _cached(source(*found[0]))
     return _kernels[key]

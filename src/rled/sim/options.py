@@ -17,7 +17,7 @@ COMPILED_METHODS = ("RODAS", "LSODA")
 
 #: RODAS's model kernels: generated per loop structure (:mod:`rled.sim.generated`) or the
 #: generic ones (:mod:`rled.sim.kernels`, with a forward-difference Jacobian).
-KERNELS = ("generated", "generic")
+KERNELS = ("auto", "generated", "generic")
 #: Simulation paths (``simulation.solver``, ``--solver``).
 SOLVERS = ("compiled", "reference")
 
@@ -49,10 +49,14 @@ class SolverOptions:
     divergence_limit : float
         A state component larger than this in magnitude stops the run with
         :class:`~rled.core.errors.SimulationError` (the closed loop diverged).
-    kernel : {"generated", "generic"}
-        RODAS's model kernels: generated straight-line code with its exact Jacobian
-        (default; a loop it cannot specialise keeps the generic ones) or the generic
-        kernels with a forward-difference Jacobian.  ``stats.method`` says which ran.
+    kernel : {"auto", "generated", "generic"}
+        RODAS's model kernels.  "generated": straight-line code with its exact Jacobian,
+        generated for the loop's structure and compiled once (a loop the trace cannot
+        specialise keeps the generic ones); a large loop such as the UR5's compiles for
+        about a minute, once.  "auto" (default): the generated kernels where the trace
+        is at most :data:`rled.sim.generated.MAX_NODES` nodes (compiled in seconds),
+        else the generic ones.  "generic": the generic kernels with a forward-difference
+        Jacobian.  ``stats.method`` says which ran.
     prefix : str
         Name used in error messages ("simulation.").
     """
@@ -63,7 +67,7 @@ class SolverOptions:
     atol: float = 1e-10
     max_evaluations: int = 2_000_000
     divergence_limit: float = 1e6
-    kernel: str = "generated"
+    kernel: str = "auto"
     prefix: str = "simulation."
 
     def __post_init__(self) -> None:

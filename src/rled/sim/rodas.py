@@ -199,8 +199,9 @@ def resolved_method(
         State size w.
     """
     module = None
-    if options.kernel == "generated" and options.method in (None, "RODAS"):
-        module = generated.loop_module(params, ints, width)
+    if options.kernel != "generic" and options.method in (None, "RODAS"):
+        any_size = options.kernel == "generated"
+        module = generated.loop_module(params, ints, width, any_size=any_size)
     if options.method is not None:
         return str(options.method), module
     return ("RODAS" if module is not None or options.kernel == "generic" else "LSODA"), module

@@ -26,7 +26,7 @@ Keys (lists have one entry per joint unless stated)::
     [simulation]  duration (50 s), output_interval (0.01 s),
                   initial = { q, dq, i } (zeros), solver ("compiled" or "reference"),
                   method ("RODAS" or "LSODA" compiled; "LSODA", "Radau" or "BDF"
-                  reference), kernel ("generated" or "generic", RODAS's),
+                  reference), kernel ("auto", "generated" or "generic", RODAS's),
                   rtol (1e-8), atol (1e-10), max_evaluations (2e6)
     [uncertainty] motors (0), robot (0); per kind, each a relative half-width, one per
                   joint, or [[lo, hi], ...] absolute intervals: torque_constant,
