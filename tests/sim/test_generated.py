@@ -6,6 +6,7 @@ path that ran, with the generic kernels' results."""
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -199,6 +200,31 @@ def test_generated_asked_for_generates_a_loop_of_any_size(
     refused = "kernel must be one of auto, generated, generic; got 'fast'"
     with pytest.raises(rled.ParameterError, match=refused):
         rled.SolverOptions(kernel="fast")
+
+
+def test_a_large_loop_says_once_that_it_compiles(
+    paper: rled.Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Generating a loop over the size limit that is not in the cache yet warns that it
+    compiles once (about a minute for the UR5); once its module is cached, no word.
+    (The compile itself is stubbed out: this is about the notice.)"""
+    monkeypatch.setenv("RLED_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(generated, "MAX_NODES", 100)
+    written: list[str] = []
+    monkeypatch.setattr(generated, "_cached", lambda text: written.append(text))
+    model = CompiledModel.pack([paper.plant], laws_of([paper.controller]))
+    args = (model.params, model.ints, model.width)
+    monkeypatch.setattr(generated, "_kernels", {})
+    with pytest.warns(rled.RLEDWarning, match=r"406 trace nodes.*compiles them once"):
+        generated.loop_module(*args, any_size=True)
+    path = generated._module_path(written[0])
+    path.parent.mkdir(parents=True)
+    path.write_text(written[0])
+    monkeypatch.setattr(generated, "_kernels", {})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        generated.loop_module(*args, any_size=True)
+        assert generated.loop_module(*args) is None  # "auto": over the limit
 
 
 def test_an_unwritable_cache_falls_back_to_the_generic_kernels(

@@ -248,12 +248,12 @@ _FINGERPRINT: list[str] = []
 
 def _load(text: str) -> ModuleType:
     """Write ``text`` to the cache directory (atomically, named by its hash) and import it."""
-    digest = hashlib.sha256(text.encode()).hexdigest()[:20]
+    path = _module_path(text)
+    digest = path.stem.removeprefix("loop_")
     if digest in _loaded:
         return _loaded[digest]
-    folder = cache_dir() / "kernels"
+    folder = path.parent
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"loop_{digest}.py"
     if not path.exists() or path.read_text() != text:
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
         with os.fdopen(fd, "w") as f:
@@ -267,6 +267,11 @@ def _load(text: str) -> ModuleType:
     spec.loader.exec_module(module)
     _loaded[digest] = module
     return module
+
+
+def _module_path(text: str) -> Path:
+    """Where the generated module ``text`` is cached (named by its hash)."""
+    return cache_dir() / "kernels" / f"loop_{hashlib.sha256(text.encode()).hexdigest()[:20]}.py"
 
 
 def _cached(text: str) -> ModuleType | None:
@@ -318,5 +323,15 @@ def loop_module(
     if found is None or not (any_size or found[1] <= MAX_NODES):
         return None
     if key not in _kernels:
-        _kernels[key] = _cached(source(*found[0]))
+        text = source(*found[0])
+        if found[1] > MAX_NODES and not _module_path(text).exists():
+            warnings.warn(
+                f"rled: generating the kernels of a loop of {found[1]:,} trace nodes "
+                '(simulation.kernel = "generated"); numba compiles them once, about a '
+                f"minute for 20,000 nodes, then later runs load them from "
+                f"{_module_path(text).parent}",
+                RLEDWarning,
+                stacklevel=2,
+            )
+        _kernels[key] = _cached(text)
     return _kernels[key]
