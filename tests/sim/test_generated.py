@@ -15,6 +15,7 @@ import pytest
 
 import rled
 from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
+from rled.cli import main
 from rled.control.sampled import SampledProposition1
 from rled.sim import generated, kernels, trace
 from rled.sim.packing import CompiledModel, laws_of
@@ -225,6 +226,29 @@ def test_a_large_loop_says_once_that_it_compiles(
         warnings.simplefilter("error")
         generated.loop_module(*args, any_size=True)
         assert generated.loop_module(*args) is None  # "auto": over the limit
+
+
+def test_the_cli_says_it_before_the_wait(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``rled run`` prints the compile notice as it comes, before "compiled path ready",
+    and once (not again with the command's other warnings at the end)."""
+    monkeypatch.setenv("RLED_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(generated, "MAX_NODES", 100)
+    monkeypatch.setattr(generated, "_kernels", {})
+    printed: list[tuple[str, str]] = []
+
+    def stub(text: str) -> None:  # no compile; note what was printed by that moment
+        printed.append(capsys.readouterr())
+
+    monkeypatch.setattr(generated, "_cached", stub)
+    text = rled.embedded_scenarios()["paper"].replace("duration = 50.0", "duration = 1.0")
+    scenario = tmp_path / "large.toml"
+    scenario.write_text(text.replace("[simulation]", '[simulation]\nkernel = "generated"'))
+    assert main(["run", str(scenario), "--no-figure", "--out", str(tmp_path / "out")]) == 0
+    (out, err), later = printed[0], capsys.readouterr().err
+    assert "compiles them once" in err and "compiled path ready" not in out
+    assert "compiles them once" not in later
 
 
 def test_an_unwritable_cache_falls_back_to_the_generic_kernels(

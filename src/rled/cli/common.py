@@ -4,6 +4,8 @@ arguments, loading the scenario, and the output folder."""
 from __future__ import annotations
 
 import argparse
+import sys
+import warnings
 from dataclasses import replace
 from pathlib import Path
 from typing import NoReturn
@@ -52,9 +54,16 @@ def load(args: argparse.Namespace, *, summaries: bool = False) -> Scenario:
     if sc.solver.path == "compiled":
         from rled.sim.compiled import compile_kernels
 
-        ready = compile_kernels(sc.plant, sc.law(), sc.solver, summaries=summaries)
+        with warnings.catch_warnings():  # a compile notice is worth most before the wait
+            warnings.showwarning = _show_now
+            ready = compile_kernels(sc.plant, sc.law(), sc.solver, summaries=summaries)
         print(f"compiled path ready in {ready:.2f} s (numba, cached on disk)")
     return sc
+
+
+def _show_now(message: Warning | str, *_: object, **__: object) -> None:
+    """Print a warning at once, as the command prints its others at the end."""
+    print(f"rled: warning: {message}", file=sys.stderr, flush=True)
 
 
 def output_folder(out: Path | None, default: Path) -> Path:
