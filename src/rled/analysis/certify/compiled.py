@@ -8,7 +8,10 @@ definition (:func:`~rled.analysis.certify.remark2.piece`,
 :mod:`rled.core.interval`) on scalars, and only the reductions over pieces and joints
 (hull, λm, λM) are written here, as loops.  What it saves is numpy's temporaries: the
 vectorised form makes a dozen array passes per interval product over every piece of
-every candidate; the loop keeps each piece in registers.
+every candidate; the loop keeps each piece in registers.  One thread, not ``prange``:
+the Monte Carlo's reason (:func:`rled.sim.kernels.loops_of`: numba's thread pools do not
+survive a fork) holds for a search run in a forked worker too, and two threads saved
+only 0.3 s of a 2 s search.
 
 Loaded on first use (:func:`rled.analysis.gain_space.gaps`), never on ``import rled``.
 """
@@ -131,7 +134,7 @@ def certified_gaps(
     return out
 
 
-@numba.njit(cache=True, error_model="numpy", parallel=True)
+@numba.njit(cache=True, error_model="numpy")
 def population_gaps(
     KP: FloatArray, KD: FloatArray, KV: FloatArray, A: FloatArray, B: FloatArray,
     eps: FloatArray, psi: FloatArray, xlo: FloatArray, xhi: FloatArray, kb: FloatArray,
@@ -163,7 +166,7 @@ def population_gaps(
     P = xlo.shape[0]
     C = out.shape[0]
     inf = np.inf
-    for s in numba.prange(S):
+    for s in range(S):
         e = eps[s]
         B_min, A_max, xA_max = inf, -inf, -inf
         kpp_min_lo, kpp_min_hi, kpp_max_lo, kpp_max_hi = inf, inf, -inf, -inf
