@@ -23,7 +23,7 @@ from rled.cli import (
     scenario,
     tune,
 )
-from rled.cli.common import Parser
+from rled.cli.common import Parser, print_warning
 from rled.core.errors import RLEDError
 from rled.core.interrupts import interruptible
 
@@ -132,4 +132,4 @@ def _silence_stdout() -> None:
 
 def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
     for w in caught:
-        print(f"rled: warning: {w.message}", file=sys.stderr)
+        print_warning(w.message)

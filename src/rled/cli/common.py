@@ -55,14 +55,15 @@ def load(args: argparse.Namespace, *, summaries: bool = False) -> Scenario:
         from rled.sim.compiled import compile_kernels
 
         with warnings.catch_warnings():  # a compile notice is worth most before the wait
-            warnings.showwarning = _show_now
+            warnings.showwarning = print_warning
             ready = compile_kernels(sc.plant, sc.law(), sc.solver, summaries=summaries)
         print(f"compiled path ready in {ready:.2f} s (numba, cached on disk)")
     return sc
 
 
-def _show_now(message: Warning | str, *_: object, **__: object) -> None:
-    """Print a warning at once, as the command prints its others at the end."""
+def print_warning(message: Warning | str, *_: object, **__: object) -> None:
+    """Print a warning as the CLI does, in one line on stderr (also a
+    ``warnings.showwarning``, to print one as it comes)."""
     print(f"rled: warning: {message}", file=sys.stderr, flush=True)
 
 

@@ -281,7 +281,7 @@ def _cached(text: str) -> ModuleType | None:
         return _load(text)
     except OSError as exc:
         warnings.warn(
-            f"rled: cannot write the generated kernels to {cache_dir() / 'kernels'} "
+            f"cannot write the generated kernels to {cache_dir() / 'kernels'} "
             f"({exc.strerror or exc}); set RLED_CACHE_DIR to a writable folder. The "
             "generic kernels run instead",
             RLEDWarning,
@@ -324,12 +324,12 @@ def loop_module(
         return None
     if key not in _kernels:
         text = source(*found[0])
-        if found[1] > MAX_NODES and not _module_path(text).exists():
+        path = _module_path(text)
+        if found[1] > MAX_NODES and not path.exists():
             warnings.warn(
-                f"rled: generating the kernels of a loop of {found[1]:,} trace nodes "
+                f"generating the kernels of a loop of {found[1]:,} trace nodes "
                 '(simulation.kernel = "generated"); numba compiles them once, about a '
-                f"minute for 20,000 nodes, then later runs load them from "
-                f"{_module_path(text).parent}",
+                f"minute for 20,000 nodes, then later runs load them from {path.parent}",
                 RLEDWarning,
                 stacklevel=2,
             )

@@ -166,6 +166,7 @@ def population_gaps(
     P = xlo.shape[0]
     C = out.shape[0]
     inf = np.inf
+    hull, lhs, rhs = np.empty(14), np.empty(C), np.empty(C)  # scratch, reused
     for s in range(S):
         e = eps[s]
         B_min, A_max, xA_max = inf, -inf, -inf
@@ -175,7 +176,6 @@ def population_gaps(
         f2_min, kv_min, kpl_min, kdl_min = inf, inf, inf, inf
         for j in range(n):
             a, b = A[s, j], B[s, j]
-            hull = np.empty(14)
             for h in range(7):
                 hull[2 * h], hull[2 * h + 1] = inf, -inf
             for p in range(P):
@@ -201,7 +201,6 @@ def population_gaps(
             kd_a_lo, kd_a_hi = np.minimum(kd_a_lo, kd_a[0]), np.minimum(kd_a_hi, kd_a[1])
             f2_min, kv_min = np.minimum(f2_min, hull[2]), np.minimum(kv_min, hull[8])
             kpl_min, kdl_min = np.minimum(kpl_min, hull[10]), np.minimum(kdl_min, hull[12])
-        lhs, rhs = np.empty(C), np.empty(C)
         conditions.sides(
             lhs, rhs, B_min, A_max, xA_max, kpp_min_lo, kpp_min_hi, kpp_max_lo, kpp_max_hi,
             kd_max_lo, kd_max_hi, kd_ab_lo, kd_ab_hi, kd_b_lo, kd_b_hi, kd_a_lo, kd_a_hi,
