@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import importlib.util
+import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,6 +13,24 @@ import pytest
 from scipy.integrate import cumulative_simpson
 
 import rled
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _skip_without_pinocchio() -> Iterator[None]:
+    """Pinocchio is optional (the ``urdf`` extra): without it, a test that builds a URDF
+    robot, through the library or the command line, is skipped at that point, with the
+    package it needs, instead of failing (a skip is no RLEDError, so main() lets it by)."""
+    if importlib.util.find_spec("pinocchio") is not None:
+        yield
+        return
+    from rled.model.robots import pinocchio_model
+
+    def missing() -> None:
+        pytest.skip("needs Pinocchio: pip install pin (the test extra has it)")
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pinocchio_model, "pinocchio", missing)
+        yield
 
 
 @pytest.fixture(scope="session")
@@ -96,6 +116,40 @@ def _power_balance(plant: rled.Plant, x0: np.ndarray, rtol: float) -> Balance:
 @pytest.fixture()
 def power_balance() -> Callable[[rled.Plant, np.ndarray, float], Balance]:
     return _power_balance
+
+
+def _by_definition(
+    t: np.ndarray,
+    q: np.ndarray,
+    i: np.ndarray,
+    u: np.ndarray,
+    q_d: np.ndarray,
+    peaks: tuple[np.ndarray, np.ndarray] | None = None,
+) -> dict[str, np.ndarray]:
+    """rled.analysis.metrics' definitions (its module docstring), written out sample by
+    sample here for one run (q, i, u of shape (T, n)); ``peaks`` (|u|, |i|) where the
+    run has true peaks, else the samples' maxima."""
+    e = q - q_d
+    step = np.abs(q_d - q[0])
+    band = 0.02 * np.where(step > 0, step, step.max())
+    settle = []
+    for j in range(q.shape[1]):
+        outside = np.flatnonzero(np.abs(e[:, j]) > band[j])
+        settle.append(0.0 if outside.size == 0 else
+                      (math.inf if outside[-1] == t.size - 1 else t[outside[-1] + 1]))  # fmt: skip
+    past = e * np.sign(q_d - q[0])
+    return {
+        "final_error": np.abs(e[-1]), "settling_time": np.array(settle),
+        "peak_voltage": np.abs(u).max(axis=0) if peaks is None else peaks[0],
+        "peak_current": np.abs(i).max(axis=0) if peaks is None else peaks[1],
+        "overshoot": np.maximum(100.0 * past.max(axis=0) / step, 0.0),
+        "electrical_energy": np.trapezoid(u * i, t, axis=0),
+    }  # fmt: skip
+
+
+@pytest.fixture()
+def by_definition() -> Callable[..., dict[str, np.ndarray]]:
+    return _by_definition
 
 
 #: A synthetic three-joint URDF arm under Proposition 1 (tests/data/three_link.urdf).

@@ -24,6 +24,7 @@ _EXPORTS = {
     "Drives": "rled.model.drives",
     "Friction": "rled.model.friction",
     "Metrics": "rled.analysis.metrics",
+    "MissingDependencyError": "rled.core.errors",
     "OpenLoop": "rled.control.open_loop",
     "ParameterError": "rled.core.errors",
     "PD": "rled.control.baselines.pd",
@@ -69,6 +70,7 @@ __all__ = [
     "Drives",
     "Friction",
     "Metrics",
+    "MissingDependencyError",
     "OpenLoop",
     "PDGravity",
     "ParameterError",
@@ -129,6 +131,7 @@ if TYPE_CHECKING:
     from rled.control.registry import controller
     from rled.control.sampled import SampledProposition1
     from rled.core.errors import (
+        MissingDependencyError,
         ParameterError,
         RLEDError,
         RLEDWarning,

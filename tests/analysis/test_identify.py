@@ -126,7 +126,9 @@ def test_cli_writes_a_scenario_that_check_and_tune_accept(
     report = json.loads((tmp_path / "identified-report.json").read_text())
     assert report["confidence"] == 0.99 and len(report["joints"]) == 2
     assert (tmp_path / "identified-fit.png").stat().st_size > 10_000
-    assert main(["check", str(out)]) in (0, 1)
+    capsys.readouterr()
+    code = main(["check", str(out), "--json"])  # exit 0 exactly when every condition holds
+    assert code == (0 if json.loads(capsys.readouterr().out)["all_hold"] else 1)
     tuned = tmp_path / "tuned.toml"
     assert main(["tune", str(out), "--generations", "3", "--out", str(tuned)]) == 0
     assert rled.load_scenario(tuned).uncertainty == sc.uncertainty  # tuned on that box
@@ -233,15 +235,23 @@ def test_arm_side_gravity_parameters_and_what_is_not_identified(
 ) -> None:
     """π of the true arm lies in its 99 % box for every one of 20 noise seeds; the rotor
     inertia of joint 1 is reported as not separated (its column, N² q̈₁, is a multiple
-    of the first inertial column, q̈₁), and no number is given for it."""
+    of the first inertial column, q̈₁), and what is identified in its place is the
+    combination θ1 + N²J₁ (planar2's φ), whatever the rounding of the installed LAPACK."""
     from rled.analysis.identify.arm import identify_arm
 
     true, traj = record
     pi = true.plant.robot.gravity_parameters
+    drives = true.plant.drives
+    gear2 = drives.gear_ratio[0] ** 2
+    group = f"inertial[1] + {gear2:g}*rotor_inertia[1]"
+    combined = true.plant.robot.inertial_parameters[0] + gear2 * drives.rotor_inertia[0]
     for seed in range(20):
         log = measured(traj, seed)
         arm = identify_arm(log, true.plant, identify_motors(log))
         assert np.all((arm.lo <= pi) & (pi <= arm.hi)), (seed, arm.lo, arm.hi)
         assert arm.unidentified == ("rotor_inertia[1]",) and arm.rank == arm.columns - 1
+        assert arm.groups == (group,)
+        estimate, std = arm.others[group]
+        assert abs(estimate - combined) < 3.0 * std, (seed, estimate, std)
     # θ* of (7) from the intervals encloses the true plant's θ*
     assert np.all((arm.theta_lo <= true.plant.theta_star) & (true.plant.theta_star <= arm.theta_hi))

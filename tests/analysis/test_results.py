@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -18,7 +19,8 @@ def trajectory(q: np.ndarray, current: np.ndarray, voltage: np.ndarray) -> rled.
     return rled.Trajectory(
         t=T, q=q, dq=np.zeros_like(q), current=current, voltage=voltage,
         controller_states={},
-        stats=SolverStats(solver="reference", method="hand-made", rtol=0.0, atol=0.0, nfev=0),
+        stats=SolverStats(solver="reference", integrator="", kernel="", held="", method="hand-made",
+                          rtol=0.0, atol=0.0, nfev=0),
     )  # fmt: skip
 
 
@@ -52,7 +54,11 @@ def test_metrics_of_a_first_order_step() -> None:
     assert m.converged
 
 
-def test_batch_metrics_equal_one_run_at_a_time(rng: np.random.Generator) -> None:
+def test_batch_metrics_follow_their_definitions(
+    rng: np.random.Generator, by_definition: Callable[..., dict[str, np.ndarray]]
+) -> None:
+    """Three runs in one batch, each against the definitions evaluated in this test, and
+    one at a time through :func:`rled.metrics`."""
     q_d = np.array([0.5, 0.2])
     runs = [
         (
@@ -65,7 +71,9 @@ def test_batch_metrics_equal_one_run_at_a_time(rng: np.random.Generator) -> None
     stacked = [np.stack([r[k] for r in runs]) for k in range(3)]
     together = batch_metrics(T, *stacked, q_d)
     for (q, i, u), m in zip(runs, together, strict=True):
+        want = by_definition(T, q, i, u, q_d)
         alone = rled.metrics(trajectory(q, i, u), q_d)
-        for key in ("final_error", "settling_time", "peak_voltage", "peak_current",
-                    "overshoot", "electrical_energy"):  # fmt: skip
-            np.testing.assert_array_equal(getattr(m, key), getattr(alone, key))
+        for key, value in want.items():
+            np.testing.assert_allclose(getattr(m, key), value, rtol=1e-12, err_msg=key)
+            np.testing.assert_allclose(getattr(alone, key), value, rtol=1e-12, err_msg=key)
+    assert not np.all(np.isfinite([m.settling_time for m in together]))  # a slow run: inf

@@ -4,6 +4,7 @@ certificate holds on plants drawn from it."""
 from __future__ import annotations
 
 import itertools
+import json
 import re
 from dataclasses import replace
 from pathlib import Path
@@ -227,7 +228,9 @@ def test_sensitivity_slopes_and_ranking(
         assert k.cap_exact == pytest.approx(s.cap + weights[k.kind] * k.half_width)
 
 
-def test_the_readme_example_box_loads_and_checks(tmp_path: Path) -> None:
+def test_the_readme_example_box_loads_and_checks(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     readme = (Path(__file__).parents[2] / "README.md").read_text()
     start = readme.index("```toml\n[uncertainty]\ntorque_constant") + len("```toml\n")
     block = readme[start : readme.index("```", start)]
@@ -235,4 +238,6 @@ def test_the_readme_example_box_loads_and_checks(tmp_path: Path) -> None:
     sc = rled.load_scenario(path)
     assert sc.uncertainty.width("resistance") == ((2.1, 2.5), (1.1, 1.3))
     assert sc.uncertainty.width("rotor_inertia") == 0.05
-    assert main(["check", str(path)]) in (0, 1)  # it runs; the paper's gains fail (28b)
+    code = main(["check", str(path), "--json"])  # exit 0 exactly when every condition holds
+    doc = json.loads(capsys.readouterr().out)
+    assert code == (0 if doc["all_hold"] else 1)

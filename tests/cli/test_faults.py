@@ -211,17 +211,27 @@ def test_urdf_faults_are_one_line(tmp_path: Path) -> None:
         assert "robot.path" in one_line(done.stderr)
 
 
+def _rows(path: Path) -> int:
+    """Whole data rows of a CSV being written (0 where it does not exist yet)."""
+    try:
+        text = path.read_bytes()
+    except FileNotFoundError:
+        return 0
+    return max(text.count(b"\n") - 1, 0)
+
+
 def test_ctrl_c_during_montecarlo_stops_its_workers_and_keeps_whole_rows(tmp_path: Path) -> None:
     out = tmp_path / "mc"
     proc = subprocess.Popen(
         [*CLI, "montecarlo", "--solver", "reference", "--samples", "400", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    for _ in range(600):  # wait until the run has started writing
-        if (out / "samples.csv").exists():
-            break
-        time.sleep(0.05)
-    time.sleep(1.0)
+    # ready when the first whole row is on disk (the header alone is written before any run)
+    deadline = time.monotonic() + 300.0
+    while not _rows(out / "samples.csv") and proc.poll() is None:
+        assert time.monotonic() < deadline, "no row of samples.csv was written in 300 s"
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "rerun with --resume" in one_line(err)

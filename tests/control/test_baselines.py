@@ -78,7 +78,9 @@ def test_pi2d_needs_the_ideal_actuator(paper: rled.Scenario) -> None:
     """With these gains PI²D converges on the torque-driven arm and diverges once the motor
     inductance is back: the degradation Tarn et al. [2] warn of, in its strongest form."""
     c = rled.controller("pi2d", paper.plant, paper.controller)
-    rled.simulate(ideal_arm(paper), c, paper.initial_state, duration=10.0, solver=FAST)
+    ideal = rled.simulate(ideal_arm(paper), c, paper.initial_state, duration=10.0, solver=FAST)
+    step = np.abs(paper.controller.q_desired - paper.initial_state[2:4])
+    assert np.all(np.abs(ideal.q[-1] - paper.controller.q_desired) < 0.01 * step)  # within 1 %
     with pytest.raises(rled.SimulationError, match="diverged"):
         rled.simulate(paper.plant, c, paper.initial_state, duration=10.0, solver=FAST)
 
@@ -108,7 +110,16 @@ def _synthetic(q: np.ndarray, u: np.ndarray, i: np.ndarray) -> Trajectory:
         current=i,
         voltage=u,
         controller_states=MappingProxyType({}),
-        stats=SolverStats(solver="reference", method="none", rtol=1.0, atol=1.0, nfev=0),
+        stats=SolverStats(
+            solver="reference",
+            integrator="",
+            kernel="",
+            held="",
+            method="none",
+            rtol=1.0,
+            atol=1.0,
+            nfev=0,
+        ),
     )
 
 
@@ -156,10 +167,9 @@ def test_bad_kind(line: str, message: str) -> None:
 
 
 def test_cli_compare(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """3 s of every law (PI²D diverges at 0.6 s, so the run reports it)."""
     path = tmp_path / "short.toml"
-    path.write_text(
-        rled.embedded_scenarios()["paper"].replace("duration = 50.0", "duration = 10.0")
-    )
+    path.write_text(rled.embedded_scenarios()["paper"].replace("duration = 50.0", "duration = 3.0"))
     out = tmp_path / "cmp"
     assert main(["compare", str(path), "--out", str(out)]) == 0
     text = capsys.readouterr().out

@@ -123,7 +123,7 @@ def test_scenario_runs_sampled(paper: rled.Scenario) -> None:
     sc = rled.parse_scenario(text)
     assert sc.sample_time == 0.0005 and sc.velocity == "difference"
     traj = sc.simulate()
-    assert "ZOH at T = 0.0005" in traj.stats.method and traj.t[-1] == pytest.approx(0.5)
+    assert traj.stats.solver == "sampled" and traj.t[-1] == pytest.approx(0.5)
 
 
 def test_filter_velocity_is_read_off_vartheta(paper: rled.Scenario) -> None:

@@ -9,11 +9,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import rled
 from rled import PlanarTwoLink
+
+pin = pytest.importorskip("pinocchio")
 
 URDF = Path(rled.__file__).parent / "scenarios" / "reyes_kelly_2001.urdf"
 ARM = PlanarTwoLink.reyes_kelly_2001()

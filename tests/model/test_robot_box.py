@@ -5,6 +5,7 @@ independent formulas (the arm's closed form, eigenvalues on a dense grid of q2).
 from __future__ import annotations
 
 import itertools
+import json
 from pathlib import Path
 
 import numpy as np
@@ -141,9 +142,11 @@ def test_urdf_robot_uncertainty_runs_check_and_montecarlo(
     path = tmp_path / "urdf-box.toml"
     path.write_text(text)
     (tmp_path / "reyes_kelly_2001.urdf").write_text(URDF.read_text())
-    assert main(["check", str(path)]) in (0, 1)
+    code = main(["check", str(path)])
     out = capsys.readouterr().out
     assert "masses ±5 %" in out and "over the parameter box" in out
+    assert main(["check", str(path), "--json"]) == code  # 0 exactly when every condition holds
+    assert code == (0 if json.loads(capsys.readouterr().out)["all_hold"] else 1)
     folder = tmp_path / "mc"
     assert main(["montecarlo", str(path), "--samples", "3", "--out", str(folder)]) == 0
     rows = (folder / "samples.csv").read_text().splitlines()

@@ -27,11 +27,11 @@ def test_each_path_asked_for_is_the_path_that_ran(paper: rled.Scenario) -> None:
     assert _run(paper, paper.controller, solver="reference").stats.solver == "reference"
     options = rled.SolverOptions(solver="reference", method="Radau", rtol=1e-6, atol=1e-8)
     ran = _run(paper, paper.controller, solver=options)
-    assert (ran.stats.solver, ran.stats.method, ran.stats.rtol) == ("reference", "Radau", 1e-6)
+    assert (ran.stats.solver, ran.stats.integrator, ran.stats.rtol) == ("reference", "Radau", 1e-6)
     sampled = _run(paper, rled.SampledProposition1(paper.controller, 1e-3))
-    assert sampled.stats.solver == "sampled" and "compiled" in sampled.stats.method
+    assert (sampled.stats.solver, sampled.stats.held) == ("sampled", "whole")
     sampled = _run(paper, rled.SampledProposition1(paper.controller, 1e-3), solver="reference")
-    assert sampled.stats.solver == "sampled" and "compiled" not in sampled.stats.method
+    assert (sampled.stats.solver, sampled.stats.held) == ("sampled", "reference")
 
 
 def test_the_paths_agree(paper: rled.Scenario) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -51,8 +52,7 @@ def test_generated_rigid_body_terms_equal_the_robot(
 def test_nominal_paper_run_matches_the_reference(paper: rled.Scenario, method: str) -> None:
     ours = replace(paper, solver=replace(paper.solver, method=method)).simulate()
     theirs = reference(paper).simulate()
-    assert ours.stats.method.startswith(method)
-    assert theirs.stats.method == "LSODA"
+    assert ours.stats.integrator == method and theirs.stats.integrator == "LSODA"
     assert (ours.stats.solver, theirs.stats.solver) == ("compiled", "reference")
     assert np.abs(ours.q - theirs.q).max() < 1e-7
     assert np.abs(ours.current - theirs.current).max() < 1e-5
@@ -84,7 +84,7 @@ def test_perturbed_batch_matches_each_reference_run(paper: rled.Scenario) -> Non
 def test_three_joint_robot_matches_the_reference(three: rled.Scenario, method: str) -> None:
     ours = replace(three, solver=replace(three.solver, method=method)).simulate()
     theirs = reference(three).simulate()
-    assert ours.n == 3 and ours.stats.method.startswith(method)
+    assert ours.n == 3 and ours.stats.integrator == method
     assert np.abs(ours.q - theirs.q).max() < 1e-7
     assert np.abs(ours.voltage - theirs.voltage).max() < 1e-4
 
@@ -137,8 +137,8 @@ def test_evaluation_budget_and_wrong_controller(paper: rled.Scenario) -> None:
     with pytest.raises(rled.ParameterError, match="compiled_rows"):
         run_batch([paper.plant], [pd], paper.initial_state, duration=1.0, options=SolverOptions())
     # a baseline in a scenario runs on the reference path by itself
-    assert paper.simulate(pd).stats.method == "LSODA"
-    assert paper.simulate(pd).stats.solver == "reference"
+    ran = paper.simulate(pd).stats
+    assert (ran.solver, ran.integrator) == ("reference", "LSODA")
 
 
 def test_an_lsoda_failure_holds_the_last_reached_state(paper: rled.Scenario) -> None:
@@ -162,13 +162,16 @@ def test_an_lsoda_failure_holds_the_last_reached_state(paper: rled.Scenario) -> 
 
 
 def test_cli_solver_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The path that ran, as the manifest records it: by default RODAS on the kernels
+    generated for the paper's loop; with --solver reference, SciPy's LSODA."""
     assert main(["run", "--no-figure", "--out", str(tmp_path / "c")]) == 0
-    out = capsys.readouterr().out
-    assert "compiled path ready in" in out and "RODAS (Hairer-Wanner" in out
-    assert "generated kernel" in out
+    assert "compiled path ready in" in capsys.readouterr().out
+    ran = json.loads((tmp_path / "c" / "manifest.json").read_text())
+    assert (ran["solver"], ran["integrator"], ran["kernel"]) == ("compiled", "RODAS", "generated")
     assert main(["run", "--no-figure", "--solver", "reference", "--out", str(tmp_path / "r")]) == 0
-    out = capsys.readouterr().out
-    assert "compiled path ready" not in out and "(reference path: LSODA, rtol" in out
+    assert "compiled path ready" not in capsys.readouterr().out
+    ran = json.loads((tmp_path / "r" / "manifest.json").read_text())
+    assert (ran["solver"], ran["integrator"], ran["kernel"]) == ("reference", "LSODA", "")
     ours = np.loadtxt(tmp_path / "c" / "trajectory.csv", delimiter=",", skiprows=1)
     theirs = np.loadtxt(tmp_path / "r" / "trajectory.csv", delimiter=",", skiprows=1)
     assert np.abs(ours[:, 1:3] - theirs[:, 1:3]).max() < 1e-7
@@ -201,6 +204,10 @@ def test_sampled_loop_on_the_compiled_plant_matches_the_reference(
     sc = rled.parse_scenario(text, name="sampled")
     ours = replace(sc, solver=replace(sc.solver, method=method)).simulate()
     theirs = reference(sc).simulate()
-    assert f"{method} (" in ours.stats.method and "compiled" not in theirs.stats.method
+    assert (ours.stats.integrator, ours.stats.held) == (
+        method,
+        "whole" if method == "RODAS" else "compiled",
+    )
+    assert (theirs.stats.integrator, theirs.stats.held) == ("LSODA", "reference")
     assert np.abs(ours.q - theirs.q).max() < tol
     assert np.abs(ours.voltage - theirs.voltage).max() < volts  # 1e-5 V of 157 V

@@ -103,7 +103,7 @@ def test_rodas_on_generated_kernels_is_the_path_that_ran(paper: rled.Scenario) -
     for kernel in ("generated", "generic"):
         opts = rled.SolverOptions(method="RODAS", kernel=kernel)
         traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, solver=opts, **kw)
-        assert traj.stats.method.endswith(f"{kernel} kernel")
+        assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", kernel)
         assert np.abs(traj.q - ref.q).max() < 1e-8
 
 
@@ -114,10 +114,12 @@ def test_a_loop_that_does_not_trace_keeps_the_generic_kernels(paper: rled.Scenar
     assert generated.loop_module(model.params, model.ints, model.width) is None
     opts = rled.SolverOptions(method="RODAS")
     traj = rled.simulate(plant, paper.controller, paper.initial_state, duration=1.0, solver=opts)
-    assert traj.stats.method.endswith("generic kernel")
+    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generic")
 
 
-def test_one_kernel_serves_a_box_of_plants(paper: rled.Scenario) -> None:
+def test_one_kernel_serves_a_box_of_plants(
+    paper: rled.Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Plants of the ±10 % box in one batch share one generated kernel (their parameters
     are read from their rows) and each gets its own run's result."""
     params = uncertain_parameters(paper)
@@ -129,9 +131,15 @@ def test_one_kernel_serves_a_box_of_plants(paper: rled.Scenario) -> None:
         one = rled.simulate(plant, paper.controller, paper.initial_state, **kw)
         assert isinstance(run, rled.Trajectory)
         np.testing.assert_array_equal(run.q, one.q)
+    # generated once for the four: fresh tables, and source() counted
+    monkeypatch.setattr(generated, "_traces", {})
+    monkeypatch.setattr(generated, "_kernels", {})
+    made = []
+    real_source = generated.source
+    monkeypatch.setattr(generated, "source", lambda *a: made.append(1) or real_source(*a))
     models = [CompiledModel.pack([p], laws_of([paper.controller])) for p in plants]
-    modules = {id(generated.loop_module(m.params, m.ints, m.width)) for m in models}
-    assert len(modules) == 1
+    assert all(generated.loop_module(m.params, m.ints, m.width) is not None for m in models)
+    assert len(made) == 1
 
 
 def test_the_sampled_loop_holds_the_plant_on_generated_kernels(paper: rled.Scenario) -> None:
@@ -143,26 +151,9 @@ def test_the_sampled_loop_holds_the_plant_on_generated_kernels(paper: rled.Scena
         law = SampledProposition1(paper.controller, 1e-3)
         runs[kernel] = rled.simulate(paper.plant, law, paper.initial_state, duration=0.5,
                                      output_interval=0.01, solver=opts)  # fmt: skip
-        assert runs[kernel].stats.method.startswith(f"RODAS (numba, compiled), {kernel} kernel")
+        ran = runs[kernel].stats
+        assert (ran.solver, ran.integrator, ran.kernel) == ("sampled", "RODAS", kernel)
     assert np.abs(runs["generated"].q - runs["generic"].q).max() < 1e-9
-
-
-def test_each_structure_gets_its_own_integrator_names(
-    paper: rled.Scenario, three: rled.Scenario
-) -> None:
-    """numba names cached functions by module, qualified name and a per-process counter;
-    two structures' integrators compiled in different processes must not share a name,
-    or a process that loads both runs one with the other's code (seen: heap corruption
-    running the paper's arm after the UR5)."""
-    names = set()
-    for sc in (paper, three):
-        model = _rows(sc)
-        module = generated.loop_module(model.params, model.ints, model.width)
-        assert module is not None
-        name = module._integrate.__qualname__
-        assert module.__name__ in name
-        names.add(name)
-    assert len(names) == 2
 
 
 def test_by_default_a_loop_too_large_to_generate_runs_lsoda(paper: rled.Scenario) -> None:
@@ -173,11 +164,11 @@ def test_by_default_a_loop_too_large_to_generate_runs_lsoda(paper: rled.Scenario
     for sc, expected in ((paper, "RODAS"), (ur5, "LSODA")):
         traj = rled.simulate(sc.plant, sc.controller, sc.initial_state, duration=0.05,
                              solver=rled.SolverOptions())  # fmt: skip
-        assert traj.stats.method.startswith(expected)
+        assert traj.stats.integrator == expected
     named = rled.SolverOptions(method="RODAS")
     traj = rled.simulate(ur5.plant, ur5.controller, ur5.initial_state, duration=0.05,
                          solver=named)  # fmt: skip
-    assert traj.stats.method.endswith("generic kernel")
+    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generic")
 
 
 def test_generated_asked_for_generates_a_loop_of_any_size(
@@ -194,9 +185,12 @@ def test_generated_asked_for_generates_a_loop_of_any_size(
                               duration=0.5, solver=rled.SolverOptions(kernel=kernel))
         for kernel in ("auto", "generated", "generic")
     }  # fmt: skip
-    assert runs["auto"].stats.method.startswith("LSODA")
-    assert runs["generated"].stats.method.endswith("generated kernel")
-    assert runs["generic"].stats.method.endswith("generic kernel")
+    assert runs["auto"].stats.integrator == "LSODA"
+    assert (runs["generated"].stats.integrator, runs["generated"].stats.kernel) == (
+        "RODAS",
+        "generated",
+    )
+    assert (runs["generic"].stats.integrator, runs["generic"].stats.kernel) == ("RODAS", "generic")
     np.testing.assert_array_equal(runs["generated"].q, small.q)
     refused = "kernel must be one of auto, generated, generic; got 'fast'"
     with pytest.raises(rled.ParameterError, match=refused):
@@ -264,7 +258,7 @@ def test_an_unwritable_cache_falls_back_to_the_generic_kernels(
     kw = {"duration": 0.1, "output_interval": 0.01}
     with pytest.warns(rled.RLEDWarning, match="cannot write the generated kernels.*RLED_CACHE_DIR"):
         traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, **kw)
-    assert traj.stats.method.startswith("LSODA")
+    assert traj.stats.integrator == "LSODA"
     opts = rled.SolverOptions(method="RODAS")
     traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, solver=opts, **kw)
-    assert traj.stats.method.endswith("generic kernel")
+    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generic")

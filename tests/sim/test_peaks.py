@@ -75,7 +75,7 @@ def test_rodas_peaks_come_from_its_own_steps_to_the_tolerance(
     for interval in (0.01, 0.1):
         options = replace(paper.solver, method="RODAS")
         traj = replace(paper, output_interval=interval, solver=options).simulate()
-        assert traj.stats.method.startswith("RODAS") and traj.peaks is not None
+        assert traj.stats.integrator == "RODAS" and traj.peaks is not None
         np.testing.assert_allclose(traj.peaks.voltage, fine[0], rtol=1e-6)
         np.testing.assert_allclose(traj.peaks.current, fine[1], rtol=1e-6)
 

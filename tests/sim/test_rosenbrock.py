@@ -204,7 +204,12 @@ def test_budget_is_reported() -> None:
     out, status, _, t = _solve_vdp(1000.0, np.array([2.0, 0.0]), np.array([0.0, 3000.0]),
                                        1e-8, 1e-8, 500.0)  # fmt: skip
     assert status == ros.BUDGET and 0.0 < t < 3000.0
-    assert np.all(out[-1] == out[-1])  # the last state reached, not garbage
+    # the last row holds the state reached at t, the stop time (scipy's Radau to t)
+    ref = solve_ivp(
+        lambda _, y: [y[1], 1000.0 * (1 - y[0] ** 2) * y[1] - y[0]], (0.0, t),
+        [2.0, 0.0], method="Radau", rtol=1e-11, atol=1e-11,
+    )  # fmt: skip
+    np.testing.assert_allclose(out[-1], ref.y[:, -1], rtol=1e-5, atol=1e-7)
 
 
 @pytest.mark.parametrize(("limit", "expected"), [(1e300, ros.STEP_UNDERFLOW), (1e6, ros.DIVERGED)])

@@ -37,8 +37,8 @@ def test_the_compiled_loop_is_the_python_loop(paper: rled.Scenario, velocity: st
                            noise=1e-4, velocity_noise=0.01, seed=5)  # fmt: skip
     law = SampledProposition1(paper.controller, 2e-4, velocity=velocity)
     whole, python = _both(paper.plant, law, paper.initial_state, 0.4, sensors)
-    assert "loop compiled whole" in whole.stats.method
-    assert "compiled whole" not in python.stats.method and "LSODA" in python.stats.method
+    assert (whole.stats.integrator, whole.stats.held) == ("RODAS", "whole")
+    assert (python.stats.integrator, python.stats.held) == ("LSODA", "compiled")
     np.testing.assert_allclose(whole.q, python.q, atol=1e-8)
     np.testing.assert_allclose(whole.current, python.current, atol=1e-6)
     np.testing.assert_allclose(whole.voltage, python.voltage, atol=1e-5)
@@ -59,7 +59,7 @@ def test_anti_windup_under_a_voltage_limit(paper: rled.Scenario) -> None:
     law = SampledProposition1(replace(paper.controller, voltage_limit=limit, anti_windup=True),
                               1e-3)  # fmt: skip
     whole, python = _both(plant, law, paper.initial_state, 1.0, method="RODAS")
-    assert "generic kernel, loop compiled whole" in whole.stats.method
+    assert (whole.stats.kernel, whole.stats.held) == ("generic", "whole")
     assert np.abs(whole.voltage).max() <= 24.0 + 1e-9
     np.testing.assert_allclose(whole.q, python.q, atol=1e-8)
     np.testing.assert_allclose(

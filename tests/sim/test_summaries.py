@@ -4,24 +4,29 @@ trajectories give, on the path asked for, and failures read as the batch's."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 import rled
-from rled.analysis.metrics import SETTLING_BAND, batch_metrics, from_rows
+from rled.analysis.metrics import SETTLING_BAND, from_rows
 from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
 from rled.sim.api import summarise_many
 
 
 @pytest.mark.parametrize(
     ("method", "kernel", "ran"),
-    [(None, "generated", "generated kernel"), ("RODAS", "generic", "generic kernel"),
-     ("LSODA", "generated", "LSODA")],
+    [(None, "generated", ("RODAS", "generated")), ("RODAS", "generic", ("RODAS", "generic")),
+     ("LSODA", "generated", ("LSODA", ""))],
 )  # fmt: skip
 def test_summaries_are_the_metrics_of_the_batch(
-    paper: rled.Scenario, method: str | None, kernel: str, ran: str
+    paper: rled.Scenario,
+    method: str | None,
+    kernel: str,
+    ran: tuple[str, str],
+    by_definition: Callable[..., dict[str, np.ndarray]],
 ) -> None:
     params = uncertain_parameters(paper)
     plants = [sample_scenario(paper, params, v).plant for v in draw(params, 3, seed=4)]
@@ -33,16 +38,16 @@ def test_summaries_are_the_metrics_of_the_batch(
         plants, laws, paper.initial_state, q_desired=paper.controller.q_desired,
         band=SETTLING_BAND, **common,  # type: ignore[arg-type]
     )  # fmt: skip
-    assert ran in found.stats.method and found.stats.method == batch.stats.method
-    expected = batch_metrics(
-        batch.t, batch.q, batch.current, batch.voltage, paper.controller.q_desired,
-        peaks=batch.peak_arrays(),
-    )  # fmt: skip
-    for got, want in zip(from_rows(found.rows, (found.peak_voltage, found.peak_current)),
-                         expected, strict=True):  # fmt: skip
-        for key in ("final_error", "settling_time", "peak_voltage", "peak_current",
-                    "overshoot", "electrical_energy"):  # fmt: skip
-            np.testing.assert_array_equal(getattr(got, key), getattr(want, key), err_msg=key)
+    assert (found.stats.integrator, found.stats.kernel) == ran
+    assert (batch.stats.integrator, batch.stats.kernel) == ran
+    peak_u, peak_i = batch.peak_arrays()
+    got = from_rows(found.rows, (found.peak_voltage, found.peak_current))
+    for s, m in enumerate(got):
+        q_d = paper.controller.q_desired
+        want = by_definition(batch.t, batch.q[s], batch.current[s], batch.voltage[s], q_d,
+                             peaks=(peak_u[s], peak_i[s]))  # fmt: skip
+        for key, value in want.items():
+            np.testing.assert_allclose(getattr(m, key), value, rtol=1e-12, err_msg=key)
     assert found.stats.nfev == batch.stats.nfev
 
 

@@ -128,6 +128,9 @@ def _print_arm(arm: ArmFit, sc: Scenario) -> None:
     print(f"  theta* of (7) [V]: {cells}")
     if arm.unidentified:
         print(f"  not separated by these data (absorbed): {', '.join(arm.unidentified)}")
+    for group in arm.groups:
+        estimate, std = arm.others[group]
+        print(f"  identified only as a combination: {group} = {estimate:.5g} (std {std:.2g})")
 
 
 def arm_dict(arm: ArmFit, sc: Scenario) -> dict[str, Any]:
@@ -139,7 +142,7 @@ def arm_dict(arm: ArmFit, sc: Scenario) -> dict[str, Any]:
         "lo": arm.lo, "hi": arm.hi,
         "scenario_gravity": sc.plant.robot.gravity_parameters.tolist(),
         "theta_star_lo": arm.theta_lo, "theta_star_hi": arm.theta_hi,
-        "unidentified": list(arm.unidentified),
+        "unidentified": list(arm.unidentified), "groups": list(arm.groups),
         "others": {k: {"estimate": e, "std": sd} for k, (e, sd) in arm.others.items()},
         "rank": arm.rank, "columns": arm.columns,
         "condition": arm.condition, "window": arm.window,

@@ -112,7 +112,9 @@ def command(args: argparse.Namespace) -> int:
     about = {
         "scenario": sc.name,
         "scenario_sha256": sc.digest(),
-        "solver": traj.stats.solver,
+        "solver": st.solver,
+        "integrator": st.integrator,
+        "kernel": st.kernel,
         "written": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     write_run(out, files, about)

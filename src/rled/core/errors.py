@@ -23,6 +23,22 @@ class ScenarioError(RLEDError, ValueError):
     """A scenario file or table is missing, malformed, or names an unknown key."""
 
 
+class MissingDependencyError(RLEDError, ImportError):
+    """An optional dependency that this input needs is not installed.
+
+    Parameters
+    ----------
+    message : str
+        One line: what needs it and the ``pip install`` that brings it.
+    package : str
+        Its name on PyPI (``pin``, ``dask[distributed]``, ...).
+    """
+
+    def __init__(self, message: str, *, package: str) -> None:
+        super().__init__(message)
+        self.package = package
+
+
 class SimulationError(RLEDError, RuntimeError):
     """The solver failed, diverged, or exceeded its step budget.
 

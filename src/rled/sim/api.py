@@ -275,7 +275,9 @@ def _stack(runs: list[Trajectory | SimulationError], t: FloatArray, n: int, path
     stats = (
         ref.stats
         if ref is not None
-        else SolverStats(solver=path, method="", rtol=0.0, atol=0.0, nfev=0)
+        else SolverStats(
+            solver=path, integrator="", kernel="", held="", method="", rtol=0.0, atol=0.0, nfev=0
+        )
     )
     return Batch(
         t=t,

@@ -50,7 +50,7 @@ from rled.sim.options import SolverOptions, output_times
 from rled.sim.packing import CompiledModel, laws_of
 from rled.sim.peaks import POINTS, Peaks, intervals_to_refine, true_peaks, unresolved
 from rled.sim.rodas import RODAS_FAILURES, resolved_method, run_rodas, run_summaries, voltages
-from rled.sim.trajectory import Batch, SolverStats, Summaries
+from rled.sim.trajectory import Batch, HeldMethod, SolverStats, Summaries
 
 IntArray = kernels.IntArray
 
@@ -107,7 +107,8 @@ def run_batch(
         for kind, t_stop in status
     )  # fmt: skip
     stats = SolverStats(
-        solver="compiled", method=METHOD, rtol=options.rtol, atol=options.atol,
+        solver="compiled", integrator="LSODA", kernel="", held="", method=METHOD,
+        rtol=options.rtol, atol=options.atol,
         nfev=int(limits[2]),
     )  # fmt: skip
     level1 = _first_levels(model, t_eval, Y, U, errors, options)
@@ -273,7 +274,7 @@ def _integrate(
 
 def held_plant(
     plant: Plant, options: SolverOptions
-) -> tuple[Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]], str]:
+) -> tuple[Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]], HeldMethod]:
     """The compiled plant under a zero-order hold, for the sampled-data loop.
 
     Parameters
@@ -293,8 +294,8 @@ def held_plant(
         kernels where ``options.kernel`` asks for them and the plant traces, or LSODA
         through ``odeint``) with the compiled right-hand side; ``message`` is empty on
         success.
-    method : str
-        What integrates the plant, in words.
+    method : HeldMethod
+        What integrates the plant.
     """
     model = CompiledModel.held(plant)
     n, w = model.n, model.width
@@ -328,15 +329,22 @@ def held_plant(
         check_interrupt()
         return Y[:, : 3 * n], int(limits[2]), message
 
+    if method != "RODAS":
+        return advance, HeldMethod(integrator=method, kernel="", held="compiled", text=METHOD)
     kernel = "generic" if module is None else "generated"
-    return advance, f"RODAS (numba, compiled), {kernel} kernel" if method == "RODAS" else METHOD
+    return advance, HeldMethod(
+        integrator="RODAS",
+        kernel=kernel,
+        held="compiled",
+        text=f"RODAS (numba, compiled), {kernel} kernel",
+    )
 
 
 def held_regulator_run(
     plant: Plant, regulator: SampledProposition1, x0: FloatArray, steps: int, stride: int,
     options: SolverOptions, sensors: Sensors | None,
     progress: Callable[[int, int], None] | None = None,
-) -> tuple[dict[str, FloatArray], tuple[int, int, float], str] | None:  # fmt: skip
+) -> tuple[dict[str, FloatArray], tuple[int, int, float], HeldMethod] | None:  # fmt: skip
     """Proposition 1's sampled loop compiled whole (:mod:`rled.sim.sampled_kernel`) where
     the held plant runs on RODAS; ``None`` otherwise (the Python loop then runs).
 
@@ -362,7 +370,7 @@ def held_regulator_run(
     (outputs, (status, k, nfev), method) or None
         ``x`` (K, 3n), ``u`` (K, n) applied voltages, ``theta_hat`` (K, m) and
         ``peaks`` (4n,); the kernel's status (:mod:`rled.sim.sampled_kernel`), the sample
-        it stopped at and its evaluations; what integrated the plant, in words.
+        it stopped at and its evaluations; what integrated the plant.
     """
     model = CompiledModel.held(plant)
     method, module = resolved_method(options, model.params, model.ints, model.width)
@@ -397,8 +405,9 @@ def held_regulator_run(
     return (
         out,
         (status, k, nfev[0]),
-        f"RODAS (numba, compiled), {kernel} kernel, loop compiled whole",
-    )
+        HeldMethod(integrator="RODAS", kernel=kernel, held="whole",
+                   text=f"RODAS (numba, compiled), {kernel} kernel, loop compiled whole"),
+    )  # fmt: skip
 
 
 def compile_kernels(

@@ -114,7 +114,8 @@ def simulate_reference(
 
     peaks = true_peaks(sol.t, u, y[:, :n], segment)  # type: ignore[arg-type]
     stats = SolverStats(
-        solver="reference", method=opts.reference_method, rtol=opts.rtol, atol=opts.atol,
+        solver="reference", integrator=opts.reference_method, kernel="", held="",
+        method=opts.reference_method, rtol=opts.rtol, atol=opts.atol,
         nfev=int(sol.nfev), njev=int(sol.njev), nlu=int(sol.nlu),
     )  # fmt: skip
     return Trajectory(

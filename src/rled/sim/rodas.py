@@ -149,9 +149,10 @@ def _outcomes(
         for s, e in enumerate(errors)
     )  # fmt: skip
     total = counts.sum(axis=0)
+    kernel = "generic" if module is None else "generated"
     stats = SolverStats(
-        solver="compiled",
-        method=f"{METHOD}, {'generic' if module is None else 'generated'} kernel",
+        solver="compiled", integrator="RODAS", kernel=kernel, held="",
+        method=f"{METHOD}, {kernel} kernel",
         rtol=options.rtol, atol=options.atol,
         nfev=int(total[rosenbrock.NFEV]), njev=int(total[rosenbrock.NJEV]),
         nlu=int(total[rosenbrock.NLU]),

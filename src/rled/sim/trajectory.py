@@ -33,6 +33,17 @@ def _freeze(record: Trajectory | Batch) -> None:
 
 
 @dataclass(frozen=True, kw_only=True)
+class HeldMethod:
+    """What integrates a sampled loop's plant between samples (:class:`SolverStats`'s
+    ``integrator``, ``kernel``, ``held`` and, in words, ``text``)."""
+
+    integrator: str
+    kernel: str
+    held: str
+    text: str
+
+
+@dataclass(frozen=True, kw_only=True)
 class SolverStats:
     """What the solver did.
 
@@ -40,8 +51,19 @@ class SolverStats:
     ----------
     solver : {"compiled", "reference", "sampled"}
         The path that actually ran (:func:`rled.simulate` chooses it).
+    integrator : str
+        The integrator that ran ("RODAS", "LSODA", "Radau", ...; for the sampled path,
+        the one that integrated the held plant); "" for a batch with no run.
+    kernel : {"generated", "generic", ""}
+        RODAS's kernel set: generated for the loop's structure, or the generic loop
+        kernels; "" where no RODAS kernel ran.
+    held : {"whole", "compiled", "reference", ""}
+        How the sampled path ran: the regulator's loop compiled whole with the held
+        plant (numba); a Python loop over the compiled held plant; or over the plant's
+        Python right-hand side (``odeint``); "" on the continuous paths.
     method : str
-        The integrator, in words ("LSODA (odeint, compiled)", "Radau", ...).
+        All of it in words, for people ("LSODA (odeint, compiled)", "Radau", ...):
+        read :attr:`integrator` and :attr:`kernel` in code, not this text.
     rtol, atol : float
         Its tolerances.
     nfev, njev, nlu : int
@@ -49,6 +71,9 @@ class SolverStats:
     """
 
     solver: str
+    integrator: str
+    kernel: str
+    held: str
     method: str
     rtol: float
     atol: float

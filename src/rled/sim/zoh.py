@@ -38,7 +38,7 @@ from rled.model.sensors import Sensors
 from rled.sim.failures import Failure, failure
 from rled.sim.options import SolverOptions
 from rled.sim.peaks import Peaks, true_peaks, unresolved
-from rled.sim.trajectory import SolverStats, Trajectory
+from rled.sim.trajectory import HeldMethod, SolverStats, Trajectory
 
 
 def simulate_sampled(
@@ -117,7 +117,8 @@ def simulate_sampled(
 
         advance, held = held_plant(plant, opts)
     else:
-        advance, held = _held_reference(plant, opts), "LSODA (odeint)"
+        held = HeldMethod(integrator="LSODA", kernel="", held="reference", text="LSODA (odeint)")
+        advance = _held_reference(plant, opts)
 
     keep = list(range(0, steps + 1, stride))
     out_x = np.empty((len(keep), 3 * n))
@@ -155,7 +156,7 @@ def simulate_sampled(
                 t=k * T,
                 path="sampled",
                 options=opts,
-                detail=f"{held}: {message}",
+                detail=f"{held.text}: {message}",
             )
         nfev += evaluations
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > opts.divergence_limit:
@@ -173,7 +174,10 @@ def simulate_sampled(
         controller_states={k: np.array([r[k] for r in recorded]) for k in recorded[0]},
         stats=SolverStats(
             solver="sampled",
-            method=f"{held}, ZOH at T = {T:g} s",
+            integrator=held.integrator,
+            kernel=held.kernel,
+            held=held.held,
+            method=f"{held.text}, ZOH at T = {T:g} s",
             rtol=opts.rtol,
             atol=opts.atol,
             nfev=nfev,
@@ -183,7 +187,7 @@ def simulate_sampled(
 
 
 def _compiled_run(
-    found: tuple[dict[str, FloatArray], tuple[int, int, float], str], T: float, stride: int,
+    found: tuple[dict[str, FloatArray], tuple[int, int, float], HeldMethod], T: float, stride: int,
     n: int, opts: SolverOptions,
 ) -> Trajectory:  # fmt: skip
     """The trajectory of :func:`rled.sim.compiled.held_regulator_run`, or the failure it
@@ -195,7 +199,7 @@ def _compiled_run(
     if status >= sampled_kernel.INTEGRATOR_OFFSET:
         detail = RODAS_FAILURES[status - sampled_kernel.INTEGRATOR_OFFSET][1]
         raise failure(Failure.INTEGRATOR, t=k * T, path="sampled", options=opts,
-                      detail=f"{held}: {detail or 'the state became non-finite'}")  # fmt: skip
+                      detail=f"{held.text}: {detail or 'the state became non-finite'}")  # fmt: skip
     if status == sampled_kernel.DIVERGED:
         raise failure(Failure.DIVERGED, t=k * T, path="sampled", options=opts)
     if status == sampled_kernel.BUDGET:
@@ -210,7 +214,10 @@ def _compiled_run(
         controller_states={"theta_hat": out["theta_hat"]},
         stats=SolverStats(
             solver="sampled",
-            method=f"{held}, ZOH at T = {T:g} s",
+            integrator=held.integrator,
+            kernel=held.kernel,
+            held=held.held,
+            method=f"{held.text}, ZOH at T = {T:g} s",
             rtol=opts.rtol,
             atol=opts.atol,
             nfev=int(nfev),

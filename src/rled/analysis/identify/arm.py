@@ -13,13 +13,16 @@ polynomial of degree 4 over ``window`` seconds, ``scipy.signal.savgol_filter``);
 gravity columns Y(q) are evaluated at every logged q and smoothed by the same filter as
 τ, so that the gravity term is filtered exactly (F(Y(q)) π = F(g(q))), not evaluated on
 a smoothed q.  The equations are taken every window length, so that their errors are
-nearly independent.  Which columns the data identify is decided by pivoted QR of the
-column-scaled regressor (rank at a relative tolerance of 1e-8): the inertial, rotor
-and friction columns the data do not separate are named and dropped (their effect is
-absorbed by the columns kept), and π is reported only where it stays independent of
-them.  π comes with Bonferroni-simultaneous intervals from weighted least squares
-(per-joint residual variances), and θ* of (7) follows by interval arithmetic with the
-motor side's R and K_b intervals.
+nearly independent.  Which columns the data identify is decided from the null space of
+the column-scaled regressor (SVD, rank at a relative tolerance of 1e-8), ranking the
+columns gravity, inertial, rotor, viscous, Coulomb (:mod:`rled.core.dependence`): a
+column dependent on earlier ones is named and dropped, and the kept column it is
+collinear with is reported as the combination the data do identify (for the two-link
+arm, ``inertial[1] + 225*rotor_inertia[1]``: the columns q̈₁ and N₁² q̈₁), so the report
+is the same whatever the rounding of the installed LAPACK.  π_k is reported only where
+its column absorbs no dropped one.  π comes with Bonferroni-simultaneous intervals
+from weighted least squares (per-joint residual variances), and θ* of (7) follows by
+interval arithmetic with the motor side's R and K_b intervals.
 
 What biases it: the filter (the inertial terms are evaluated on smoothed signals, which
 is exact only for motion slow against the window), K_b taken as exact, friction other
@@ -36,11 +39,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import qr
 from scipy.signal import savgol_filter
 from scipy.stats import t as student
 
 from rled.analysis.identify.motor import MotorIdentification
+from rled.core.dependence import dependence
 from rled.core.errors import ParameterError
 from rled.core.interval import Interval
 from rled.core.validation import FloatArray
@@ -67,10 +70,14 @@ class ArmFit:
         The enclosure of θ* of (7) [V].
     unidentified : tuple of str
         Regressor columns the data do not separate (dropped).
+    groups : tuple of str
+        The combinations the data identify in their place, e.g.
+        ``inertial[1] + 225*rotor_inertia[1]``
+        (:meth:`rled.core.dependence.Dependence.combination`).
     others : dict
-        The kept inertial, rotor and friction columns: name → (estimate, standard
-        error), each absorbing the dropped columns it is collinear with (SI units of
-        its column: kg m², kg m, kg, N m s/rad, N m).
+        The kept inertial, rotor and friction columns: name, or combination where it
+        absorbs dropped columns → (estimate, standard error), in the SI units of its
+        first column (kg m², kg m, kg, N m s/rad, N m).
     rank, columns : int
         Rank of the regressor and its number of columns.
     condition : float
@@ -89,6 +96,7 @@ class ArmFit:
     theta_lo: FloatArray
     theta_hi: FloatArray
     unidentified: tuple[str, ...]
+    groups: tuple[str, ...]
     others: dict[str, tuple[float, float]]
     rank: int
     columns: int
@@ -166,18 +174,12 @@ def identify_arm(
         + [f"{kind}[{j + 1}]" for kind in ("rotor_inertia", "viscous", "coulomb")
            for j in range(n)]
     )  # fmt: skip
-    scale = np.linalg.norm(A, axis=0)
-    scale[scale == 0] = 1.0
-    rest = A[:, p:] / scale[p:]
-    _, r, piv = qr(rest, mode="economic", pivoting=True)
-    diag = np.abs(np.diag(r))
-    rank_rest = int(np.sum(diag > RANK_TOLERANCE * diag.max()))
-    kept = np.sort(np.concatenate([np.arange(p), p + piv[:rank_rest]]))
-    unidentified = tuple(names[c] for c in range(p, A.shape[1]) if c not in set(kept))
-    B = A[:, kept] / scale[kept]
+    dep = dependence(A, tolerance=RANK_TOLERANCE)  # gravity, inertial, rotor, friction
+    kept = dep.kept
+    scale = np.linalg.norm(A[:, kept], axis=0)
+    B = A[:, kept] / scale
     sv = np.linalg.svd(B, compute_uv=False)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    gravity_ok = cond < 1.0 / RANK_TOLERANCE
     # weighted least squares with per-joint residual variances (two steps)
     coef = np.linalg.lstsq(B, y, rcond=None)[0]
     sigma = np.sqrt(np.mean((y - B @ coef).reshape(-1, n) ** 2, axis=0))
@@ -186,23 +188,29 @@ def identify_arm(
     resid = (y - B @ coef) * w
     dof = B.shape[0] - B.shape[1]
     cov = float(resid @ resid) / dof * np.linalg.inv((B * w[:, None]).T @ (B * w[:, None]))
-    est_all = coef / scale[kept]
-    std_all = np.sqrt(np.diag(cov)) / scale[kept]
+    est_all = coef / scale
+    std_all = np.sqrt(np.diag(cov)) / scale
     others = {
-        names[c]: (float(est_all[k]), float(std_all[k])) for k, c in enumerate(kept) if c >= p
-    }
-    est, std = est_all[:p], std_all[:p]
+        dep.combination(k, names): (float(est_all[k]), float(std_all[k]))
+        for k, c in enumerate(kept) if c >= p
+    }  # fmt: skip
+    groups = tuple(dep.combination(k, names) for k in range(dep.rank) if dep.absorbs(k))
+    # π_k is identified alone where its column is kept and absorbs no dropped column
+    rows = np.minimum(np.searchsorted(kept, np.arange(p)), kept.size - 1)
+    alone = np.array([kept[k] == c and not dep.absorbs(k) for c, k in enumerate(rows)])
+    est = np.where(alone, est_all[rows], np.nan)
+    std = np.where(alone, std_all[rows], np.inf)
     quantile = float(student.ppf(0.5 + 0.5 * (1.0 - (1.0 - confidence) / p), dof))
     lo, hi = est - quantile * std, est + quantile * std
-    if not gravity_ok:
-        est, lo, hi = np.full(p, np.nan), np.full(p, -np.inf), np.full(p, np.inf)
+    lo[~alone], hi[~alone] = -np.inf, np.inf
     r_iv = Interval([f.lo[1] for f in motors.joints], [f.hi[1] for f in motors.joints])
     kb_iv = Interval([f.lo[2] for f in motors.joints], [f.hi[2] for f in motors.joints])
     theta = adapted_parameters(r_iv / kb_iv, Interval(lo, hi), plant.columns)
     predicted = (B @ coef).reshape(-1, n)
     return ArmFit(
         gravity=est, lo=lo, hi=hi, theta_lo=theta.lo, theta_hi=theta.hi,
-        unidentified=unidentified, others=others, rank=p + rank_rest, columns=A.shape[1],
+        unidentified=tuple(names[c] for c in dep.dropped), groups=groups, others=others,
+        rank=dep.rank, columns=A.shape[1],
         condition=cond,
         window=width * T, t=log.t[keep], measured=tau[keep], predicted=predicted,
     )  # fmt: skip

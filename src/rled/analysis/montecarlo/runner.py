@@ -52,7 +52,7 @@ from rled.analysis.montecarlo.store import (
     row,
     summarise,
 )
-from rled.core.errors import ParameterError, RLEDError, SimulationError
+from rled.core.errors import MissingDependencyError, ParameterError, RLEDError, SimulationError
 from rled.core.validation import FloatArray, integer
 from rled.io.files import atomic_write
 from rled.io.plots import save
@@ -261,7 +261,9 @@ def _connect(address: str) -> Any:
     try:
         from dask.distributed import Client
     except ImportError:
-        raise RLEDError("--scheduler needs dask.distributed: pip install 'rled[dask]'") from None
+        raise MissingDependencyError(
+            "--scheduler needs dask.distributed: pip install 'rled[dask]'", package="dask"
+        ) from None
     try:
         return Client(address, timeout=5)
     except (OSError, TimeoutError, ValueError) as exc:

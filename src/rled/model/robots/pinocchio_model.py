@@ -16,8 +16,27 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from rled.core.errors import ParameterError, RLEDError, ScenarioError
+from rled.core.errors import MissingDependencyError, ParameterError, ScenarioError
 from rled.core.validation import required
+
+
+def pinocchio() -> Any:
+    """The ``pinocchio`` module, imported on first use.
+
+    Raises
+    ------
+    MissingDependencyError
+        Pinocchio is not installed (the ``urdf`` extra).
+    """
+    try:
+        import pinocchio as pin
+    except ImportError:
+        raise MissingDependencyError(
+            "robot.model = 'urdf' needs Pinocchio, which is not installed: "
+            "pip install 'rled[urdf]'",
+            package="pin",
+        ) from None
+    return pin
 
 
 def revolute_model(
@@ -38,19 +57,13 @@ def revolute_model(
 
     Raises
     ------
-    RLEDError
+    MissingDependencyError
         Pinocchio is not installed.
     ParameterError
         No such file, a malformed file, an unknown joint name, or a joint that is not
         revolute.
     """
-    try:
-        import pinocchio as pin
-    except ImportError:
-        raise RLEDError(
-            "robot.model = 'urdf' needs Pinocchio, which is not installed: pip install 'rled[urdf]'"
-        ) from None
-
+    pin = pinocchio()
     if not path.is_file():
         raise ParameterError(f"{name}: URDF file {str(path)!r} does not exist")
     with _captured_stderr() as said:

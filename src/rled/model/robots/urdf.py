@@ -42,8 +42,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import qr
 
+from rled.core.dependence import dependence
 from rled.core.errors import ParameterError, RLEDError
 from rled.core.interval import Interval
 from rled.core.validation import FloatArray, frozen
@@ -222,15 +222,15 @@ class URDFRobot:
         return self._full_regressor(q, dq, ddq) - self._full_regressor(q)
 
     def _build_regressor(self, rng: np.random.Generator) -> None:
-        """Independent gravity columns (pivoted QR) and their base parameters π."""
+        """Independent gravity columns (:func:`rled.core.dependence.dependence`) and their
+        base parameters π."""
         qs = rng.uniform(-np.pi, np.pi, size=(6 * self.n + 10, self.n))
         stack = np.vstack([self._full_regressor(q) for q in qs])
-        _, r, piv = qr(stack, mode="economic", pivoting=True)
-        diag = np.abs(np.diag(r))
-        rank = int(np.sum(diag > 1e-9 * max(diag.max(), 1.0)))
-        cols = np.sort(piv[:rank])
+        # the base parameters: columns kept in file order, the dependent ones absorbed,
+        # so that which of two collinear columns stands for them is not left to rounding
+        dep = dependence(stack, tolerance=1e-9)
+        cols, transfer = dep.kept, dep.transfer
         full_pi = self.inertial_parameters
-        transfer, *_ = np.linalg.lstsq(stack[:, cols], stack, rcond=None)
         pi = transfer @ full_pi
         g_stack = np.concatenate([self.gravity(q) for q in qs])
         if not np.allclose(
