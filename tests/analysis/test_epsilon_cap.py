@@ -82,9 +82,13 @@ def test_cli_json_and_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
     for args, message in (
         (["check", "--umax", "160"], "--umax goes with --max-epsilon"),
         (["check", "--radius", "2"], "--radius goes with --max-epsilon"),
-        (["check", "--max-epsilon", "--radius", "0"], "--radius must be a positive number"),
+        (["check", "--max-epsilon", "--radius", "0"], "--radius: expected a positive number"),
         (["check", "--max-epsilon", "--umax", "-5"], "--umax"),
     ):
-        assert main(args) == 2
+        try:  # a flag's value is refused by argparse (SystemExit), the rest by the command
+            status = main(args)
+        except SystemExit as stop:
+            status = stop.code
+        assert status == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and message in err[0]

@@ -176,6 +176,11 @@ def good_rows(k: int, t0: float = 0.0) -> str:
         (GOOD_HEAD + "0,0,0,0,0,0\n", r"line 2 has 6 values; expected 7"),
         (GOOD_HEAD + "0,0,0,0,0,0,nan\n", r"line 2, column i2: expected a finite number"),
         (GOOD_HEAD + "0,0,0,0,0,0,x\n", r"line 2, column i2: expected a number; got 'x'"),
+        (GOOD_HEAD + "0,0,0,0,0,0,1_0\n", r"line 2, column i2: expected a number; got '1_0'"),
+        (GOOD_HEAD + "0,0,0,0,0,0,0x1\n", r"line 2, column i2: expected a number; got '0x1'"),
+        ("t,q1,q2,u1,u2,i1,i1\n" + good_rows(5), r"column\(s\) i1 appear more than once"),
+        (GOOD_HEAD + "0,0,0,0,0,0," + "1" * 200_000 + "\n", r"not a CSV log \(field larger"),
+        (GOOD_HEAD + "0,0,0,0,0,0,\x00\n", r"column i2: expected a number; got '\\x00'"),
         (GOOD_HEAD + good_rows(5) + "0.003,0,0,0,0,0,0\n", r"line 7: time does not increase"),
         (GOOD_HEAD + good_rows(5) + good_rows(5, 0.01), r"line 7: the time step is 0.006 s"),
         (GOOD_HEAD + good_rows(20), r"20 samples are too few for 4 parameters per joint"),
@@ -193,6 +198,27 @@ def test_bad_logs_are_one_line_exit_2(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and re.search(message, err[0]), err
     assert not (tmp_path / "x.toml").exists()
+
+
+def test_a_log_that_is_not_utf8_text_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "latin1.csv"
+    path.write_bytes((GOOD_HEAD + good_rows(5)).encode() + "0,0,0,0,0,0,é\n".encode("latin-1"))
+    assert main(["identify", str(path), "--out", str(tmp_path / "x.toml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is not UTF-8 text" in err[0], err
+
+
+def test_a_byte_order_mark_and_blank_lines_are_read(tmp_path: Path) -> None:
+    """What a spreadsheet writes: a UTF-8 BOM before the header, a blank line at the end;
+    the rows read are the rows written."""
+    from rled.io.logs import read_log
+
+    path = tmp_path / "bom.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + (GOOD_HEAD + good_rows(50) + "\n\n").encode())
+    log = read_log(path)
+    assert log.t.size == 50 and log.q[-1].tolist() == [0.49, 0.98]
 
 
 def test_experiment_cli_writes_a_table_within_limits(
@@ -255,3 +281,35 @@ def test_arm_side_gravity_parameters_and_what_is_not_identified(
         assert abs(estimate - combined) < 3.0 * std, (seed, estimate, std)
     # θ* of (7) from the intervals encloses the true plant's θ*
     assert np.all((arm.theta_lo <= true.plant.theta_star) & (true.plant.theta_star <= arm.theta_hi))
+
+
+def test_quantization_is_found_only_where_the_log_has_it() -> None:
+    """An encoder's lattice is found from the changes between samples; a smooth signal
+    has none, so identify no longer blames quantization for its residual."""
+    from rled.analysis.identify.motor import quantization_step
+
+    t = np.linspace(0.0, 2.0, 2001)
+    q = 0.3 * np.sin(2.0 * t) + 0.1 * t
+    step = 2 * np.pi / (COUNTS * GEAR)
+    assert quantization_step(np.round(q / step) * step) == pytest.approx(step, rel=1e-9)
+    assert quantization_step(q) == 0.0
+    assert quantization_step(np.zeros(10)) == 0.0
+
+
+def test_identify_never_writes_over_its_log_or_into_a_missing_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--out the log itself, or a scenario whose report would be the log, is refused
+    before anything is read; so is a folder that does not exist (not 'permission
+    denied')."""
+    log = lines(tmp_path, GOOD_HEAD + good_rows(300))
+    before = log.read_bytes()
+    report = log.rename(tmp_path / "x-report.json")  # x.toml's report would be this file
+    for out, message in (
+        (report, "would overwrite the log it reads"),
+        (tmp_path / "x.toml", "would overwrite the log it reads"),
+        (tmp_path / "nowhere" / "x.toml", "the folder .*nowhere does not exist"),
+    ):
+        assert main(["identify", str(report), "--out", str(out)]) == 2
+        assert re.search(message, capsys.readouterr().err.strip().splitlines()[-1]), out
+    assert report.read_bytes() == before

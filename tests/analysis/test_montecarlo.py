@@ -166,13 +166,13 @@ def test_reference_path_gives_the_same_rows_to_solver_tolerance(
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--samples", "0"], "--samples must be a positive integer; got 0"),
-        (["--samples", "-5"], "--samples must be a positive integer; got -5"),
+        (["--samples", "0"], "argument --samples: expected an integer from 1 to 10,000,000"),
+        (["--samples", "-5"], "argument --samples: expected an integer from 1"),
         (
             ["--samples", "2", "--scheduler", "tcp://127.0.0.1:9"],
             "--scheduler tcp://127.0.0.1:9: cannot connect",
         ),
-        (["--samples", "2", "--seed", "-1"], "--seed must be a non-negative integer"),
+        (["--samples", "2", "--seed", "-1"], "argument --seed: expected an integer from 0"),
     ],
 )
 def test_cli_bad_arguments(
@@ -180,7 +180,11 @@ def test_cli_bad_arguments(
 ) -> None:
     path = tmp_path / "short.toml"
     path.write_text(SHORT)
-    assert main(["montecarlo", str(path), "--out", str(tmp_path / "o"), *args]) == 2
+    try:  # a flag's value is refused by argparse (SystemExit), the rest by the command
+        status = main(["montecarlo", str(path), "--out", str(tmp_path / "o"), *args])
+    except SystemExit as stop:
+        status = stop.code
+    assert status == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
 

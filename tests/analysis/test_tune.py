@@ -154,11 +154,11 @@ def test_cli_tune_writes_a_valid_scenario(
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["tune", "--umax", "0"], "--umax must be a positive number; got 0.0"),
-        (["tune", "--radius", "-1"], "--radius must be a positive number; got -1.0"),
-        (["tune", "--seed", "-3"], "--seed must be a non-negative integer; got -3"),
-        (["tune", "--umax", "abc"], "argument --umax: invalid float value: 'abc'"),
-        (["tune", "--generations", "0"], "--generations must be a positive integer; got 0"),
+        (["tune", "--umax", "0"], "argument --umax: expected a positive number; got '0'"),
+        (["tune", "--radius", "-1"], "argument --radius: expected a positive number; got '-1'"),
+        (["tune", "--seed", "-3"], "argument --seed: expected an integer from 0"),
+        (["tune", "--umax", "abc"], "argument --umax: expected a positive number; got 'abc'"),
+        (["tune", "--generations", "0"], "argument --generations: expected an integer from 1"),
     ],
 )
 def test_cli_tune_bad_input(

@@ -109,3 +109,74 @@ def test_scenario_list_and_print(tmp_path: Path, capsys: pytest.CaptureFixture[s
     (tmp_path / "copy.toml").write_text(printed)
     copy = rled.load_scenario(tmp_path / "copy.toml")
     np.testing.assert_array_equal(copy.controller.KP, rled.load_scenario("paper").controller.KP)
+
+
+#: Every numeric flag of every command, with a value its type must refuse and what it
+#: expects (argparse's float() takes nan and inf, and int() takes -1, for each of them).
+NUMERIC_FLAGS = [
+    (["check", "--max-epsilon", "--umax"], "nan", "a positive number"),
+    (["check", "--max-epsilon", "--radius"], "-1", "a positive number"),
+    (["check", "--max-epsilon", "--seed"], "-1", "an integer from 0"),
+    (["compare", "--samples"], "2.5", "an integer from 0"),
+    (["compare", "--seed"], "1_0", "an integer from 0"),
+    (["compare", "--workers"], "0", "an integer from 1"),
+    (["experiment", "--duration"], "inf", "a positive number"),
+    (["experiment", "--sample-time"], "0", "a positive number"),
+    (["experiment", "--amplitude"], "heavy", "a positive number"),
+    (["experiment", "--max-excursion"], "nan", "a positive number"),
+    (["experiment", "--seed"], "-1", "an integer from 0"),
+    (["frontier", "--umax"], "-2.5", "a positive number"),
+    (["frontier", "--target-settling"], "1_0", "a positive number"),
+    (["frontier", "--seed"], "-1", "an integer from 0"),
+    (["identify", "log.csv", "--out", "x.toml", "--confidence"], "1", "a positive number below 1"),
+    (["montecarlo", "--samples"], "1000000000000", "an integer from 1 to 10,000,000"),
+    (["montecarlo", "--samples", "2", "--seed"], "nan", "an integer from 0"),
+    (["montecarlo", "--samples", "2", "--workers"], "-2", "an integer from 1"),
+    (["tune", "--radius"], "0x10", "a positive number"),
+    (["tune", "--umax"], "0", "a positive number"),
+    (["tune", "--seed"], "-1", "an integer from 0"),
+    (["tune", "--generations"], "1e20", "an integer from 1 to 100,000"),
+]
+
+
+@pytest.mark.parametrize(("args", "value", "expected"), NUMERIC_FLAGS)
+def test_every_numeric_flag_is_checked_before_any_work(
+    args: list[str], value: str, expected: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """One line naming the flag, what it expects and what it got; exit 2, no traceback."""
+    with pytest.raises(SystemExit) as stop:
+        main([*args, value])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert f"argument {args[-1]}: expected {expected}" in err[0] and repr(value) in err[0]
+
+
+def test_a_flag_value_in_range_is_taken_as_written() -> None:
+    from rled.cli import parser
+
+    args = parser().parse_args(["tune", "--seed", "7", "--umax", "160", "--generations", "3"])
+    assert (args.seed, args.umax, args.generations) == (7, 160.0, 3)
+    args = parser().parse_args(["identify", "log.csv", "--out", "x.toml", "--confidence", ".95"])
+    assert args.confidence == 0.95
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["check", "--seed", "3"], "--seed goes with --max-epsilon"),
+        (["run", "--controller-prefix", "reg"], "--controller-prefix goes with --controller-lib"),
+        (["run", "--out", ""], "argument --out: expected a path; got ''"),
+        (["tune", "--out", " "], "argument --out: expected a path; got ' '"),
+    ],
+)
+def test_a_flag_that_would_be_ignored_is_refused(
+    args: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    try:  # a flag's value is refused by argparse (SystemExit), the rest by the command
+        status = main(args)
+    except SystemExit as stop:
+        status = stop.code
+    assert status == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err

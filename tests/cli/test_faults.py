@@ -4,12 +4,15 @@ half-written or mixed files: full disk, read-only target, closed pipe, interrupt
 from __future__ import annotations
 
 import errno
+import hashlib
+import json
 import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -54,26 +57,59 @@ def test_a_run_that_cannot_write_fails_in_one_line_and_leaves_no_temporary_file(
     assert list(out.iterdir()) == []  # no temporary file, no manifest
 
 
-def test_a_failed_run_never_leaves_an_earlier_run_s_manifest(
+def _whole_set(folder: Path) -> set[str]:
+    """The files of the folder, after checking that its manifest's digests are theirs."""
+    listed = json.loads((folder / files.MANIFEST).read_text())["files"]
+    for name, digest in listed.items():
+        assert hashlib.sha256((folder / name).read_bytes()).hexdigest() == digest, name
+    assert {p.name for p in folder.iterdir()} == {*listed, files.MANIFEST}
+    return set(listed)
+
+
+def test_a_failed_run_leaves_the_earlier_run_s_set_whole(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """The disk fills while the second run writes summary.json: every new file is staged
+    first, so the earlier run's set, figure included, stands as it was, its manifest
+    true to each file, and no new file or temporary file is left beside it."""
     out = tmp_path / "out"
     assert main(["run", str(short(tmp_path)), "--out", str(out)]) == 0
-    assert (out / files.MANIFEST).is_file() and (out / "figure.png").is_file()
-    real = files.atomic_write
+    before = _whole_set(out)
+    assert "figure.png" in before
+    digests = {n: (out / n).read_bytes() for n in before}
+    real = files._staged
 
-    def full_at_summary(path: Path, *args: object, **kwargs: object) -> None:
+    def full_at_summary(path: Path, *args: Any) -> Path:
         if path.name == "summary.json":
             raise rled.RLEDError(f"{path}: cannot write the file (No space left on device)")
-        real(path, *args, **kwargs)  # type: ignore[arg-type]
+        return real(path, *args)
 
-    monkeypatch.setattr(files, "atomic_write", full_at_summary)
+    monkeypatch.setattr(files, "_staged", full_at_summary)
     assert main(["run", str(short(tmp_path)), "--no-figure", "--out", str(out)]) == 2
-    capsys.readouterr()
-    names = {p.name for p in out.iterdir()}
-    # the new trajectory.csv is there, but no manifest claims it with anything else, and
-    # the earlier run's figure is gone rather than passed off as this run's
-    assert files.MANIFEST not in names and "figure.png" not in names
+    assert "No space left on device" in one_line(capsys.readouterr().err)
+    assert _whole_set(out) == before
+    assert all((out / n).read_bytes() == digests[n] for n in before)
+
+
+def test_a_rerun_replaces_every_file_of_the_set(tmp_path: Path) -> None:
+    """--format png,svg, then png alone: the old figure.svg goes with the old set."""
+    out = tmp_path / "out"
+    assert main(["run", str(short(tmp_path)), "--format", "png,svg", "--out", str(out)]) == 0
+    assert {"figure.png", "figure.svg"} <= _whole_set(out)
+    assert main(["run", str(short(tmp_path)), "--out", str(out)]) == 0
+    assert "figure.svg" not in _whole_set(out)
+
+
+def test_a_folder_of_another_command_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """run and montecarlo would each overwrite the other's summary.json."""
+    out = tmp_path / "out"
+    assert main(["run", str(short(tmp_path)), "--no-figure", "--out", str(out)]) == 0
+    before = _whole_set(out)
+    assert main(["montecarlo", str(short(tmp_path)), "--samples", "2", "--out", str(out)]) == 2
+    assert "holds the files of 'rled run'" in one_line(capsys.readouterr().err)
+    assert _whole_set(out) == before
 
 
 def test_files_follow_the_umask(tmp_path: Path) -> None:
@@ -236,3 +272,12 @@ def test_ctrl_c_during_montecarlo_stops_its_workers_and_keeps_whole_rows(tmp_pat
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "rerun with --resume" in one_line(err)
     assert (out / "samples.csv").read_bytes().endswith(b"\n")
+
+
+def test_a_closed_stdout_is_one_line_exit_2() -> None:
+    """``rled scenario paper >&-``: Python starts with no stdout at all."""
+    done = subprocess.run(f"{' '.join(CLI)} scenario paper >&-", shell=True,
+                          capture_output=False, stderr=subprocess.PIPE, text=True,
+                          timeout=300)  # fmt: skip
+    assert done.returncode == 2
+    assert "standard output is closed" in one_line(done.stderr)

@@ -165,7 +165,7 @@ def test_encoder_counts_limits_and_anti_windup(tmp_path: Path) -> None:
     assert np.abs(ours.voltage - theirs.voltage).max() < 1e-9
     assert np.abs(ours.q - theirs.q).max() < 1e-10
     header = (tmp_path / "reg_double.h").read_text()
-    assert "const int32_t *counts" in header
+    assert "const int64_t *counts" in header
 
 
 def test_the_code_is_arithmetic_only(paper10: rled.Scenario, tmp_path: Path) -> None:
@@ -190,7 +190,8 @@ def test_cli_export_and_run_with_the_library(
     scenario.write_text(sampled(rled.embedded_scenarios()["paper"], duration=2.0))
     out = tmp_path / "c"
     assert main(["export", str(scenario), "--out", str(out), "--prefix", "arm"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["README.txt", "arm.c", "arm.h"]
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["README.txt", "arm.c", "arm.h", "manifest.json"]
     lib = compile_library(out / "arm.c", tmp_path / "libarm.so")
     capsys.readouterr()
     assert main(["run", str(scenario), "--controller-lib", str(lib), "--no-figure",
@@ -235,3 +236,53 @@ def test_export_refuses_a_baseline_and_an_unwritable_folder(
     blocker.write_text("")
     assert main(["export", str(good), "--out", str(blocker / "sub")]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+#: A library of the generated interface whose metadata functions return what a test asks.
+FAKE = """
+#include <stddef.h>
+#include <stdint.h>
+typedef struct {{ double z[2]; }} fake_state;
+void fake_init(void *s) {{ (void)s; }}
+void fake_reset(void *s) {{ (void)s; }}
+void fake_step(void *s, const void *q, const double *dq, double *u) {{
+    (void)s; (void)q; (void)dq; u[0] = 0.0; u[1] = 0.0;
+}}
+size_t fake_state_size(void) {{ return {state_size}; }}
+int fake_real_size(void) {{ return {real_size}; }}
+int fake_uses_counts(void) {{ return 0; }}
+double fake_sample_time(void) {{ return {sample_time}; }}
+int fake_joints(void) {{ return {joints}; }}
+"""
+GOOD = {"state_size": "sizeof(fake_state)", "real_size": "8", "sample_time": "0.001",
+        "joints": "2"}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("field_", "value", "message"),
+    [
+        ("real_size", "16", r"fake_real_size\(\) must be 4 \(float\) or 8 \(double\); got 16"),
+        ("sample_time", "0.0", r"fake_sample_time\(\) must be a positive number .*; got 0\.0"),
+        ("sample_time", "0.0 / 0.0", r"fake_sample_time\(\) must be .*; got nan"),
+        ("state_size", "(size_t)-1", r"fake_state_size\(\) must be from 1 to 16,777,216 bytes"),
+        ("joints", "-1", r"fake_joints\(\) must be from 1 to 64; got -1"),
+    ],
+)
+def test_a_foreign_library_is_checked_field_by_field(
+    tmp_path: Path, field_: str, value: str, message: str
+) -> None:
+    """Metadata that would allocate SIZE_MAX bytes, read doubles as 16-byte reals or run
+    at T = 0 is refused by name before anything is called (the fuzzing issue)."""
+    source = tmp_path / "fake.c"
+    source.write_text(FAKE.format(**{**GOOD, field_: value}))
+    library = tmp_path / "libfake.so"
+    done = subprocess.run(["cc", "-shared", "-fPIC", "-o", str(library), str(source)],
+                          capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    with pytest.raises(rled.ParameterError, match=message):
+        CompiledRegulator(library)
+    source.write_text(FAKE.format(**GOOD))  # the same library, well formed, loads
+    good = tmp_path / "good" / "libfake.so"  # a new path: dlopen keeps the first by name
+    good.parent.mkdir()
+    subprocess.run(["cc", "-shared", "-fPIC", "-o", str(good), str(source)], check=True)
+    assert CompiledRegulator(good).n == 2

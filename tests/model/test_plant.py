@@ -77,6 +77,19 @@ def test_drives_reject_bad_values() -> None:
         )
 
 
+def test_an_electrical_time_constant_too_short_to_integrate_is_refused() -> None:
+    """L = 1e-15 H gave a peak |i| of 133 A on the compiled path and 68 A on the
+    reference path (the fuzzing issue): L/R below 1e-7 s is refused by name."""
+    with pytest.raises(ParameterError, match=r"motors\.inductance: L/R of joint 1 is 4\.35e-16 s"):
+        Drives(
+            torque_constant=[0.573, 0.382],
+            resistance=[2.3, 1.2],
+            inductance=[1e-15, 4.6e-3],
+            rotor_inertia=[12.43e-4, 12.43e-4],
+            gear_ratio=[15, 15],
+        )
+
+
 def test_back_emf_mismatch_warns() -> None:
     with pytest.warns(RLEDWarning, match="back_emf_constant differs"):
         Drives(

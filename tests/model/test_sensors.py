@@ -63,8 +63,9 @@ def test_quantization_perturbs_the_sampled_loop_little(sampled_paper_text: str) 
 @pytest.mark.parametrize(
     ("body", "message"),
     [
-        ("counts_per_revolution = 0", r"sensors\.counts_per_revolution must be a positive"),
-        ("counts_per_revolution = 100.5", r"sensors\.counts_per_revolution must be a positive"),
+        ("counts_per_revolution = 0", r"sensors\.counts_per_revolution must be an integer fr"),
+        ("counts_per_revolution = 100.5", r"sensors\.counts_per_revolution must be an integer"),
+        ("counts_per_revolution = 1000000000000000", r"from 1 to 2\*\*32 .*; got 1000000000000000"),
         ('encoder_side = "shaft"', r"sensors\.encoder_side must be one of 'motor', 'link'"),
         ("noise = -1e-3", r"sensors\.noise must be a non-negative number"),
         ("seed = -1", r"sensors\.seed must be a non-negative integer"),

@@ -129,6 +129,33 @@ def test_bad_urdf(tmp_path: Path, change: object, message: str) -> None:
         URDFRobot(path=path)
 
 
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ('<mass value="23.902"/>', '<mass value="nan"/>',
+         r"link 'link1': <mass value> must be a finite number ≥ 0; got 'nan'"),
+        ('<mass value="23.902"/>', '<mass value="inf"/>', r"link 'link1': <mass value>.*'inf'"),
+        ('<mass value="3.880"/>', '<mass value="heavy"/>', r"link 'link2': <mass value>.*'heavy'"),
+        ('<mass value="3.880"/>', '<mass value="-3.88"/>', r"link 'link2': <mass value>.*≥ 0"),
+        ('<mass value="3.880"/>', '<mass value="3_880"/>', r"link 'link2': <mass value>"),
+        ('iyy="1.266"', 'iyy="nan"', r"link 'link1': <inertia iyy> must be a finite number"),
+        ('xyz="0 0 -0.091"', 'xyz="0 -0.091"', r"link 'link1': <origin xyz> must be 3 finite"),
+        ('<axis xyz="0 1 0"/>', '<axis xyz="0 nan 0"/>', r"joint 'joint1': <axis xyz>"),
+    ],
+)  # fmt: skip
+def test_a_urdf_number_that_is_not_one_is_refused_by_name(
+    tmp_path: Path, old: str, new: str, message: str
+) -> None:
+    """urdfdom drops an attribute it cannot read and goes on with a default (a zero
+    mass): the link and attribute are named instead (the fuzzing issue's first defect)."""
+    text = URDF.read_text()
+    assert old in text
+    path = tmp_path / "bad.urdf"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(rled.ParameterError, match=message):
+        URDFRobot(path=path)
+
+
 def test_scenario_errors_name_the_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = urdf_scenario(tmp_path)
     (tmp_path / "arm.urdf").unlink()

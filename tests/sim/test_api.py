@@ -97,3 +97,27 @@ def test_simulate_many_records_failures_on_every_path(paper: rled.Scenario) -> N
         assert batch.errors[1] is None
         alone = _run(paper, paper.controller, solver=solver)
         assert np.abs(batch.trajectory(1).q - alone.q).max() < 1e-7
+
+
+def test_a_scenario_name_for_a_plant_is_refused_by_name(paper: rled.Scenario) -> None:
+    with pytest.raises(rled.ParameterError, match=r"plant must be an rled\.Plant; got str"):
+        rled.simulate("paper", paper.controller, paper.initial_state, duration=1.0)  # type: ignore[arg-type]
+    with pytest.raises(rled.ParameterError, match=r"controller must be an rled controller"):
+        rled.simulate(paper.plant, object(), paper.initial_state, duration=1.0)  # type: ignore[arg-type]
+
+
+def test_metrics_refuse_a_target_of_the_wrong_size_or_nan(paper_run: rled.Trajectory) -> None:
+    with pytest.raises(rled.ParameterError, match=r"q_desired must have 2 finite entries"):
+        rled.metrics(paper_run, np.zeros(5))
+    with pytest.raises(rled.ParameterError, match=r"q_desired must have 2 finite entries"):
+        rled.metrics(paper_run, np.array([np.nan, 0.0]))
+
+
+def test_true_peaks_cannot_be_made_writable(paper_run: rled.Trajectory) -> None:
+    peaks = paper_run.peaks
+    assert peaks is not None
+    for arr in (peaks.voltage, peaks.current, peaks.voltage_time, peaks.current_time):
+        with pytest.raises(ValueError, match="read-only"):
+            arr[0] = 0.0
+        with pytest.raises(ValueError):
+            arr.setflags(write=True)

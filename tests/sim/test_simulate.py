@@ -101,6 +101,8 @@ def test_trajectory_is_immutable(paper_run: rled.Trajectory) -> None:
             r"method must be one of RODAS, LSODA, Radau, BDF; got 'RK45'",
         ),
         ({"rtol": 0.0}, r"simulation\.rtol must be a positive number; got 0\.0"),
+        ({"rtol": 2.0}, r"simulation\.rtol must be at most 0\.01 .*; got 2\.0"),
+        ({"rtol": 0.9}, r"simulation\.rtol must be at most 0\.01"),
         ({"atol": -1.0}, r"simulation\.atol must be a positive number"),
         ({"max_evaluations": 0}, r"simulation\.max_evaluations must be a positive integer"),
     ],

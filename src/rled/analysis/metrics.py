@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from rled.core.validation import FloatArray
+from rled.core.errors import ParameterError
+from rled.core.validation import FloatArray, scalar, vector
 from rled.sim.trajectory import Trajectory
 
 #: Relative band of the settling time (the paper's "approximately 30 seconds" is
@@ -71,7 +72,16 @@ def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_B
         Desired positions [rad].
     band : float
         Relative settling band (0.02 for the 2 % settling time).
+
+    Raises
+    ------
+    ParameterError
+        ``q_desired`` is not n finite angles, or ``band`` not in (0, 1).
     """
+    q_desired = vector("q_desired", q_desired, length=traj.n, sign="finite")
+    band = scalar("band", band)
+    if band >= 1.0:
+        raise ParameterError(f"band must be below 1 (a share of the step); got {band!r}")
     p = traj.peaks
     (m,) = batch_metrics(
         traj.t, traj.q[None], traj.current[None], traj.voltage[None], q_desired, band=band,

@@ -64,6 +64,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         The arguments (default: ``sys.argv[1:]``).
     """
     args = parser().parse_args(argv)
+    if sys.stdout is None:  # started with stdout closed (``>&-``): print would be lost
+        return _fail(args.command, "standard output is closed; redirect it to a file", [])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:

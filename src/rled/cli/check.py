@@ -11,10 +11,9 @@ import numpy as np
 
 from rled.analysis.certify.check import CheckReport, check_scenario, report_dict
 from rled.analysis.certify.uncertainty import Uncertainty
-from rled.cli.common import add_scenario
+from rled.cli.common import SEED, add_scenario, number
 from rled.control.proposition1 import GAIN_NAMES
 from rled.core.errors import ParameterError, RLEDWarning
-from rled.core.validation import integer
 from rled.io.scenario import Scenario, load_scenario
 
 #: The derived matrices printed, in order.
@@ -37,15 +36,16 @@ def add(sub: Any) -> None:
         "certificate alone, no simulation), the gains that attain it, the binding conditions",
     )
     chk.add_argument(
-        "--umax", type=float, default=None,
+        "--umax", type=number(), default=None,
         help="with --max-epsilon: voltage limit [V] capping KP at t = 0 (default: "
         "motors.voltage_limit, else the peak |u| of the scenario's own gains)",
     )  # fmt: skip
     chk.add_argument(
-        "--radius", type=float, default=None,
+        "--radius", type=number(), default=None,
         help="with --max-epsilon: radius r of condition (30) (default: design.radius)",
     )  # fmt: skip
-    chk.add_argument("--seed", type=int, default=0, help="with --max-epsilon: search seed")
+    chk.add_argument("--seed", type=SEED, default=None,
+                     help="with --max-epsilon: search seed (default 0)")  # fmt: skip
 
 
 def command(args: argparse.Namespace) -> int:
@@ -53,7 +53,7 @@ def command(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     if args.max_epsilon:
         return epsilon_command(sc, args)
-    for key in ("umax", "radius"):
+    for key in ("umax", "radius", "seed"):
         if getattr(args, key) is not None:
             raise ParameterError(f"--{key} goes with --max-epsilon")
     rep, notes = check_scenario(sc)
@@ -71,8 +71,8 @@ def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:
     """``--max-epsilon``: the ε cap over the scenario's box, printed or as JSON."""
     from rled.analysis.epsilon_cap import scenario_max_epsilon
 
-    integer("--seed", args.seed, low=0)
-    cap = scenario_max_epsilon(sc, umax=args.umax, radius=args.radius, seed=args.seed)
+    seed = 0 if args.seed is None else args.seed
+    cap = scenario_max_epsilon(sc, umax=args.umax, radius=args.radius, seed=seed)
     c = cap.controller
     gains = {k: np.atleast_1d(getattr(c, k)).tolist() for k in GAIN_NAMES}
     if args.json:

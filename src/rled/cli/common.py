@@ -6,11 +6,13 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import NoReturn
 
-from rled.core.errors import RLEDError
+from rled.core.errors import ParameterError, RLEDError
+from rled.core.validation import parse_number, scalar
 from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
 from rled.sim.options import SOLVERS
 
@@ -21,6 +23,70 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """Print ``message`` in one line and exit with status 2."""
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def number(sign: str = "positive", *, below: float | None = None) -> Callable[[str], float]:
+    """An argparse ``type`` for a numeric flag: a decimal number (no nan, inf or ``1_0``)
+    of the given sign, checked by the library's own validator
+    (:func:`rled.core.validation.scalar`), and under ``below`` where given.
+
+    Parameters
+    ----------
+    sign : {"positive", "nonnegative", "finite"}
+        The sign the value must have.
+    below : float, optional
+        An exclusive upper bound (a confidence below 1).
+    """
+
+    def convert(text: str) -> float:
+        word = {"positive": "a positive", "nonnegative": "a non-negative", "finite": "a finite"}
+        expected = f"{word[sign]} number" + (f" below {below:g}" if below is not None else "")
+        try:
+            value = scalar("flag", parse_number(text), sign=sign)
+        except (ValueError, ParameterError):
+            raise argparse.ArgumentTypeError(f"expected {expected}; got {text!r}") from None
+        if below is not None and not value < below:
+            raise argparse.ArgumentTypeError(f"expected {expected}; got {text!r}")
+        return value
+
+    convert.__name__ = "number"
+    return convert
+
+
+def whole(low: int, high: int) -> Callable[[str], int]:
+    """An argparse ``type`` for an integer flag from ``low`` to ``high`` (a seed, a count):
+    digits only, so that ``1e20``, ``-1`` below a low of 0 and ``2.5`` are refused."""
+
+    def convert(text: str) -> int:
+        stripped = text.strip()
+        digits = stripped.lstrip("+-")
+        if not digits.isdigit() or len(digits) > 19 or not low <= int(stripped) <= high:
+            raise argparse.ArgumentTypeError(
+                f"expected an integer from {low:,} to {high:,}; got {text!r}"
+            )
+        return int(stripped)
+
+    convert.__name__ = "integer"
+    return convert
+
+
+def path(text: str) -> Path:
+    """An argparse ``type`` for a file or folder flag: a non-empty path (``Path("")`` is
+    the current folder, so ``--out ''`` would write there)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a path; got {text!r}")
+    return Path(text)
+
+
+#: A random seed: numpy takes any non-negative integer; 64 bits is what anyone types.
+SEED = whole(0, 2**63 - 1)
+#: The most plants one Monte Carlo or robustness run draws (an hour at 3,000 runs/s is
+#: 10⁷; beyond, the draws alone outgrow this machine's memory).
+MAX_PLANTS = 10**7
+#: The most worker processes.
+MAX_WORKERS = 1024
+#: The most generations of a gain search (300 by default; 10⁵ is days).
+MAX_GENERATIONS = 100_000
 
 
 def add_scenario(parser: argparse.ArgumentParser) -> None:

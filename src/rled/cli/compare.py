@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
@@ -17,10 +16,21 @@ from rled.analysis.compare import (
     parse_kinds,
     robustness,
 )
-from rled.cli.common import add_format, add_scenario, add_solver, load, output_folder
+from rled.cli.common import (
+    MAX_PLANTS,
+    MAX_WORKERS,
+    SEED,
+    add_format,
+    add_scenario,
+    add_solver,
+    load,
+    output_folder,
+    path,
+    whole,
+)
 from rled.control.registry import KINDS
-from rled.core.validation import FloatArray, integer
-from rled.io.files import atomic_write
+from rled.core.validation import FloatArray
+from rled.io.files import claim, json_file, write_set
 from rled.io.scenario import Scenario
 
 
@@ -39,28 +49,29 @@ def add(sub: Any) -> None:
     )
     cmp.add_argument(
         "--out",
-        type=Path,
+        type=path,
         default=None,
         help="output folder (default: rled-out/<scenario>/compare/)",
     )
     cmp.add_argument(
-        "--samples", type=int, default=0,
+        "--samples", type=whole(0, MAX_PLANTS), default=0,
         help="also run each law on this many plants drawn in the scenario's uncertainty "
         "box (a Monte Carlo per law, in OUT/robustness/<kind>/; default 0: none)",
     )  # fmt: skip
-    cmp.add_argument("--seed", type=int, default=0, help="seed of those draws (default 0)")
-    cmp.add_argument("--workers", type=int, default=1,
+    cmp.add_argument("--seed", type=SEED, default=0, help="seed of those draws (default 0)")
+    cmp.add_argument("--workers", type=whole(1, MAX_WORKERS), default=1,
                      help="worker processes of those runs (default 1)")  # fmt: skip
 
 
 def command(args: argparse.Namespace) -> int:
     """Run every law, print the table, write comparison.json and comparison.png."""
-    from rled.io.plots import comparison_figure, formats, save
+    from rled.io.plots import comparison_figure, figure_files, formats
 
     kinds = parse_kinds(args.controllers)
     figure_kinds = formats(args.format)
     sc = load(args)
     out = output_folder(args.out, Path("rled-out") / sc.name / "compare")
+    claim(out, "compare")
     print(sc.title)
     print(
         "every law in continuous time on the scenario's plant, from its initial state; "
@@ -93,19 +104,18 @@ def command(args: argparse.Namespace) -> int:
         print(f"{r.kind:<13} {sensors:<10} {model}")
     result = comparison_dict(runs)
     if args.samples:
-        integer("--samples", args.samples)
         result["robustness"] = _robustness(sc, kinds, args, out / "robustness")
-    text = json.dumps(result, indent=2) + "\n"
-    atomic_write(out / "comparison.json", lambda f: f.write(text))
     drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}
     fig = comparison_figure(
         drawn, sc.controller.q_desired, title=sc.title, labels=legend_labels(runs),
         failed=[r.kind for r in runs if r.error is not None],
     )  # fmt: skip
-    paths = save(fig, out / "comparison", figure_kinds)
+    files = {"comparison.json": json_file(result), **figure_files(fig, "comparison", figure_kinds)}
+    paths = write_set(out, files, {"scenario": sc.name, "controllers": kinds, "seed": args.seed},
+                      command="compare")  # fmt: skip
     if args.samples:
         paths.append(out / "robustness")
-    print(f"wrote {', '.join(str(p) for p in [out / 'comparison.json', *paths])}")
+    print(f"wrote {', '.join(map(str, paths))}")
     return 0
 
 

@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from rled.analysis.identify.excitation import experiment
-from rled.cli.common import add_scenario, load, output_folder
-from rled.io.files import atomic_write, write_trajectory
+from rled.cli.common import SEED, add_scenario, load, number, output_folder, path
+from rled.io.files import Files, claim, json_file, write_set, write_trajectory
 
 
 def add(sub: Any) -> None:
@@ -23,17 +23,17 @@ def add(sub: Any) -> None:
         "simulated first against the limits",
     )
     add_scenario(ex)
-    ex.add_argument("--duration", type=float, default=20.0, help="length [s] (default 20)")
-    ex.add_argument("--sample-time", type=float, default=1e-3,
+    ex.add_argument("--duration", type=number(), default=20.0, help="length [s] (default 20)")
+    ex.add_argument("--sample-time", type=number(), default=1e-3,
                     help="the table's step, played as a zero-order hold [s] "
                     "(default 0.001)")  # fmt: skip
-    ex.add_argument("--amplitude", type=float, default=None,
+    ex.add_argument("--amplitude", type=number(), default=None,
                     help="peak |u| per joint [V] (default 30 %% of motors.voltage_limit, "
                     "else 12 V)")  # fmt: skip
-    ex.add_argument("--max-excursion", type=float, default=1.0,
+    ex.add_argument("--max-excursion", type=number(), default=1.0,
                     help="largest joint motion allowed, |q - q(0)| [rad] (default 1)")  # fmt: skip
-    ex.add_argument("--seed", type=int, default=0, help="seed of the phases (default 0)")
-    ex.add_argument("--out", type=Path, default=None,
+    ex.add_argument("--seed", type=SEED, default=0, help="seed of the phases (default 0)")
+    ex.add_argument("--out", type=path, default=None,
                     help="output folder (default rled-out/<scenario>/experiment)")  # fmt: skip
 
 
@@ -41,6 +41,7 @@ def command(args: argparse.Namespace) -> int:
     """Design, simulate, and write the table only if the prediction stays within limits."""
     sc = load(args)
     folder = output_folder(args.out, Path("rled-out") / sc.name / "experiment")
+    claim(folder, "experiment")
     ex = experiment(
         sc, sample_time=args.sample_time, duration=args.duration, amplitude=args.amplitude,
         max_excursion=args.max_excursion, seed=args.seed,
@@ -71,10 +72,13 @@ def command(args: argparse.Namespace) -> int:
         "peak_voltage": ex.peak_voltage.tolist(), "peak_current": ex.peak_current.tolist(),
         "excursion": ex.excursion.tolist(), "max_excursion": args.max_excursion,
     }  # fmt: skip
-    atomic_write(folder / "experiment.csv", dump_table)
-    atomic_write(folder / "predicted.csv", lambda f: write_trajectory(ex.predicted, f))
-    atomic_write(folder / "experiment.json", lambda f: json.dump(summary, f, indent=2))
-    rest = f"{folder / 'predicted.csv'}, {folder / 'experiment.json'}"
-    print(f"wrote {folder / 'experiment.csv'} (play it as a zero-order hold and log t, q, u, "
-          f"i at the same rate), {rest}")  # fmt: skip
+    files: Files = {
+        "experiment.csv": (dump_table, False),
+        "predicted.csv": (partial(write_trajectory, ex.predicted), False),
+        "experiment.json": json_file(summary),
+    }
+    table, *rest = write_set(folder, files, {"scenario": sc.name, "seed": args.seed},
+                             command="experiment")  # fmt: skip
+    print(f"wrote {table} (play it as a zero-order hold and log t, q, u, i at the same "
+          f"rate), {', '.join(map(str, rest))}")  # fmt: skip
     return 0

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 from functools import partial
-from pathlib import Path
 from typing import IO, Any
 
-from rled.cli.common import add_scenario, output_folder
+from rled.cli.common import add_scenario, output_folder, path
 from rled.export.c_code import PRECISIONS, scenario_module
-from rled.io.files import atomic_write
+from rled.io.files import write_set
 from rled.io.scenario import load_scenario
 
 
@@ -19,7 +18,7 @@ def add(sub: Any) -> None:
         "export", help="write the scenario's sampled regulator as C99 code for the board"
     )
     add_scenario(ex)
-    ex.add_argument("--out", type=Path, required=True, help="folder for NAME.h, NAME.c, README.txt")
+    ex.add_argument("--out", type=path, required=True, help="folder for NAME.h, NAME.c, README.txt")
     ex.add_argument(
         "--precision", choices=tuple(PRECISIONS), default="double",
         help="floating-point type throughout (default double; single: float)",
@@ -35,11 +34,13 @@ def _write(text: str, f: IO[str]) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Generate, then write the files (each atomically)."""
+    """Generate, then write the files as one set (:func:`rled.io.files.write_set`)."""
     sc = load_scenario(args.scenario)
     module = scenario_module(sc, prefix=args.prefix, precision=args.precision)
     out = output_folder(args.out, args.out)
-    for name, text in module.files().items():
-        atomic_write(out / name, partial(_write, text))
-    print(f"wrote {', '.join(str(out / name) for name in module.files())}")
+    files = {name: (partial(_write, text), False) for name, text in module.files().items()}
+    about = {"scenario": sc.name, "scenario_sha256": sc.digest(), "prefix": args.prefix,
+             "precision": args.precision}  # fmt: skip
+    written = write_set(out, files, about, command="export")
+    print(f"wrote {', '.join(map(str, written))}")
     return 0

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -22,10 +21,9 @@ from rled.analysis.frontier import (
     scenario_delta,
 )
 from rled.analysis.metrics import metrics
-from rled.cli.common import add_format, add_scenario, load, output_folder
-from rled.core.validation import scalar
-from rled.io.files import atomic_write, json_ready
-from rled.io.plots import formats, frontier_figure, save
+from rled.cli.common import SEED, add_format, add_scenario, load, number, output_folder, path
+from rled.io.files import claim, json_file, write_set
+from rled.io.plots import figure_files, formats, frontier_figure
 
 #: The default grid of motor half-widths.
 DELTAS = "0,0.01,0.025,0.05,0.075,0.1"
@@ -47,15 +45,15 @@ def add(sub: Any) -> None:
                     "motors; the others keep the scenario's widths)")  # fmt: skip
     fr.add_argument("--radius", default=None,
                     help="radii r of (30), comma-separated (default: design.radius)")  # fmt: skip
-    fr.add_argument("--umax", type=float, default=None,
+    fr.add_argument("--umax", type=number(), default=None,
                     help="voltage limit [V] (default: motors.voltage_limit, else the peak "
                     "|u| of the scenario's own gains)")  # fmt: skip
-    fr.add_argument("--target-settling", type=float, default=None,
+    fr.add_argument("--target-settling", type=number(), default=None,
                     help="also report the largest half-width whose certified settling "
                     "meets this [s], and the epsilon cap's sensitivity to each kind's "
                     "width in the scenario's box")  # fmt: skip
-    fr.add_argument("--seed", type=int, default=0, help="seed of every search (default 0)")
-    fr.add_argument("--out", type=Path, default=None,
+    fr.add_argument("--seed", type=SEED, default=0, help="seed of every search (default 0)")
+    fr.add_argument("--out", type=path, default=None,
                     help="output folder (default rled-out/<scenario>/frontier)")  # fmt: skip
     add_format(fr)
 
@@ -69,9 +67,8 @@ def command(args: argparse.Namespace) -> int:
     chosen = check_kinds([k.strip() for k in args.kinds.split(",") if k.strip()])
     radii = None if args.radius is None else grid(args.radius, "--radius")
     kinds = formats(args.format)
-    if args.target_settling is not None:  # refused before minutes of search, not after
-        scalar("--target-settling", args.target_settling)
     folder = output_folder(args.out, Path("rled-out") / sc.name / "frontier")
+    claim(folder, "frontier")
     steps = len(deltas) * len(radii or (1,))
     if args.target_settling is not None:
         steps += 1 + 2 * len(varied_kinds(sc.uncertainty))
@@ -110,8 +107,6 @@ def command(args: argparse.Namespace) -> int:
             "max_epsilon": sensitivity.cap,
             "kinds": [asdict(k) for k in sensitivity.kinds],
         }
-    atomic_write(folder / "frontier.csv", dump_csv)
-    atomic_write(folder / "frontier.json", lambda f: json.dump(json_ready(result), f, indent=2))
     own = metrics(sc.simulate(), sc.controller.q_desired).settling_time.max()
     curves = {}
     for r in dict.fromkeys(p.radius for p in points):
@@ -130,7 +125,10 @@ def command(args: argparse.Namespace) -> int:
         title=f"{sc.title}: certified frontier (umax {points[0].umax:g} V)",
         what=("motor" if chosen == ("motors",) else ", ".join(chosen)) + " uncertainty",
     )  # fmt: skip
-    written = save(figure, folder / "frontier", kinds)
+    files = {"frontier.csv": (dump_csv, False), "frontier.json": json_file(result),
+             **figure_files(figure, "frontier", kinds)}  # fmt: skip
+    written = write_set(folder, files, {"scenario": sc.name, "seed": args.seed},
+                        command="frontier")  # fmt: skip
     print(sc.title)
     print(f"{'radius':>6} {'delta':>6} {'max eps':>8} {'settling [s]':>12} {'eps':>7}  binding")
     for p in points:
@@ -156,6 +154,5 @@ def command(args: argparse.Namespace) -> int:
                 f"{k.cap_exact:>12.4f} {k.slope:>13.3f}"
             )
         print(f"measure first: {sensitivity.kinds[0].kind}")
-    names = ", ".join(str(p) for p in [folder / "frontier.csv", folder / "frontier.json", *written])
-    print(f"wrote {names}")
+    print(f"wrote {', '.join(map(str, written))}")
     return 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import warnings
 from pathlib import Path
@@ -13,10 +12,11 @@ import numpy as np
 
 from rled.analysis.identify.arm import ArmFit, identify_arm
 from rled.analysis.identify.motor import MotorIdentification, identify_motors
+from rled.cli.common import number, path
 from rled.core.errors import ParameterError, RLEDError, RLEDWarning
-from rled.io.files import atomic_write, json_ready
+from rled.io.files import json_file, write_set
 from rled.io.logs import read_log
-from rled.io.plots import identification_figure, save
+from rled.io.plots import figure_files, identification_figure
 from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_toml
 
 #: Above this share of the residual variance, quantization biases the fit (warned).
@@ -32,13 +32,13 @@ def add(sub: Any) -> None:
         help="estimate each motor's L, R and K_b from a log (eq. (1)) with confidence "
         "intervals, and write a scenario with that box",
     )
-    ident.add_argument("data", type=Path, help="CSV log: t, q1..qn, u1..un, i1..in")
+    ident.add_argument("data", type=path, help="CSV log: t, q1..qn, u1..un, i1..in")
     ident.add_argument("--scenario", default=DEFAULT_SCENARIO,
                        help="the robot, gear ratios, gains and limits the written scenario "
                        f"keeps (default: {DEFAULT_SCENARIO})")  # fmt: skip
-    ident.add_argument("--confidence", type=float, default=0.99,
+    ident.add_argument("--confidence", type=number(below=1.0), default=0.99,
                        help="simultaneous confidence of the intervals (default 0.99)")  # fmt: skip
-    ident.add_argument("--out", type=Path, required=True,
+    ident.add_argument("--out", type=path, required=True,
                        help="the scenario to write (.toml); its report and fit figure go "
                        "beside it")  # fmt: skip
 
@@ -48,8 +48,15 @@ def command(args: argparse.Namespace) -> int:
     out: Path = args.out
     if out.is_dir():
         raise RLEDError(f"--out {out} is a folder; give the path of the .toml file to write")
-    if not os.access(out.parent if str(out.parent) else Path("."), os.W_OK):
-        raise RLEDError(f"--out {out}: cannot write into {out.parent} (permission denied)")
+    folder = out.parent
+    if not folder.is_dir():
+        raise RLEDError(f"--out {out}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise RLEDError(f"--out {out}: cannot write into {folder} (permission denied)")
+    names = (out.name, f"{out.stem}-report.json", f"{out.stem}-fit.png")
+    for name in names:
+        if (folder / name).exists() and (folder / name).samefile(args.data):
+            raise RLEDError(f"--out {out}: would overwrite the log it reads ({args.data})")
     sc = load_scenario(args.scenario)
     log = read_log(args.data)
     if log.n != sc.plant.n:
@@ -62,17 +69,17 @@ def command(args: argparse.Namespace) -> int:
         sc, title=f"{sc.title}, motors identified from {args.data.name}",
         motors=identified_motors(ident, sc), uncertainty=identified_box(ident, sc),
     )  # fmt: skip
-    stem = out.with_suffix("")
     report = report_dict(ident, log.source, sc) | {"arm": arm_dict(arm, sc)}
-    atomic_write(out, lambda f: f.write(text))
-    atomic_write(Path(f"{stem}-report.json"), lambda f: json.dump(json_ready(report), f, indent=2))
     assert log.i is not None  # identify_motors refuses a log without currents
     predicted = np.column_stack([f.predicted for f in ident.joints])
     fig = identification_figure(
         log.t, log.i, predicted, torque=(arm.t, arm.measured, arm.predicted),
         title=f"{args.data.name}: eq. (1) and eq. (2) fits",
     )  # fmt: skip
-    (figure,) = save(fig, Path(f"{stem}-fit"))
+    # the three together or none (an old figure never stands beside a new scenario)
+    files = {names[0]: ((lambda f: f.write(text)), False), names[1]: json_file(report),
+             **figure_files(fig, f"{out.stem}-fit")}  # fmt: skip
+    written = write_set(folder, files, None, command="identify")
     print(f"{log.source}: {ident.samples} samples every {log.sample_time:g} s; intervals at "
           f"{100 * ident.confidence:g} % simultaneous confidence")  # fmt: skip
     names = ("L [H]", "R [ohm]", "K_b [V s/rad]")
@@ -99,7 +106,7 @@ def command(args: argparse.Namespace) -> int:
                 stacklevel=1,
             )
     _print_arm(arm, sc)
-    print(f"wrote {out}, {stem}-report.json, {figure}")
+    print(f"wrote {', '.join(map(str, written))}")
     return 0
 
 

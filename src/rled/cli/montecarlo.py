@@ -8,7 +8,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rled.cli.common import add_format, add_scenario, add_solver, load
+from rled.cli.common import (
+    MAX_PLANTS,
+    MAX_WORKERS,
+    SEED,
+    add_format,
+    add_scenario,
+    add_solver,
+    load,
+    path,
+    whole,
+)
 
 
 def add(sub: Any) -> None:
@@ -19,11 +29,13 @@ def add(sub: Any) -> None:
     add_scenario(mc)
     add_solver(mc)
     add_format(mc)
-    mc.add_argument("--samples", type=int, required=True, help="number of plants N")
-    mc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    mc.add_argument(
+        "--samples", type=whole(1, MAX_PLANTS), required=True, help="number of plants N"
+    )
+    mc.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
     mc.add_argument(
         "--out",
-        type=Path,
+        type=path,
         default=None,
         help="output folder (default: rled-out/<scenario>/montecarlo/)",
     )
@@ -35,7 +47,7 @@ def add(sub: Any) -> None:
     )
     mc.add_argument(
         "--workers",
-        type=int,
+        type=whole(1, MAX_WORKERS),
         default=min(2, os.cpu_count() or 1),
         help="local worker processes without --scheduler (default: up to 2)",
     )

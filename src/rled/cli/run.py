@@ -13,11 +13,11 @@ from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
 from rled.analysis.metrics import metrics
-from rled.cli.common import add_format, add_scenario, add_solver, load, output_folder
+from rled.cli.common import add_format, add_scenario, add_solver, load, output_folder, path
 from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray
-from rled.io.files import MANIFEST, write_metrics, write_run, write_trajectory
-from rled.io.plots import formats
+from rled.io.files import claim, write_metrics, write_set, write_trajectory
+from rled.io.plots import figure_files, formats
 from rled.io.scenario import Scenario
 from rled.sim.trajectory import Trajectory
 
@@ -33,13 +33,13 @@ def add(sub: Any) -> None:
     add_scenario(run)
     add_solver(run)
     run.add_argument(
-        "--out", type=Path, default=None, help="output folder (default: rled-out/<scenario>/)"
+        "--out", type=path, default=None, help="output folder (default: rled-out/<scenario>/)"
     )
     run.add_argument("--no-figure", action="store_true", help="skip figure.png")
     add_format(run)
     run.add_argument(
         "--controller-lib",
-        type=Path,
+        type=path,
         default=None,
         help="run a compiled regulator library (rled export's interface) in the loop",
     )
@@ -57,6 +57,8 @@ def add(sub: Any) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """Simulate, print, write."""
+    if args.controller_prefix is not None and args.controller_lib is None:
+        raise RLEDError("--controller-prefix goes with --controller-lib")
     sc = load(args)
     kinds = formats(args.format)
     if args.lyapunov and args.controller_lib is not None:
@@ -68,6 +70,7 @@ def command(args: argparse.Namespace) -> int:
             + ("" if sc.sample_time is None else " and sets controller.sample_time")
         )
     out = output_folder(args.out, Path("rled-out") / sc.name)
+    claim(out, "run")  # before the run, not after it
     q_d = sc.controller.q_desired
     start = time.perf_counter()
     if args.controller_lib is not None:
@@ -107,8 +110,7 @@ def command(args: argparse.Namespace) -> int:
     }
     if not args.no_figure:
         fig = _figure(sc, traj, args.controller_lib is None and not args.lyapunov)
-        for kind in kinds:
-            files[f"figure.{kind}"] = (partial(fig.savefig, format=kind, dpi=110), True)
+        files.update(figure_files(fig, "figure", kinds))
     about = {
         "scenario": sc.name,
         "scenario_sha256": sc.digest(),
@@ -117,9 +119,8 @@ def command(args: argparse.Namespace) -> int:
         "kernel": st.kernel,
         "written": datetime.now(UTC).isoformat(timespec="seconds"),
     }
-    write_run(out, files, about)
-    written = [*files, MANIFEST]
-    print(f"wrote {', '.join(str(out / w) for w in written)}")
+    written = write_set(out, files, about, command="run")
+    print(f"wrote {', '.join(str(w) for w in written)}")
     return 0
 
 

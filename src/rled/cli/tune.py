@@ -12,7 +12,17 @@ from typing import Any
 
 from rled.analysis.tune import settling_comparison, tune_scenario
 from rled.cli.check import print_report
-from rled.cli.common import add_scenario, add_solver, load, output_folder
+from rled.cli.common import (
+    MAX_GENERATIONS,
+    SEED,
+    add_scenario,
+    add_solver,
+    load,
+    number,
+    output_folder,
+    path,
+    whole,
+)
 from rled.control.proposition1 import GAIN_NAMES
 from rled.core.errors import RLEDError, RLEDWarning
 from rled.io.files import atomic_write
@@ -30,26 +40,26 @@ def add(sub: Any) -> None:
     add_solver(tun)
     tun.add_argument(
         "--radius",
-        type=float,
+        type=number(),
         default=None,
         help="radius r of condition (30) (default: the scenario's design.radius)",
     )
     tun.add_argument(
         "--umax",
-        type=float,
+        type=number(),
         default=None,
         help="largest peak |u| [V] (default: the peak of the scenario's own gains)",
     )
-    tun.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    tun.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
     tun.add_argument(
         "--generations",
-        type=int,
+        type=whole(1, MAX_GENERATIONS),
         default=300,
         help="differential-evolution generations of the search (default 300)",
     )
     tun.add_argument(
         "--out",
-        type=Path,
+        type=path,
         default=None,
         help="where to write the tuned scenario (default: rled-out/<scenario>/tuned.toml)",
     )

@@ -9,6 +9,7 @@ argument or scenario key, what was expected, and what was found, e.g.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -22,6 +23,25 @@ FloatArray = NDArray[np.float64]
 #: Largest magnitude accepted for any physical parameter, gain or setting: beyond it the
 #: products the model forms (m l², K_m R⁻¹ K̄_P, ...) lose all meaning or overflow.
 MAX_MAGNITUDE = 1e12
+
+
+#: A decimal number as a person writes one in a file or on a command line: no digit
+#: separators (Python's float() reads "1_0" as 10), hexadecimal, or words.
+NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+def parse_number(text: str) -> float:
+    """The decimal number ``text`` (surrounding blanks allowed) as a float.
+
+    Raises
+    ------
+    ValueError
+        ``text`` is not a decimal number: "nan", "inf", "1_0" and "0x10" are not.
+    """
+    stripped = text.strip()
+    if not NUMBER.fullmatch(stripped):
+        raise ValueError(f"not a decimal number: {text!r}")
+    return float(stripped)
 
 
 def _show(value: Any) -> str:
@@ -194,6 +214,20 @@ def frozen(arr: FloatArray) -> FloatArray:
     """Return ``arr`` marked read-only (for fields of frozen dataclasses)."""
     arr.setflags(write=False)
     return arr
+
+
+def immutable(arr: Any) -> FloatArray:
+    """A float copy of ``arr`` over an immutable buffer: read-only, and unlike
+    :func:`frozen` not made writable again by ``setflags(write=True)`` (for small
+    result arrays).
+
+    Parameters
+    ----------
+    arr : array_like
+        The values.
+    """
+    values = np.ascontiguousarray(arr, dtype=float)
+    return np.frombuffer(values.tobytes(), dtype=float).reshape(values.shape)
 
 
 def _is_sequence(value: Any) -> bool:

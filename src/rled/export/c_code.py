@@ -99,7 +99,9 @@ def c_module(
         Floating-point type throughout (``single``: float, for boards without a double FPU).
     resolution : ndarray, shape (n,), optional
         Link-side encoder resolution [rad per count]: ``step`` then takes encoder counts
-        (``int32_t``) instead of positions, q = resolution × count.
+        (``int64_t``: a 32-bit encoder behind a 100:1 gear passes 2³¹ counts within
+        about 2 rad of the link, so 32-bit counts overflow) instead of positions,
+        q = resolution × count.
     provenance : str
         Who generated it from what (scenario name, digest, rled version), for the comment.
     """
@@ -111,7 +113,7 @@ def c_module(
     counts = resolution is not None
     anti = bool(c.anti_windup and c.voltage_limit is not None)
     P, N = prefix, prefix.upper()
-    q_arg = "const int32_t *counts" if counts else f"const {P}_real *q_in"
+    q_arg = "const int64_t *counts" if counts else f"const {P}_real *q_in"
     header = _header(P, N, n, m, real, q_arg, counts, provenance)
     k = regulator.constants()
     tables = [
@@ -312,7 +314,7 @@ def _readme(
     P: str, real: str, n: int, m: int, T: float, counts: bool, velocity: str,
     vlim: FloatArray | None, anti: bool, provenance: str,
 ) -> str:  # fmt: skip
-    q_text = "const int32_t counts[n] (q = resolution * count)" if counts else "const q[n] [rad]"
+    q_text = "const int64_t counts[n] (q = resolution * count)" if counts else "const q[n] [rad]"
     limit = (
         f"The output is clipped to +-{np.asarray(vlim).tolist()} V (motors.voltage_limit)."
         if vlim is not None

@@ -11,6 +11,7 @@ included) is what is checked.
 from __future__ import annotations
 
 import ctypes
+import math
 import shutil
 import subprocess
 from collections.abc import Mapping
@@ -22,6 +23,10 @@ import numpy as np
 from rled.core.errors import ParameterError, RLEDError
 from rled.core.validation import FloatArray
 
+#: The most joints, and state bytes, a loaded regulator may declare (a generated one
+#: for six joints needs under 1 kB).
+MAX_JOINTS = 64
+MAX_STATE_BYTES = 2**24
 #: Flags the generated code must compile with, warning-free (the export issue's bar).
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2")
 
@@ -93,18 +98,43 @@ class CompiledRegulator:
         functions["state_size"].restype = ctypes.c_size_t
         functions["sample_time"].restype = ctypes.c_double
         self._f = functions
+        where = f"--controller-lib {str(path)!r}"
         self._n = int(functions["joints"]())
-        self._dtype = {4: np.float32, 8: np.float64}[int(functions["real_size"]())]
-        self._counts = bool(functions["uses_counts"]())
+        if not 1 <= self._n <= MAX_JOINTS:
+            raise ParameterError(
+                f"{where}: {name}_joints() must be from 1 to {MAX_JOINTS}; got {self._n}"
+            )
+        real = int(functions["real_size"]())
+        if real not in (4, 8):
+            raise ParameterError(
+                f"{where}: {name}_real_size() must be 4 (float) or 8 (double); got {real}"
+            )
+        self._dtype = {4: np.float32, 8: np.float64}[real]
+        uses = int(functions["uses_counts"]())
+        if uses not in (0, 1):
+            raise ParameterError(f"{where}: {name}_uses_counts() must be 0 or 1; got {uses}")
+        self._counts = bool(uses)
+        period = float(functions["sample_time"]())
+        if not (math.isfinite(period) and period > 0.0):
+            raise ParameterError(
+                f"{where}: {name}_sample_time() must be a positive number of seconds; "
+                f"got {period!r}"
+            )
+        size = int(functions["state_size"]())
+        if not 0 < size <= MAX_STATE_BYTES:
+            raise ParameterError(
+                f"{where}: {name}_state_size() must be from 1 to {MAX_STATE_BYTES:,} bytes; "
+                f"got {size:,}"
+            )
         if self._counts and resolution is None:
             raise ParameterError(
                 f"--controller-lib {str(path)!r} takes encoder counts: the scenario needs "
                 "[sensors] counts_per_revolution"
             )
         self._resolution = None if resolution is None else np.asarray(resolution, float)
-        self.sample_time = float(functions["sample_time"]())
-        self._state = ctypes.create_string_buffer(int(functions["state_size"]()))
-        self._q = np.zeros(self._n, np.int32 if self._counts else self._dtype)
+        self.sample_time = period
+        self._state = ctypes.create_string_buffer(size)
+        self._q = np.zeros(self._n, np.int64 if self._counts else self._dtype)
         self._dq = np.zeros(self._n, self._dtype)
         self._u = np.zeros(self._n, self._dtype)
         self._out = np.zeros(self._n)

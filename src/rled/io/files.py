@@ -11,7 +11,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -108,6 +108,28 @@ def json_ready(value: Any) -> Any:
     return value
 
 
+def _staged(path: Path, dump: Callable[[IO[Any]], Any], binary: bool) -> Path:
+    """``dump`` into a temporary file beside ``path`` (synced, with the umask's mode);
+    the temporary file's path.  A fault removes it and raises one RLEDError line."""
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise RLEDError(f"{path}: cannot write the file ({exc.strerror})") from None
+    try:
+        with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="") as f:
+            dump(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, file_mode())
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise RLEDError(f"{path}: cannot write the file ({exc.strerror or exc})") from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return Path(tmp)
+
+
 def atomic_write(path: Path, dump: Callable[[IO[Any]], Any], *, binary: bool = False) -> None:
     """Call ``dump(file)`` on a temporary file next to ``path``, then rename it into place.
 
@@ -125,65 +147,149 @@ def atomic_write(path: Path, dump: Callable[[IO[Any]], Any], *, binary: bool = F
         Open the temporary file in binary mode (for images).
     """
     path = Path(path)
+    tmp = _staged(path, dump, binary)
     try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as exc:
-        raise RLEDError(f"{path}: cannot write the file ({exc.strerror})") from None
-    try:
-        with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="") as f:
-            dump(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, file_mode())
         os.replace(tmp, path)
     except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise RLEDError(f"{path}: cannot write the file ({exc.strerror or exc})") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
-#: Files a run writes into its folder, and the manifest that names them as one run.
-RUN_FILES = ("trajectory.csv", "summary.json", "figure.png")
+def json_file(doc: Any) -> tuple[Callable[[IO[Any]], Any], bool]:
+    """``doc`` as one file of an output set: JSON, indented, NaN and infinities as null
+    (:func:`json_ready`).
+
+    Parameters
+    ----------
+    doc : Any
+        The document.
+    """
+    text = json.dumps(json_ready(doc), indent=2) + "\n"
+    return (lambda f: f.write(text)), False
+
+
+#: The file in an output folder that names the set of files one command wrote there.
 MANIFEST = "manifest.json"
 
+#: What a set's file is made of: name → (dump, binary), as for :func:`atomic_write`.
+Files = Mapping[str, tuple[Callable[[IO[Any]], Any], bool]]
 
-def write_run(
-    folder: Path,
-    files: Mapping[str, tuple[Callable[[IO[Any]], Any], bool]],
-    about: Mapping[str, Any],
-) -> None:
-    """Write one run's files so that a folder never passes off two runs as one.
 
-    The old manifest goes first and every run file of :data:`RUN_FILES` this run does not
-    write (an old ``figure.png`` after ``--no-figure``); then each file is written
-    atomically; then :data:`MANIFEST`, which names the run (``about``) and the SHA-256 of
-    each file.  A run that fails or is interrupted part way leaves no manifest, and files
-    that disagree with the manifest are not of that run.
+def owner(folder: Path) -> str | None:
+    """The command whose set of files ``folder`` holds (its manifest's ``command``; a
+    manifest of an earlier rled without one is ``run``'s), or None.
 
     Parameters
     ----------
     folder : Path
-        The run's folder (it exists).
-    files : Mapping[str, (callable, bool)]
-        File name → (dump, binary) as for :func:`atomic_write`.
-    about : Mapping[str, Any]
-        What the manifest says of the run (scenario, digest, solver, time).
+        An output folder.
     """
-    manifest = folder / MANIFEST
     try:
-        manifest.unlink(missing_ok=True)
-        for name in RUN_FILES:
-            if name not in files:
-                (folder / name).unlink(missing_ok=True)
-    except OSError as exc:
+        doc = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return str(doc.get("command", "run")) if isinstance(doc, dict) else None
+
+
+def claim(folder: Path, command: str) -> None:
+    """Refuse an output folder that holds another command's set of files.
+
+    Parameters
+    ----------
+    folder : Path
+        The ``--out`` folder.
+    command : str
+        The command about to write there.
+
+    Raises
+    ------
+    RLEDError
+        ``folder`` holds the files of another command (``rled run`` and ``rled
+        montecarlo`` would each overwrite the other's ``summary.json``).
+    """
+    found = owner(folder)
+    if found is not None and found != command:
         raise RLEDError(
-            f"{folder}: cannot replace the earlier run's files ({exc.strerror})"
-        ) from None
-    digests = {}
-    for name, (dump, binary) in files.items():
-        atomic_write(folder / name, dump, binary=binary)
-        digests[name] = hashlib.sha256((folder / name).read_bytes()).hexdigest()
-    text = json.dumps({**about, "files": digests}, indent=2) + "\n"
-    atomic_write(manifest, lambda f: f.write(text))
+            f"--out {folder}: the folder holds the files of 'rled {found}'; choose another "
+            f"folder for 'rled {command}'"
+        )
+
+
+def write_set(
+    folder: Path,
+    files: Files,
+    about: Mapping[str, Any] | None,
+    *,
+    command: str,
+    kept: Sequence[str] = (),
+) -> list[Path]:
+    """Write one command's files so that a folder holds one whole set or none.
+
+    Every file is first written to a temporary file beside its target (this is where
+    the time and the faults are: a figure, a full disk, Ctrl-C); a fault removes them
+    all and leaves the folder as it was.  Then the previous set goes (its manifest
+    first, and each file it listed that this set does not write: an old
+    ``figure.svg`` after ``--format png``), the new files are renamed into place, and
+    :data:`MANIFEST` is written last, naming the command, ``about`` and the SHA-256 of
+    each file.  A folder without a manifest holds no complete set.
+
+    Parameters
+    ----------
+    folder : Path
+        The output folder (it exists).
+    files : Mapping[str, (callable, bool)]
+        File name (relative to ``folder``) → (dump, binary).
+    about : Mapping[str, Any] or None
+        What the manifest says of the run (scenario, digest, ...); ``None`` writes no
+        manifest (a set of files beside others, ``rled identify``'s), the files still
+        appearing together.
+    command : str
+        The command (``run``, ``frontier``, ...); a folder with another's set is refused.
+    kept : sequence of str
+        Files of the set already in the folder, written as they ran (a Monte Carlo's
+        ``samples.csv``): named in the manifest with their digests, not removed.
+
+    Returns
+    -------
+    list of Path
+        The files written, the manifest last.
+    """
+    if about is not None:
+        claim(folder, command)
+    staged: dict[str, Path] = {}
+    target = folder
+    try:
+        for name, (dump, binary) in files.items():
+            staged[name] = _staged(folder / name, dump, binary)
+        digests = {n: hashlib.sha256(tmp.read_bytes()).hexdigest() for n, tmp in staged.items()}
+        digests |= {n: hashlib.sha256((folder / n).read_bytes()).hexdigest() for n in kept}
+        if about is not None:
+            old = _listed(folder)
+            (folder / MANIFEST).unlink(missing_ok=True)
+            for name in old - set(files) - set(kept):
+                target = folder / name
+                target.unlink(missing_ok=True)
+        for name, tmp in staged.items():
+            target = folder / name
+            os.replace(tmp, target)
+    except OSError as exc:
+        raise RLEDError(f"{target}: cannot write the file ({exc.strerror or exc})") from None
+    finally:
+        for tmp in staged.values():
+            tmp.unlink(missing_ok=True)
+    written = [folder / name for name in [*kept, *files]]
+    if about is not None:
+        text = json.dumps({"command": command, **about, "files": digests}, indent=2) + "\n"
+        atomic_write(folder / MANIFEST, lambda f: f.write(text))
+        written.append(folder / MANIFEST)
+    return written
+
+
+def _listed(folder: Path) -> set[str]:
+    """The files the folder's manifest names (none without one)."""
+    try:
+        doc = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return set()
+    listed = doc.get("files", {}) if isinstance(doc, dict) else {}
+    return {str(k) for k in listed if isinstance(k, str) and "/" not in k and k != MANIFEST}

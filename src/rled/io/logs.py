@@ -1,6 +1,8 @@
 """Reading a robot's log for identification: ``t, q1..qn, u1..un[, i1..in][, dq1..dqn]``.
 
-The log must be uniformly sampled: eq. (1) is discretised with the voltage held over each
+The log is UTF-8 CSV text (a byte-order mark allowed, blank lines skipped) of at most
+:data:`MAX_BYTES`, its numbers decimal (``1_0``, ``0x10`` and words are refused).  It
+must be uniformly sampled: eq. (1) is discretised with the voltage held over each
 sample interval (the driver's zero-order hold), so jitter beyond 0.1 % of the step or a
 gap is refused with the line where it occurs, as are missing columns, unequal row
 lengths, non-numbers and NaN or infinite values.
@@ -9,17 +11,22 @@ lengths, non-numbers and NaN or infinite values.
 from __future__ import annotations
 
 import csv
-import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from rled.core.errors import ParameterError
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, parse_number
+
+IntArray = NDArray[np.intp]
 
 #: Largest relative deviation of a time step from the median step.
 JITTER = 1e-3
+#: Largest log read [bytes]: an hour of a six-joint arm at 1 kHz is about 130 MiB of CSV.
+MAX_BYTES = 512 * 2**20
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,6 +65,57 @@ class Log:
         return float(np.median(np.diff(self.t)))
 
 
+def joints(header: list[str]) -> int:
+    """n: the columns q1, q2, ... present in a row, counted from q1."""
+    n = 0
+    while f"q{n + 1}" in header:
+        n += 1
+    return n
+
+
+def _rows(reader: Iterator[list[str]], name: str) -> tuple[list[str], FloatArray, IntArray]:
+    """The header, the numbers (rows, columns) and each row's line number, read row by row
+    into a growing array (memory in proportion to the numbers, not the text); blank
+    lines, a trailing one too, are skipped."""
+    header = next((row for row in reader if row), None)
+    if header is None:
+        raise ParameterError(f"{name}: the log is empty; expected a header t, q1.., u1..")
+    header = [h.strip() for h in header]
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise ParameterError(f"{name}: column(s) {', '.join(twice)} appear more than once")
+    n = joints(header)
+    missing = [c for c in ["t", "q1", *(f"u{j + 1}" for j in range(max(n, 1)))] if c not in header]
+    if missing:
+        raise ParameterError(
+            f"{name}: missing column(s) {', '.join(missing)}; expected t, q1..qn, u1..un "
+            f"[, i1..in] [, dq1..dqn]; got {', '.join(header)}"
+        )
+    data, lines, k = np.empty((1024, len(header))), np.empty(1024, dtype=np.intp), 0
+    for row in reader:
+        if not row:
+            continue
+        line = getattr(reader, "line_num", k + 2)
+        if len(row) != len(header):
+            raise ParameterError(
+                f"{name}: line {line} has {len(row)} values; expected {len(header)} (the header's)"
+            )
+        if k == data.shape[0]:
+            data, lines = np.resize(data, (2 * k, len(header))), np.resize(lines, 2 * k)
+        for c, cell in enumerate(row):
+            try:
+                data[k, c] = parse_number(cell)
+            except ValueError:
+                finite = cell.strip().lower().lstrip("+-") not in ("nan", "inf", "infinity")
+                raise ParameterError(
+                    f"{name}: line {line}, column {header[c]}: expected a "
+                    f"{'' if finite else 'finite '}number; got {cell!r}"
+                ) from None
+        lines[k] = line
+        k += 1
+    return header, data[:k], lines[:k]
+
+
 def read_log(path: Path) -> Log:
     """Read and validate a log (module docstring).
 
@@ -73,42 +131,23 @@ def read_log(path: Path) -> Log:
     """
     name = str(path)
     try:
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
+        size = path.stat().st_size
+        if size > MAX_BYTES:
+            raise ParameterError(
+                f"{name}: the log is {size / 2**20:.0f} MiB; rled reads logs up to "
+                f"{MAX_BYTES // 2**20} MiB (split it, or resample it)"
+            )
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            header, data, lines = _rows(csv.reader(f), name)
     except OSError as exc:
         raise ParameterError(f"{name}: cannot read the log ({exc.strerror})") from None
-    if not rows:
-        raise ParameterError(f"{name}: the log is empty; expected a header t, q1.., u1..")
-    header = [h.strip() for h in rows[0]]
-    n = 0
-    while f"q{n + 1}" in header:
-        n += 1
-    missing = [c for c in ["t", "q1", *(f"u{j + 1}" for j in range(max(n, 1)))] if c not in header]
-    if missing:
+    except UnicodeDecodeError as exc:
         raise ParameterError(
-            f"{name}: missing column(s) {', '.join(missing)}; expected t, q1..qn, u1..un "
-            f"[, i1..in] [, dq1..dqn]; got {', '.join(header)}"
-        )
-    data = np.empty((len(rows) - 1, len(header)))
-    for r, row in enumerate(rows[1:]):
-        line = r + 2
-        if len(row) != len(header):
-            raise ParameterError(
-                f"{name}: line {line} has {len(row)} values; expected {len(header)} (the header's)"
-            )
-        for c, cell in enumerate(row):
-            try:
-                value = float(cell)
-            except ValueError:
-                raise ParameterError(
-                    f"{name}: line {line}, column {header[c]}: expected a number; got {cell!r}"
-                ) from None
-            if not math.isfinite(value):
-                raise ParameterError(
-                    f"{name}: line {line}, column {header[c]}: expected a finite number; "
-                    f"got {cell!r}"
-                )
-            data[r, c] = value
+            f"{name}: byte {exc.start} is not UTF-8 text; expected a CSV log (t, q1.., u1..)"
+        ) from None
+    except csv.Error as exc:  # a NUL byte, a field over the csv module's limit
+        raise ParameterError(f"{name}: not a CSV log ({exc})") from None
+    n = joints(header)
 
     def block(prefix: str, required: bool) -> FloatArray | None:
         cols = [f"{prefix}{j + 1}" for j in range(n)]
@@ -127,14 +166,14 @@ def read_log(path: Path) -> Log:
     bad = np.flatnonzero(steps <= 0)
     if bad.size:
         raise ParameterError(
-            f"{name}: line {bad[0] + 3}: time does not increase (t = {t[bad[0] + 1]!r} after "
-            f"{t[bad[0]]!r})"
+            f"{name}: line {lines[bad[0] + 1]}: time does not increase "
+            f"(t = {float(t[bad[0] + 1])!r} after {float(t[bad[0]])!r})"
         )
     step = float(np.median(steps))
     bad = np.flatnonzero(np.abs(steps - step) > JITTER * step)
     if bad.size:
         raise ParameterError(
-            f"{name}: line {bad[0] + 3}: the time step is {steps[bad[0]]:.6g} s, not the "
+            f"{name}: line {lines[bad[0] + 1]}: the time step is {steps[bad[0]]:.6g} s, not the "
             f"log's {step:.6g} s (non-uniform or gappy time stamps; resample the log)"
         )
     q, u = block("q", True), block("u", True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from functools import partial, wraps
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ParamSpec, TypeVar, cast
+from typing import IO, TYPE_CHECKING, Any, ParamSpec, TypeVar, cast
 
 import numpy as np
 
@@ -55,6 +55,24 @@ def formats(text: str) -> tuple[str, ...]:
             f"--format must list some of {', '.join(FORMATS)}, comma-separated; got {text!r}"
         )
     return out
+
+
+def figure_files(
+    fig: Figure, stem: str, kinds: Sequence[str] = ("png",)
+) -> dict[str, tuple[Callable[[IO[Any]], Any], bool]]:
+    """``fig`` as the files ``stem.png``, ``stem.svg``, … of an output set
+    (:func:`rled.io.files.write_set`): name → (dump, binary).
+
+    Parameters
+    ----------
+    fig : Figure
+        The figure.
+    stem : str
+        The file name without its suffix.
+    kinds : sequence of str
+        Formats of :data:`FORMATS`.
+    """
+    return {f"{stem}.{kind}": (partial(fig.savefig, format=kind, dpi=110), True) for kind in kinds}
 
 
 def save(fig: Figure, stem: Path, kinds: Sequence[str] = ("png",)) -> list[Path]:

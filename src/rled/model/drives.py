@@ -26,6 +26,12 @@ from rled.core.validation import FloatArray, frozen, vector
 KE_KA_TOLERANCE = 0.01
 
 
+#: Shortest electrical time constant L/R accepted [s]: below it the compiled path's peak
+#: observer and the reference path part (L = 1e-15 H: a peak |i| of 133 A against 68 A);
+#: at 1e-7 s both give the same peak, and a real brushed motor's L/R is 1e-5 s or more.
+MIN_TIME_CONSTANT = 1e-7
+
+
 @dataclass(frozen=True, kw_only=True)
 class Drives:
     """Per-joint brushed DC motor and gear parameters, SI units.
@@ -64,6 +70,14 @@ class Drives:
         object.__setattr__(self, "torque_constant", ka)
         for key in ("resistance", "inductance", "rotor_inertia", "gear_ratio"):
             object.__setattr__(self, key, vector(self.prefix + key, getattr(self, key), length=n))
+        tau = self.inductance / self.resistance
+        if np.any(tau < MIN_TIME_CONSTANT):
+            j = int(np.argmin(tau))
+            raise ParameterError(
+                f"{self.prefix}inductance: L/R of joint {j + 1} is {tau[j]:.3g} s; rled "
+                f"integrates electrical time constants from {MIN_TIME_CONSTANT:g} s (a brushed "
+                f"motor's is 1e-5 s or more); got L = {self.inductance.tolist()}"
+            )
         if self.back_emf_constant is None:
             ke = ka
         else:

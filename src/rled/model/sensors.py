@@ -21,6 +21,11 @@ from rled.core.validation import FloatArray, scalar, vector
 ENCODER_SIDES = ("motor", "link")
 
 
+#: The finest encoder accepted: 32 bits a revolution (the exported regulator's int64_t
+#: counts then hold ±2³¹ revolutions of a 1000:1 gear).
+MAX_COUNTS = 2**32
+
+
 class Sensors:
     """Measures (q, q̇) for a sampled regulator.
 
@@ -58,11 +63,11 @@ class Sensors:
         if counts_per_revolution is not None and (
             isinstance(counts_per_revolution, bool)
             or not isinstance(counts_per_revolution, int)
-            or counts_per_revolution <= 0
+            or not 0 < counts_per_revolution <= MAX_COUNTS
         ):
             raise ParameterError(
-                f"sensors.counts_per_revolution must be a positive integer; "
-                f"got {counts_per_revolution!r}"
+                f"sensors.counts_per_revolution must be an integer from 1 to 2**32 (a 32-bit "
+                f"encoder); got {counts_per_revolution!r}"
             )
         if encoder_side not in ENCODER_SIDES:
             raise ParameterError(

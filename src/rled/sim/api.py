@@ -17,7 +17,7 @@ The returned ``stats.solver`` names the path that actually ran.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -28,6 +28,20 @@ from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.options import SolverOptions, output_times, solver_options
 from rled.sim.trajectory import Batch, SolverStats, Summaries, Trajectory
+
+
+def _check_types(plant: Any, controller: Any) -> None:
+    """Refuse, by name, a plant that is not a :class:`Plant` (a scenario's name, say) and a
+    controller with neither a continuous nor a sampled law's interface."""
+    if not isinstance(plant, Plant):
+        hint = " (a scenario? use rled.load_scenario(name).simulate())" if isinstance(
+            plant, str) else ""  # fmt: skip
+        raise ParameterError(f"plant must be an rled.Plant; got {type(plant).__name__}{hint}")
+    if not (is_discrete(controller) or hasattr(controller, "voltage")):
+        raise ParameterError(
+            "controller must be an rled controller (Controller or DiscreteController); "
+            f"got {type(controller).__name__}"
+        )
 
 
 def simulate(
@@ -79,6 +93,7 @@ def simulate(
     SimulationError
         The solver failed, the state diverged, or the evaluation budget ran out.
     """
+    _check_types(plant, controller)
     opts = solver_options(solver)
     if is_discrete(controller):
         from rled.sim.zoh import simulate_sampled

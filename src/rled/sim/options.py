@@ -22,6 +22,10 @@ KERNELS = ("auto", "generated", "generic")
 SOLVERS = ("compiled", "reference")
 
 
+#: Loosest relative tolerance accepted (rtol 0.9 reported 20.6 s of settling for 16.5 s).
+MAX_RTOL = 1e-2
+
+
 @dataclass(frozen=True, kw_only=True)
 class SolverOptions:
     """Which path integrates the loop, and how (the "solver object" of :func:`rled.simulate`).
@@ -42,7 +46,7 @@ class SolverOptions:
         the chosen path does not have is refused; ``None`` (default) is each path's
         default (:attr:`compiled_method`, :attr:`reference_method`).
     rtol, atol : float
-        Relative and absolute tolerances (> 0).
+        Relative and absolute tolerances (> 0; rtol at most :data:`MAX_RTOL`).
     max_evaluations : int
         Budget of right-hand-side evaluations; exceeding it raises
         :class:`~rled.core.errors.SimulationError` instead of running on for ever.
@@ -98,6 +102,11 @@ class SolverOptions:
                 f"{p}kernel must be one of {', '.join(KERNELS)}; got {self.kernel!r}"
             )
         object.__setattr__(self, "rtol", scalar(p + "rtol", self.rtol))
+        if self.rtol > MAX_RTOL:
+            raise ParameterError(
+                f"{p}rtol must be at most {MAX_RTOL:g} (a relative error per step of 1 %; "
+                f"above it settling times and peaks mean nothing); got {self.rtol!r}"
+            )
         object.__setattr__(self, "atol", scalar(p + "atol", self.atol))
         object.__setattr__(
             self, "divergence_limit", scalar(p + "divergence_limit", self.divergence_limit)
@@ -146,21 +155,28 @@ def solver_options(solver: str | SolverOptions) -> SolverOptions:
 MAX_SAMPLES = 10_000_000
 
 
-def check_output_size(duration: float, output_interval: float) -> None:
+def check_output_size(
+    duration: float,
+    output_interval: float,
+    *,
+    names: tuple[str, str] = ("simulation.duration", "simulation.output_interval"),
+) -> None:
     """Refuse, before anything is allocated, a run whose output would not fit.
 
     Parameters
     ----------
     duration, output_interval : float
         Simulated time and output sampling [s].
+    names : (str, str)
+        The keys or flags that set them, for the message.
     """
     samples = duration / output_interval + 1
     if samples > MAX_SAMPLES:
         raise ParameterError(
-            f"simulation.duration / simulation.output_interval = {duration:g} / "
+            f"{names[0]} / {names[1]} = {duration:g} / "
             f"{output_interval:g} s asks for {samples:.3g} output samples (at least "
             f"{samples * 8 * 4 / 1e9:.3g} GB for q, dq, i and u of one joint); at most "
-            f"{MAX_SAMPLES:g}: raise simulation.output_interval"
+            f"{MAX_SAMPLES:g}: raise {names[1]}"
         )
 
 

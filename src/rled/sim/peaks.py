@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, immutable
 
 #: Points of the first refinement level (an interval) and of the zoom (two of its steps).
 POINTS, ZOOM = 129, 33
@@ -59,6 +59,10 @@ class Peaks:
     current: FloatArray
     voltage_time: FloatArray
     current_time: FloatArray
+
+    def __post_init__(self) -> None:
+        for key in ("voltage", "current", "voltage_time", "current_time"):
+            object.__setattr__(self, key, immutable(getattr(self, key)))
 
 
 def unresolved(count: int, n: int) -> tuple[FloatArray, FloatArray]:

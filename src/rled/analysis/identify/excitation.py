@@ -26,6 +26,7 @@ from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, positive_integer, scalar
 from rled.io.scenario import Scenario
 from rled.sim.api import simulate
+from rled.sim.options import check_output_size
 from rled.sim.trajectory import Trajectory
 
 
@@ -140,6 +141,7 @@ def experiment(
     T = scalar("--sample-time", sample_time)
     duration = scalar("--duration", duration)
     positive_integer("rows", round(duration / T))
+    check_output_size(duration, T, names=("--duration", "--sample-time"))
     plant = sc.plant
     n = plant.n
     limit = plant.voltage_limit

@@ -54,8 +54,8 @@ from rled.analysis.montecarlo.store import (
 )
 from rled.core.errors import MissingDependencyError, ParameterError, RLEDError, SimulationError
 from rled.core.validation import FloatArray, integer
-from rled.io.files import atomic_write
-from rled.io.plots import save
+from rled.io.files import atomic_write, claim, json_file, write_set
+from rled.io.plots import figure_files
 from rled.io.scenario import Scenario
 from rled.sim.api import stacks
 
@@ -92,6 +92,10 @@ def run_chunk(
     outcomes = [None if e is not None else m for e, m in zip(found.errors, ran, strict=True)]
     n = sc.plant.n
     return "".join(row(k, v, m, n) for (k, v), m in zip(block, outcomes, strict=True))
+
+
+#: The run's own record in its folder (what --resume checks against).
+META = "run.json"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -155,15 +159,16 @@ def montecarlo(
         results.close()  # stops the workers at once after Ctrl-C or a fault
     cols, data = load(csv)
     summary = summarise(cols, data, sc.plant.n)
-    text = json.dumps(summary, indent=2) + "\n"
-    atomic_write(out / "summary.json", lambda f: f.write(text))
     try:  # the nominal plant's run, marked on the histograms
         nominal: Metrics | None = metrics(sc.simulate(), sc.controller.q_desired)
     except SimulationError:  # a law that fails on it too (its samples say so)
         nominal = None
     title = f"{sc.title}: {samples} plants of the box ({sc.uncertainty.describe()})"
     fig = histograms(cols, data, sc.plant.n, nominal, title)
-    save(fig, out / "histograms", formats)
+    files = {"summary.json": json_file(summary), **figure_files(fig, "histograms", formats)}
+    about = {"scenario": sc.name, "scenario_sha256": sc.digest(), "samples": samples,
+             "seed": seed}  # fmt: skip
+    write_set(out, files, about, command="montecarlo", kept=(csv.name, META))
     counts = summary["counts"]
     assert isinstance(counts, dict)
     return MonteCarloRun(
@@ -213,7 +218,7 @@ def _prepare(
 ) -> tuple[Path, int, list[list[tuple[int, FloatArray]]]]:
     """The folder made or checked for a resume: ``samples.csv``, the rows already there,
     and the blocks still to run."""
-    csv, meta_path = out / "samples.csv", out / "run.json"
+    csv, meta_path = out / "samples.csv", out / META
     meta = {
         "scenario": sc.name,
         "scenario_sha256": sc.digest(),
@@ -227,6 +232,7 @@ def _prepare(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ParameterError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    claim(out, "montecarlo")  # not another command's folder (run's summary.json)
     done = 0
     if csv.exists():
         if not resume:

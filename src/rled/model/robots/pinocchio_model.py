@@ -15,9 +15,10 @@ from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 from rled.core.errors import MissingDependencyError, ParameterError, ScenarioError
-from rled.core.validation import required
+from rled.core.validation import NUMBER, required
 
 
 def pinocchio() -> Any:
@@ -66,6 +67,7 @@ def revolute_model(
     pin = pinocchio()
     if not path.is_file():
         raise ParameterError(f"{name}: URDF file {str(path)!r} does not exist")
+    check_numbers(path, name)
     with _captured_stderr() as said:
         try:
             model = pin.buildModelFromUrdf(str(path))
@@ -87,6 +89,64 @@ def revolute_model(
                 "paper's model is for revolute joints only"
             )
     return model
+
+
+#: The numeric attributes of the elements that enter the dynamics: (element path from a
+#: link or joint, attributes, how many numbers each, whether they must be ≥ 0).
+_NUMERIC = (
+    ("link", "inertial/mass", ("value",), 1, True),
+    ("link", "inertial/inertia", ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), 1, False),
+    ("link", "inertial/origin", ("xyz", "rpy"), 3, False),
+    ("joint", "origin", ("xyz", "rpy"), 3, False),
+    ("joint", "axis", ("xyz",), 3, False),
+    ("joint", "limit", ("lower", "upper"), 1, False),
+    ("joint", "limit", ("effort", "velocity"), 1, True),
+    ("joint", "dynamics", ("damping", "friction"), 1, True),
+)
+
+
+def check_numbers(path: Path, name: str) -> None:
+    """Refuse a URDF whose dynamic parameters are not finite numbers.
+
+    urdfdom drops an attribute it cannot read (``<mass value="nan"/>`` or ``"heavy"``)
+    with a message on stderr and goes on with a default (a zero mass), so a robot
+    would be certified with a link missing; here every numeric attribute of the
+    inertial, joint-origin, axis, limit and dynamics elements is read first.
+
+    Parameters
+    ----------
+    path : Path
+        The URDF file.
+    name : str
+        Names the robot in messages ("robot.path").
+
+    Raises
+    ------
+    ParameterError
+        Naming the link or joint, the element and attribute, and the value found.
+    """
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, UnicodeDecodeError, OSError) as exc:
+        raise ParameterError(f"{name}: cannot read URDF {str(path)!r} ({exc})") from None
+    for kind, where, attrs, count, nonnegative in _NUMERIC:
+        for owner in root.iter(kind):
+            for element in owner.findall(where):
+                for attr in attrs:
+                    text = element.get(attr)
+                    if text is None:
+                        continue
+                    parts = text.split()
+                    ok = len(parts) == count and all(NUMBER.fullmatch(p) for p in parts)
+                    if ok and nonnegative:
+                        ok = float(parts[0]) >= 0.0
+                    if not ok or not all(math.isfinite(float(p)) for p in parts):
+                        what = (f"{count} finite numbers" if count > 1 else
+                                "a finite number" + (" ≥ 0" if nonnegative else ""))  # fmt: skip
+                        raise ParameterError(
+                            f"{name}: URDF {str(path)!r}, {kind} {owner.get('name')!r}: "
+                            f"<{where.rpartition('/')[2]} {attr}> must be {what}; got {text!r}"
+                        )
 
 
 def urdf_table(t: Mapping[str, Any]) -> tuple[str, list[str] | None, dict[str, float]]:
