@@ -3,6 +3,8 @@ regulator it was generated from: output by output, and in the closed loop."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import shutil
 import subprocess
 from collections.abc import Mapping
@@ -197,6 +199,8 @@ def test_cli_export_and_run_with_the_library(
     assert main(["run", str(scenario), "--controller-lib", str(lib), "--no-figure",
                  "--out", str(tmp_path / "r")]) == 0  # fmt: skip
     assert "compiled regulator libarm.so" in capsys.readouterr().out
+    ran = json.loads((tmp_path / "r" / "manifest.json").read_text())
+    assert ran["controller_lib_sha256"] == hashlib.sha256(lib.read_bytes()).hexdigest()
     assert main(["run", str(scenario), "--no-figure", "--out", str(tmp_path / "p")]) == 0
     c = np.loadtxt(tmp_path / "r" / "trajectory.csv", delimiter=",", skiprows=1)
     p = np.loadtxt(tmp_path / "p" / "trajectory.csv", delimiter=",", skiprows=1)
@@ -286,3 +290,20 @@ def test_a_foreign_library_is_checked_field_by_field(
     good.parent.mkdir()
     subprocess.run(["cc", "-shared", "-fPIC", "-o", str(good), str(source)], check=True)
     assert CompiledRegulator(good).n == 2
+
+
+def test_a_step_that_crashes_is_reported_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A step that writes through a null pointer would kill rled by SIGSEGV (exit 139,
+    no word): its first call runs in a child process, and the crash is named."""
+    source = tmp_path / "fake.c"
+    crash = "(void)s; (void)q; (void)dq; (void)u; volatile int *p = 0; *p = 1;"
+    text = FAKE.format(**GOOD)
+    body = "(void)s; (void)q; (void)dq; u[0] = 0.0; u[1] = 0.0;"
+    assert body in text
+    source.write_text(text.replace(body, crash))
+    library = tmp_path / "libfake.so"
+    subprocess.run(["cc", "-shared", "-fPIC", "-o", str(library), str(source)], check=True)
+    with pytest.raises(rled.ParameterError, match=r"fake_step crashed \(SIGSEGV\) on its first"):
+        CompiledRegulator(library)

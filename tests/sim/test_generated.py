@@ -262,3 +262,20 @@ def test_an_unwritable_cache_falls_back_to_the_generic_kernels(
     opts = rled.SolverOptions(method="RODAS")
     traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, solver=opts, **kw)
     assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generic")
+
+
+def test_generated_kernels_asked_for_where_they_cannot_run_are_refused(
+    paper: rled.Scenario,
+) -> None:
+    """kernel = "generated" with LSODA, on the reference path, or on a loop with a supply
+    limit (a branch on the state) was ignored (the fuzzing issue): now one line each."""
+    for kwargs, message in (
+        ({"method": "LSODA"}, "which LSODA does not run"),
+        ({"solver": "reference"}, "which the reference path does not run"),
+    ):
+        with pytest.raises(rled.ParameterError, match=rf"kernel = 'generated'.*{message}"):
+            rled.SolverOptions(kernel="generated", **kwargs)  # type: ignore[arg-type]
+    limited = replace(paper.plant, voltage_limit=np.array([120.0, 60.0]))
+    with pytest.raises(rled.ParameterError, match=r"this loop cannot be generated"):
+        rled.simulate(limited, paper.controller, paper.initial_state, duration=0.1,
+                      solver=rled.SolverOptions(kernel="generated"))  # fmt: skip

@@ -19,7 +19,7 @@ from rled.sim.api import summarise_many
 @pytest.mark.parametrize(
     ("method", "kernel", "ran"),
     [(None, "generated", ("RODAS", "generated")), ("RODAS", "generic", ("RODAS", "generic")),
-     ("LSODA", "generated", ("LSODA", ""))],
+     ("LSODA", "auto", ("LSODA", ""))],
 )  # fmt: skip
 def test_summaries_are_the_metrics_of_the_batch(
     paper: rled.Scenario,

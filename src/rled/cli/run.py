@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import sys
 import time
 from collections.abc import Callable
@@ -119,6 +120,10 @@ def command(args: argparse.Namespace) -> int:
         "kernel": st.kernel,
         "written": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+    if args.controller_lib is not None:  # the code that ran, not only its name
+        lib = args.controller_lib.read_bytes()
+        about["controller_lib"] = str(args.controller_lib)
+        about["controller_lib_sha256"] = hashlib.sha256(lib).hexdigest()
     written = write_set(out, files, about, command="run")
     print(f"wrote {', '.join(str(w) for w in written)}")
     return 0

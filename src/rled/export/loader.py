@@ -58,6 +58,51 @@ def compile_library(source: Path, library: Path, *, compiler: str = "cc") -> Pat
     return library
 
 
+#: The first call of a foreign library's init and step, made in a child process (ctypes
+#: only) so that a crash there is reported, not rled's own death by signal.
+_PROBE = """
+import ctypes, sys
+path, name, n, real, counts, size = sys.argv[1], sys.argv[2], *map(int, sys.argv[3:])
+lib = ctypes.CDLL(path)
+state = ctypes.create_string_buffer(size)
+q = (ctypes.c_int64 * n)() if counts else (ctypes.c_char * (real * n))()
+dq, u = (ctypes.c_char * (real * n))(), (ctypes.c_char * (real * n))()
+getattr(lib, name + "_init")(state)
+getattr(lib, name + "_step")(state, q, dq, u)
+"""
+
+
+def _probe(path: Path, name: str, n: int, real: int, counts: bool, size: int) -> None:
+    """Call the library's ``init`` and one ``step`` (all inputs zero) in a child process.
+
+    Raises
+    ------
+    ParameterError
+        The child died by a signal (a segmentation fault in ``step``) or failed.
+    """
+    import signal
+    import sys
+
+    args = [str(path.resolve()), name, str(n), str(real), str(int(counts)), str(size)]
+    try:
+        done = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True,
+                              text=True, timeout=60, check=False)  # fmt: skip
+    except subprocess.TimeoutExpired:
+        raise ParameterError(
+            f"--controller-lib {str(path)!r}: {name}_step did not return within 60 s of its "
+            "first call"
+        ) from None
+    if done.returncode < 0:
+        sig = signal.Signals(-done.returncode).name
+        raise ParameterError(
+            f"--controller-lib {str(path)!r}: {name}_step crashed ({sig}) on its first call, "
+            "with every input zero; rled did not run it in its own process"
+        )
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+        raise ParameterError(f"--controller-lib {str(path)!r}: its first call failed ({last})")
+
+
 class CompiledRegulator:
     """A compiled ``step`` function of the generated interface, as a discrete controller.
 
@@ -132,6 +177,7 @@ class CompiledRegulator:
                 "[sensors] counts_per_revolution"
             )
         self._resolution = None if resolution is None else np.asarray(resolution, float)
+        _probe(path, name, self._n, real, self._counts, size)
         self.sample_time = period
         self._state = ctypes.create_string_buffer(size)
         self._q = np.zeros(self._n, np.int64 if self._counts else self._dtype)

@@ -290,6 +290,38 @@ def _cached(text: str) -> ModuleType | None:
         return None
 
 
+def _trace(
+    params: FloatArray, ints: IntArray, width: int
+) -> tuple[tuple[Any, ...], tuple[Any, int] | None]:
+    """The structure's key and its trace with its live node count (None: untraceable),
+    traced once per structure."""
+    bound = bound_entries(params)
+    key = (ints.tobytes(), params.shape[1], tuple(sorted(bound.items())), width)
+    if key not in _traces:
+        try:
+            traced = traced_loop(ints, params.shape[1], bound, width)
+        except trace.UntraceableError:
+            _traces[key] = None
+        else:
+            outputs, jac, voltage = traced
+            wanted = outputs + [v for row in jac for v in row] + voltage
+            _traces[key] = (traced, len(trace.live(wanted)))
+    return key, _traces[key]
+
+
+def traceable(params: FloatArray, ints: IntArray, width: int) -> bool:
+    """Whether these loops trace (no branch on the state, such as a supply limit).
+
+    Parameters
+    ----------
+    params, ints : ndarray
+        The loops' rows and structure.
+    width : int
+        State size w.
+    """
+    return _trace(params, ints, width)[1] is not None
+
+
 def loop_module(
     params: FloatArray, ints: IntArray, width: int, *, any_size: bool = False
 ) -> ModuleType | None:
@@ -308,18 +340,7 @@ def loop_module(
     any_size : bool
         Generate a trace of any size (a large one compiles for about a minute, once).
     """
-    bound = bound_entries(params)
-    key = (ints.tobytes(), params.shape[1], tuple(sorted(bound.items())), width)
-    if key not in _traces:
-        try:
-            traced = traced_loop(ints, params.shape[1], bound, width)
-        except trace.UntraceableError:
-            _traces[key] = None
-        else:
-            outputs, jac, voltage = traced
-            wanted = outputs + [v for row in jac for v in row] + voltage
-            _traces[key] = (traced, len(trace.live(wanted)))
-    found = _traces[key]
+    key, found = _trace(params, ints, width)
     if found is None or not (any_size or found[1] <= MAX_NODES):
         return None
     if key not in _kernels:

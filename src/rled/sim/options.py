@@ -101,6 +101,12 @@ class SolverOptions:
             raise ParameterError(
                 f"{p}kernel must be one of {', '.join(KERNELS)}; got {self.kernel!r}"
             )
+        if self.kernel == "generated" and (self.solver == "reference" or self.method == "LSODA"):
+            ran = "the reference path" if self.solver == "reference" else "LSODA"
+            raise ParameterError(
+                f"{p}kernel = 'generated' names RODAS's generated kernels, which {ran} does "
+                f"not run; drop {p}kernel or set {p}method = 'RODAS'"
+            )
         object.__setattr__(self, "rtol", scalar(p + "rtol", self.rtol))
         if self.rtol > MAX_RTOL:
             raise ParameterError(

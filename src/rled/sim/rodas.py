@@ -16,7 +16,7 @@ from types import ModuleType
 import numpy as np
 
 from rled.analysis.metrics_kernel import FIELDS
-from rled.core.errors import SimulationError
+from rled.core.errors import ParameterError, SimulationError
 from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray
 from rled.sim import generated, kernels, rosenbrock
@@ -203,6 +203,12 @@ def resolved_method(
     if options.kernel != "generic" and options.method in (None, "RODAS"):
         any_size = options.kernel == "generated"
         module = generated.loop_module(params, ints, width, any_size=any_size)
+        if module is None and any_size and not generated.traceable(params, ints, width):
+            raise ParameterError(
+                f"{options.prefix}kernel = 'generated': this loop cannot be generated (a "
+                "voltage or current limit is a branch on the state); set it to 'auto' or "
+                "'generic'"
+            )
     if options.method is not None:
         return str(options.method), module
     return ("RODAS" if module is not None or options.kernel == "generic" else "LSODA"), module
