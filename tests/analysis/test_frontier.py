@@ -143,3 +143,15 @@ def test_the_chosen_kinds_get_each_delta_and_the_others_keep_theirs(
         )
         np.testing.assert_allclose(u.interval("resistance", d.resistance).hi, d.resistance * 1.1)
         assert u.width("com") == delta and u.width("masses") == 0.05
+
+
+def test_kinds_follow_the_loader_s_rule_for_the_back_emf_constant(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Without motors.back_emf_constant, K_e follows K_a: the loader refuses its own
+    [uncertainty] width, and --kinds refuses it the same way (it was accepted)."""
+    import rled.cli.frontier as cli
+
+    monkeypatch.setattr(cli, "frontier", lambda *a, **k: pytest.fail("the search ran"))
+    assert main(["frontier", "--kinds", "back_emf_constant", "--out", str(tmp_path)]) == 2
+    assert "applies when motors.back_emf_constant is given" in capsys.readouterr().err

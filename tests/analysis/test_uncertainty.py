@@ -241,3 +241,10 @@ def test_the_readme_example_box_loads_and_checks(
     code = main(["check", str(path), "--json"])  # exit 0 exactly when every condition holds
     doc = json.loads(capsys.readouterr().out)
     assert code == (0 if doc["all_hold"] else 1)
+
+
+def test_an_interval_without_its_nominal_value_is_refused_on_loading(tmp_path: Path) -> None:
+    """run used to accept the box that check refused: the loader refuses it for both."""
+    path = scenario_with(tmp_path, "resistance = [[2.5, 2.6], [1.0, 1.3]]")
+    with pytest.raises(rled.ScenarioError, match=r"resistance\[1\]: the interval \[2\.5, 2"):
+        rled.load_scenario(path)

@@ -201,6 +201,10 @@ def test_cli_export_and_run_with_the_library(
     assert "compiled regulator libarm.so" in capsys.readouterr().out
     ran = json.loads((tmp_path / "r" / "manifest.json").read_text())
     assert ran["controller_lib_sha256"] == hashlib.sha256(lib.read_bytes()).hexdigest()
+    other = tmp_path / "s2.toml"  # a library exported at 1 ms never runs a 2 ms scenario
+    other.write_text(scenario.read_text().replace("sample_time = 0.001", "sample_time = 0.002"))
+    assert main(["run", str(other), "--controller-lib", str(lib), "--no-figure"]) == 2
+    assert "the scenario's controller.sample_time is 0.002 s" in capsys.readouterr().err
     assert main(["run", str(scenario), "--no-figure", "--out", str(tmp_path / "p")]) == 0
     c = np.loadtxt(tmp_path / "r" / "trajectory.csv", delimiter=",", skiprows=1)
     p = np.loadtxt(tmp_path / "p" / "trajectory.csv", delimiter=",", skiprows=1)
@@ -307,3 +311,17 @@ def test_a_step_that_crashes_is_reported_in_one_line(
     subprocess.run(["cc", "-shared", "-fPIC", "-o", str(library), str(source)], check=True)
     with pytest.raises(rled.ParameterError, match=r"fake_step crashed \(SIGSEGV\) on its first"):
         CompiledRegulator(library)
+
+
+def test_a_non_finite_voltage_is_the_library_s_not_the_plant_s(
+    tmp_path: Path, paper: rled.Scenario
+) -> None:
+    """A step returning NaN was reported as the integrator's "step size underflow"."""
+    source = tmp_path / "fake.c"
+    text = FAKE.format(**GOOD).replace("u[0] = 0.0;", "u[0] = 0.0 / 0.0;")
+    source.write_text(text)
+    library = tmp_path / "libfake.so"
+    subprocess.run(["cc", "-shared", "-fPIC", "-o", str(library), str(source)], check=True)
+    law = CompiledRegulator(library)
+    with pytest.raises(rled.SimulationError, match=r"fake_step returned a non-finite voltage"):
+        rled.simulate(paper.plant, law, paper.initial_state, duration=0.01, output_interval=0.001)

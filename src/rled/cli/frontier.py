@@ -22,6 +22,7 @@ from rled.analysis.frontier import (
 )
 from rled.analysis.metrics import metrics
 from rled.cli.common import SEED, add_format, add_scenario, load, number, output_folder, path
+from rled.core.errors import ParameterError
 from rled.io.files import claim, json_file, write_set
 from rled.io.plots import figure_files, formats, frontier_figure
 
@@ -65,6 +66,11 @@ def command(args: argparse.Namespace) -> int:
     sc = load(args)
     deltas = grid(args.uncertainty, "--uncertainty")
     chosen = check_kinds([k.strip() for k in args.kinds.split(",") if k.strip()])
+    if "back_emf_constant" in chosen and "back_emf_constant" not in sc.document.get("motors", {}):
+        raise ParameterError(  # the rule the scenario loader applies to [uncertainty]
+            "--kinds back_emf_constant applies when motors.back_emf_constant is given; "
+            "without it K_e follows K_a (torque_constant)"
+        )
     radii = None if args.radius is None else grid(args.radius, "--radius")
     kinds = formats(args.format)
     folder = output_folder(args.out, Path("rled-out") / sc.name / "frontier")

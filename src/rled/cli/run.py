@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -149,6 +150,12 @@ def _library(sc: Scenario, path: Path, prefix: str | None) -> CompiledRegulator:
         raise RLEDError(f"--controller-lib {str(path)!r} does not exist")
     resolution = None if sc.sensors is None else sc.sensors.resolution
     law = CompiledRegulator(path, prefix=prefix, resolution=resolution)
+    if sc.sample_time is not None and not math.isclose(law.sample_time, sc.sample_time):
+        raise RLEDError(
+            f"--controller-lib samples every {law.sample_time:g} s; the scenario's "
+            f"controller.sample_time is {sc.sample_time:g} s (export it again, or run the "
+            "scenario it was exported from)"
+        )
     ratio = sc.output_interval / law.sample_time
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
         raise RLEDError(

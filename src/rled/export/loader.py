@@ -20,7 +20,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from rled.core.errors import ParameterError, RLEDError
+from rled.core.errors import ParameterError, RLEDError, SimulationError
 from rled.core.validation import FloatArray
 
 #: The most joints, and state bytes, a loaded regulator may declare (a generated one
@@ -143,6 +143,7 @@ class CompiledRegulator:
         functions["state_size"].restype = ctypes.c_size_t
         functions["sample_time"].restype = ctypes.c_double
         self._f = functions
+        self._name = name
         where = f"--controller-lib {str(path)!r}"
         self._n = int(functions["joints"]())
         if not 1 <= self._n <= MAX_JOINTS:
@@ -216,6 +217,11 @@ class CompiledRegulator:
             self._q[:] = q
         self._dq[:] = dq
         self._f["step"](self._state, self._q.ctypes.data, self._dq.ctypes.data, self._u.ctypes.data)
+        if not np.all(np.isfinite(self._u)):  # not the plant's fault: say whose it is
+            raise SimulationError(
+                f"the compiled regulator's {self._name}_step returned a non-finite voltage "
+                f"{self._u.tolist()} for q = {np.asarray(q).tolist()}"
+            )
         self._out[:] = self._u
         return self._out
 

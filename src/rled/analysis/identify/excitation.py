@@ -170,10 +170,12 @@ def experiment(
     peak_i = np.abs(predicted.current).max(axis=0) if peaks is None else peaks.current
     excursion = np.abs(predicted.q - q0).max(axis=0)
     problems = []
-    if plant.current_limit is not None and np.any(peak_i > plant.current_limit):
+    # the driver holds |i| at its limit, so the prediction reaches it rather than passing
+    # it; a log clipped there does not follow eq. (1)
+    if plant.current_limit is not None and np.any(peak_i >= (1 - 1e-6) * plant.current_limit):
         problems.append(
-            f"peak current {np.round(peak_i, 3).tolist()} A exceeds motors.current_limit "
-            f"{np.asarray(plant.current_limit).tolist()} A"
+            f"peak current {np.round(peak_i, 3).tolist()} A reaches motors.current_limit "
+            f"{np.asarray(plant.current_limit).tolist()} A (the driver would clip it)"
         )
     if np.any(excursion > max_excursion):
         problems.append(

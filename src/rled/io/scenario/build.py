@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from rled.analysis.certify.uncertainty import Uncertainty
+from rled.analysis.certify.uncertainty import MOTOR_KINDS, Uncertainty
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
 from rled.control.registry import KINDS
 from rled.control.sampled import VELOCITY_SOURCES
@@ -239,6 +239,9 @@ def _build(doc: Mapping[str, Any], name: str, base_dir: Path) -> Scenario:
             "without it K_e = K_a and follows uncertainty.torque_constant"
         )
     uncertainty = Uncertainty(**widths)
+    for motor_kind in MOTOR_KINDS:  # an interval must hold its nominal value (run, check)
+        if motor_kind in widths:
+            uncertainty.interval(motor_kind, getattr(plant.drives, motor_kind))
     radius = scalar("design.radius", table(doc, "design").get("radius", 1.0))
     bound_norm = table(doc, "design").get("bounds", "paper")
     check_norm(bound_norm, "design.bounds")
