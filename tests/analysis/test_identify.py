@@ -313,3 +313,42 @@ def test_identify_never_writes_over_its_log_or_into_a_missing_folder(
         assert main(["identify", str(report), "--out", str(out)]) == 2
         assert re.search(message, capsys.readouterr().err.strip().splitlines()[-1]), out
     assert report.read_bytes() == before
+
+
+@pytest.fixture(scope="module")
+def closed_loop(record: tuple[rled.Scenario, rled.Trajectory]) -> rled.Trajectory:
+    """The same true plant under Proposition 1, 8 s logged at 1 kHz: the log users have
+    first; u changes continuously between the samples (the identification issue)."""
+    true, _ = record
+    return rled.simulate(true.plant, true.controller, true.initial_state, duration=8.0,
+                         output_interval=1e-3, solver=true.solver)  # fmt: skip
+
+
+def test_a_closed_loop_log_at_1_khz_gets_a_box_that_holds_the_motors(
+    record: tuple[rled.Scenario, rled.Trajectory], closed_loop: rled.Trajectory
+) -> None:
+    """With u taken held (the old fit) R of joint 2 came out 41 % high and outside its
+    interval; the held model now fits worse than the smooth ones, so the quadratic
+    inter-sample model is used, the linear one's difference widens the interval, and
+    every true L, R, K_b lies in its box for each of 5 noise seeds."""
+    true, _ = record
+    exact = truth(true)
+    for seed in range(5):
+        fit = identify_motors(measured(closed_loop, seed))
+        for j, f in enumerate(fit.joints):
+            assert f.inter_sample == "quadratic" and np.all(f.systematic > 0)
+            assert np.all((f.lo <= exact[j]) & (exact[j] <= f.hi)), (seed, j, f.lo, f.hi)
+            assert abs(f.residual_lag1) < 0.1
+
+
+def test_a_fit_the_log_refutes_writes_no_box(
+    tmp_path: Path, closed_loop: rled.Trajectory, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Forced to take u held on that log, eq. (1) leaves residuals with a lag-1
+    autocorrelation near 0.9: identify says so in one line and writes nothing."""
+    log = write_log(tmp_path / "log.csv", measured(closed_loop, 0))
+    out = tmp_path / "id.toml"
+    assert main(["identify", str(log), "--inter-sample", "held", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "eq. (1) does not explain the log" in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from rled.analysis.identify.arm import ArmFit, identify_arm
-from rled.analysis.identify.motor import MotorIdentification, identify_motors
+from rled.analysis.identify.motor import INTER_SAMPLE, MotorIdentification, identify_motors
 from rled.cli.common import number, path
 from rled.core.errors import ParameterError, RLEDError, RLEDWarning
 from rled.io.files import json_file, write_set
@@ -19,6 +19,9 @@ from rled.io.logs import read_log
 from rled.io.plots import figure_files, identification_figure
 from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_toml
 
+#: Residual lag-1 autocorrelation above which a fit is refused: white noise gives about
+#: 0 (0.01-0.02 on rled experiment's logs); a wrong inter-sample assumption gave 0.9.
+MISFIT_LAG1 = 0.5
 #: Above this share of the residual variance, quantization biases the fit (warned).
 QUANTIZATION_WARNING = 0.2
 #: Above this condition number of a motor fit, the excitation is called poor (warned).
@@ -38,6 +41,9 @@ def add(sub: Any) -> None:
                        f"keeps (default: {DEFAULT_SCENARIO})")  # fmt: skip
     ident.add_argument("--confidence", type=number(below=1.0), default=0.99,
                        help="simultaneous confidence of the intervals (default 0.99)")  # fmt: skip
+    ident.add_argument("--inter-sample", choices=("auto", *INTER_SAMPLE), default="auto",
+                       help="what u does between logged samples: held (a zero-order "
+                       "hold), linear, or auto: the better fit, per joint (default)")  # fmt: skip
     ident.add_argument("--out", type=path, required=True,
                        help="the scenario to write (.toml); its report and fit figure go "
                        "beside it")  # fmt: skip
@@ -63,7 +69,8 @@ def command(args: argparse.Namespace) -> int:
         raise ParameterError(
             f"{args.data}: the log has {log.n} joints; the scenario {sc.name!r} has {sc.plant.n}"
         )
-    ident = identify_motors(log, args.confidence)
+    ident = identify_motors(log, args.confidence, inter_sample=args.inter_sample)
+    _refuse_a_misfit(ident, log.source)
     arm = identify_arm(log, sc.plant, ident, confidence=args.confidence)
     text = scenario_toml(
         sc, title=f"{sc.title}, motors identified from {args.data.name}",
@@ -88,7 +95,12 @@ def command(args: argparse.Namespace) -> int:
         for k, name in enumerate(names):
             print(f"  joint {j + 1} {name:<14} {est[k]:.6g}  [{fit.lo[k]:.6g}, {fit.hi[k]:.6g}]")
         print(f"  joint {j + 1} residual rms {fit.residual_rms:.3g} A, lag-1 autocorrelation "
-              f"{fit.residual_lag1:.2f}")  # fmt: skip
+              f"{fit.residual_lag1:.2f}, Ljung-Box p {fit.whiteness_p:.2g}; u {fit.inter_sample} "
+              f"between samples, {fit.covariance} covariance")  # fmt: skip
+        if np.any(fit.systematic > 0):
+            parts = ", ".join(f"{x:.3g}" for x in fit.systematic)
+            print(f"  joint {j + 1} of each half-width, systematic (the inter-sample model): "
+                  f"{parts}")  # fmt: skip
         if fit.condition > POOR_EXCITATION:
             warnings.warn(
                 f"joint {j + 1}: the motor fit is poorly conditioned ({fit.condition:.3g}): "
@@ -184,6 +196,30 @@ def identified_box(ident: MotorIdentification, sc: Scenario) -> dict[str, Any]:
     return table
 
 
+def _refuse_a_misfit(ident: MotorIdentification, source: str) -> None:
+    """The rule for a box rled cannot stand behind (README, "From a robot's logs"):
+    residuals that fail the whiteness test get Newey-West intervals and a warning; a
+    lag-1 autocorrelation above :data:`MISFIT_LAG1` means eq. (1) under the inter-sample
+    assumption does not explain the log, and no box is written."""
+    for j, f in enumerate(ident.joints):
+        if abs(f.residual_lag1) > MISFIT_LAG1:
+            raise RLEDError(
+                f"{source}: joint {j + 1}: eq. (1) does not explain the log (residual lag-1 "
+                f"autocorrelation {f.residual_lag1:.2f} with u {f.inter_sample} between "
+                "samples); no box was written. Log u as the driver applied it, at a higher "
+                "rate, or run an excitation experiment (rled experiment)"
+            )
+        if f.covariance == "hac":
+            warnings.warn(
+                f"joint {j + 1}: the residuals are not white (Ljung-Box p = "
+                f"{f.whiteness_p:.2g}, lag-1 {f.residual_lag1:.2f}); the intervals use a "
+                "Newey-West covariance, which widens them for correlated noise but does "
+                "not remove a bias",
+                RLEDWarning,
+                stacklevel=2,
+            )
+
+
 def report_dict(ident: MotorIdentification, source: str, sc: Scenario) -> dict[str, Any]:
     """The report: method, assumptions, per-joint estimates, intervals and residuals."""
     from rled.analysis.identify import motor
@@ -199,6 +235,8 @@ def report_dict(ident: MotorIdentification, source: str, sc: Scenario) -> dict[s
                 "initial_current": f.initial_current, "residual_rms": f.residual_rms,
                 "residual_lag1": f.residual_lag1, "condition": f.condition,
                 "quantization_share": f.quantization_share,
+                "whiteness_p": f.whiteness_p, "inter_sample": f.inter_sample,
+                "covariance": f.covariance, "systematic": f.systematic.tolist(),
             }
             for f in ident.joints
         ],

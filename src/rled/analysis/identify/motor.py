@@ -33,16 +33,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
 from scipy.stats import t as student
 
+from rled.analysis.identify.residuals import andrews_bandwidth, hac_covariance, ljung_box
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray
 from rled.io.logs import Log
 
+#: What u does between logged samples: held (a zero-order hold, as ``rled experiment``'s
+#: tables are played and a digital loop at the logging rate applies them), or linear or
+#: quadratic (a voltage that changes within the interval: a continuous or faster inner
+#: loop logged at a lower rate).  A wrong choice biases the fit (a closed loop logged at
+#: 1 kHz: R of joint 2 41 % high, held; 0.03 % off, linear) and leaves correlated
+#: residuals.
+INTER_SAMPLE = ("held", "linear", "quadratic")
 #: Fewest samples per fitted parameter.
 SAMPLES_PER_PARAMETER = 25
 #: Largest condition number of the scaled Jacobian for which all parameters count as
@@ -78,6 +87,17 @@ class MotorFit:
         input error that biases the fit and the intervals may not cover.
     predicted : ndarray, shape (N,)
         The output-error prediction of i [A].
+    whiteness_p : float
+        p-value of the residuals' Ljung-Box test (:mod:`.residuals`).
+    inter_sample : {"held", "linear", "quadratic"}
+        The inter-sample behaviour of u the fit assumed (:data:`INTER_SAMPLE`).
+    systematic : ndarray, shape (3,)
+        The part of each interval's half-width that is not statistical: where u changes
+        between the samples (the held model fits worse than the smooth ones), the
+        estimate is the quadratic model's and this is |linear − quadratic| of L, R, K_b
+        (zero where u is held).
+    covariance : {"white", "hac"}
+        The intervals' covariance: Gauss-Newton's for white residuals, else Newey-West's.
     """
 
     inductance: float
@@ -92,6 +112,10 @@ class MotorFit:
     condition: float
     quantization_share: float
     predicted: FloatArray
+    whiteness_p: float
+    inter_sample: str
+    covariance: str
+    systematic: FloatArray
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -113,29 +137,52 @@ class MotorIdentification:
     samples: int
 
 
-def predict(theta: FloatArray, u: FloatArray, v: FloatArray, T: float) -> FloatArray:
-    """The recursion's current from (L, R, K_b, i₀), shape (N,) for u, v of shape (N − 1,).
+def predict(
+    theta: FloatArray, u: FloatArray, v: FloatArray, T: float, inter_sample: str = "held"
+) -> FloatArray:
+    """The recursion's current from (L, R, K_b, i₀), shape (N,), for u of shape (N,) and v
+    of shape (N − 1,).
 
     The back-EMF term integrates q̇ taken linear over each interval, with slope the
     central difference of the mean rates, α_k = (v_k+1 − v_k−1)/(2T):
     ∫₀ᵀ e^(−(T−s)/τ) q̇ ds = τ(1 − a)(v_k + c α_k), c = T/(1 − a) − τ − T/2 ≈ T²/(12τ),
-    τ = L/R.
+    τ = L/R.  The voltage term integrates u over the interval as
+    :data:`INTER_SAMPLE` says: u(t_k + s) = u_k (held), u_k + (u_k+1 − u_k) s/T (linear),
+    or the parabola through u_k−1, u_k, u_k+1 (quadratic); each exactly, through the
+    moments m_p = ∫₀ᵀ sᵖ e^(−(T−s)/τ) ds (m₀ = τ(1 − a), m₁ = τT − τ m₀,
+    m₂ = τT² − 2τ m₁), as the held value ū_k = Σ_p c_p m_p / m₀ it amounts to.
 
     Parameters
     ----------
     theta : ndarray, shape (4,)
         L [H], R [Ω], K_b [V s/rad], i₀ [A].
-    u, v : ndarray, shape (N − 1,)
-        Held voltages [V] and mean rates [rad/s] of the intervals.
+    u : ndarray, shape (N,)
+        Logged voltages [V].
+    v : ndarray, shape (N − 1,)
+        Mean rates of the intervals [rad/s].
     T : float
         Sample time [s].
+    inter_sample : {"held", "linear", "quadratic"}
+        What u does between the samples.
     """
     inductance, resistance, kb, i0 = theta
     tau = inductance / resistance
     a, beta = _held(inductance, resistance, T)
     slope = np.gradient(v, T)
     c = T / -math.expm1(-T / tau) - tau - 0.5 * T
-    w = np.append(u - kb * (v + c * slope), 0.0)
+    held = u[:-1]
+    if inter_sample != "held":
+        m0 = tau * (1.0 - a)
+        m1 = tau * T - tau * m0
+        if inter_sample == "linear":
+            held = held + np.diff(u) * (m1 / (m0 * T))
+        else:
+            before = np.concatenate([u[:1], u[:-2]])  # u_k−1 (u_0 repeated at the start)
+            after = u[1:]
+            m2 = tau * T * T - 2.0 * tau * m1
+            b, q = (after - before) / (2.0 * T), (after - 2.0 * held + before) / (2.0 * T * T)
+            held = held + (b * m1 + q * m2) / m0
+    w = np.append(held - kb * (v + c * slope), 0.0)
     forced = lfilter([0.0, beta], [1.0, -a], w)
     return np.asarray(forced + i0 * a ** np.arange(w.size))
 
@@ -163,7 +210,9 @@ def quantization_step(q: FloatArray) -> float:
     return delta if bool(np.all(np.abs(ratio - np.rint(ratio)) < 1e-3)) else 0.0
 
 
-def identify_motors(log: Log, confidence: float = 0.99) -> MotorIdentification:
+def identify_motors(
+    log: Log, confidence: float = 0.99, *, inter_sample: str = "auto"
+) -> MotorIdentification:
     """Output-error estimates of L, R, K_b per joint (module docstring).
 
     Parameters
@@ -172,6 +221,9 @@ def identify_motors(log: Log, confidence: float = 0.99) -> MotorIdentification:
         Needs currents.
     confidence : float
         Simultaneous confidence of the intervals, in (0, 1).
+    inter_sample : {"auto", "held", "linear"}
+        What u does between the logged samples (:data:`INTER_SAMPLE`); "auto" fits
+        both and keeps the one with the smaller residual, per joint.
 
     Raises
     ------
@@ -181,6 +233,10 @@ def identify_motors(log: Log, confidence: float = 0.99) -> MotorIdentification:
     """
     if not 0.0 < confidence < 1.0:
         raise ParameterError(f"--confidence must lie in (0, 1); got {confidence!r}")
+    if inter_sample not in ("auto", *INTER_SAMPLE):
+        raise ParameterError(
+            f"--inter-sample must be one of auto, {', '.join(INTER_SAMPLE)}; got {inter_sample!r}"
+        )
     if log.i is None:
         raise ParameterError(
             f"{log.source}: the motor side needs the currents i1..i{log.n}; the log has none"
@@ -205,15 +261,19 @@ def identify_motors(log: Log, confidence: float = 0.99) -> MotorIdentification:
                     "it (a robot at rest?); run an excitation experiment (rled experiment)"
                 )
         start = _equation_error_start(i, u, v, T, log.source, j)
-
-        def residual(
-            p: FloatArray, i: FloatArray = i, u: FloatArray = u, v: FloatArray = v
-        ) -> FloatArray:
-            theta = np.array([math.exp(p[0]), math.exp(p[1]), p[2], p[3]])
-            return predict(theta, u, v, T) - i
-
-        p0 = np.array([math.log(start[0]), math.log(start[1]), start[2], i[0]])
-        sol = least_squares(residual, p0, method="lm", x_scale="jac")
+        modes = INTER_SAMPLE if inter_sample == "auto" else (inter_sample,)
+        found = {m: _output_error(i, log.u[:, j], v, T, start, m) for m in modes}
+        # the same four parameters in each: the smallest residual is the likeliest model
+        mode = min(found, key=lambda m: float(found[m].fun @ found[m].fun))
+        systematic = np.zeros(3)
+        if inter_sample == "auto" and mode != "held":
+            # u changes between samples: the quadratic model's estimate, with the linear
+            # one's difference from it as the error of the interpolation (the lower
+            # order's difference bounds the higher order's error, as an embedded
+            # Runge-Kutta pair's does), carried by the interval as a systematic part
+            mode = "quadratic"
+            systematic = np.abs(_physical(found["linear"].x) - _physical(found[mode].x))
+        sol = found[mode]
         L, R = math.exp(sol.x[0]), math.exp(sol.x[1])
         jac = sol.jac * np.array([1.0 / L, 1.0 / R, 1.0, 1.0])  # d/d(L, R, K_b, i0)
         scale = np.linalg.norm(jac, axis=0)
@@ -227,23 +287,56 @@ def identify_motors(log: Log, confidence: float = 0.99) -> MotorIdentification:
             )
         r = sol.fun
         sigma2 = float(r @ r) / (N - 4)
-        cov = sigma2 * np.linalg.inv(jac.T @ jac)
+        whiteness = ljung_box(r, parameters=4)
+        if whiteness.white:
+            cov = sigma2 * np.linalg.inv(jac.T @ jac)
+        else:  # correlated residuals: the white-noise formula would claim too much
+            cov = hac_covariance(jac, r, andrews_bandwidth(r))
         est = np.array([L, R, sol.x[2]])
         std = np.sqrt(np.diag(cov)[:3])
-        lag1 = float(np.corrcoef(r[:-1], r[1:])[0, 1])
+        lag1 = whiteness.lag1
         delta = quantization_step(log.q[:, j])
         a, beta = _held(L, R, T)
         share = sol.x[2] ** 2 * delta**2 / 12.0 * 2.0 * beta**2 / ((1.0 + a) * T**2) / sigma2
         fits.append(
             MotorFit(
                 inductance=L, resistance=R, back_emf=float(sol.x[2]), std=std,
-                lo=est - quantile * std, hi=est + quantile * std,
+                lo=est - quantile * std - systematic, hi=est + quantile * std + systematic,
+                systematic=systematic,
                 initial_current=float(sol.x[3]), residual_rms=float(np.sqrt(np.mean(r**2))),
                 residual_lag1=lag1, condition=cond, quantization_share=float(share),
-                predicted=r + i,
+                predicted=r + i, whiteness_p=whiteness.p_value, inter_sample=mode,
+                covariance="white" if whiteness.white else "hac",
             )
         )  # fmt: skip
     return MotorIdentification(joints=tuple(fits), confidence=confidence, samples=N)
+
+
+def _output_error(
+    i: FloatArray,
+    u: FloatArray,
+    v: FloatArray,
+    T: float,
+    start: tuple[float, float, float],
+    inter_sample: str,
+) -> Any:
+    """The least-squares fit of :func:`predict` to i in (log L, log R, K_b, i₀)."""
+
+    def residual(p: FloatArray) -> FloatArray:
+        return predict(_theta(p), u, v, T, inter_sample) - i
+
+    p0 = np.array([math.log(start[0]), math.log(start[1]), start[2], i[0]])
+    return least_squares(residual, p0, method="lm", x_scale="jac")
+
+
+def _theta(p: FloatArray) -> FloatArray:
+    """(L, R, K_b, i₀) from the fitted (log L, log R, K_b, i₀)."""
+    return np.array([math.exp(p[0]), math.exp(p[1]), p[2], p[3]])
+
+
+def _physical(p: FloatArray) -> FloatArray:
+    """(L, R, K_b) from the fitted (log L, log R, K_b, i₀)."""
+    return _theta(p)[:3]
 
 
 def _held(inductance: float, resistance: float, T: float) -> tuple[float, float]:
