@@ -277,6 +277,7 @@ def test_arm_side_gravity_parameters_and_what_is_not_identified(
         assert np.all((arm.lo <= pi) & (pi <= arm.hi)), (seed, arm.lo, arm.hi)
         assert arm.unidentified == ("rotor_inertia[1]",) and arm.rank == arm.columns - 1
         assert arm.groups == (group,)
+        assert arm.covariance == "hac"  # the filter's mismatch: residuals not white
         estimate, std = arm.others[group]
         assert abs(estimate - combined) < 3.0 * std, (seed, estimate, std)
     # θ* of (7) from the intervals encloses the true plant's θ*

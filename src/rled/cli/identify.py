@@ -145,6 +145,14 @@ def _print_arm(arm: ArmFit, sc: Scenario) -> None:
         f"[{a:.4g}, {b:.4g}]" for a, b in zip(arm.theta_lo, arm.theta_hi, strict=True)
     )
     print(f"  theta* of (7) [V]: {cells}")
+    if arm.covariance == "hac":
+        warnings.warn(
+            "the arm side's residuals are not white (Ljung-Box p = "
+            f"{', '.join(f'{p:.2g}' for p in arm.whiteness_p)}); its intervals use a "
+            "Newey-West covariance",
+            RLEDWarning,
+            stacklevel=2,
+        )
     if arm.unidentified:
         print(f"  not separated by these data (absorbed): {', '.join(arm.unidentified)}")
     for group in arm.groups:
@@ -162,6 +170,7 @@ def arm_dict(arm: ArmFit, sc: Scenario) -> dict[str, Any]:
         "scenario_gravity": sc.plant.robot.gravity_parameters.tolist(),
         "theta_star_lo": arm.theta_lo, "theta_star_hi": arm.theta_hi,
         "unidentified": list(arm.unidentified), "groups": list(arm.groups),
+        "whiteness_p": list(arm.whiteness_p), "covariance": arm.covariance,
         "others": {k: {"estimate": e, "std": sd} for k, (e, sd) in arm.others.items()},
         "rank": arm.rank, "columns": arm.columns,
         "condition": arm.condition, "window": arm.window,

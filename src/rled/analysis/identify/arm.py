@@ -28,9 +28,10 @@ What biases it: the filter (the inertial terms are evaluated on smoothed signals
 is exact only for motion slow against the window), K_b taken as exact, friction other
 than viscous plus smoothed Coulomb, and an unmodelled payload.  On the paper's arm under
 ``rled experiment``'s multisine the residual is mostly that filter mismatch, not sensor
-noise; the intervals count it as noise, so they come out wide rather than wrong (the
-estimate is within about 1.2 of its reported standard error of the truth, and varies
-across noise seeds by a tenth of it; ``tests/analysis/test_identify.py``).
+noise, and it is correlated: each joint's residuals are tested (Ljung-Box,
+:mod:`rled.analysis.identify.residuals`), and where they fail the covariance is
+Newey-West's over time, the n equations of one instant together (π's intervals hold the
+true π in 20 of 20 noise seeds, ``tests/analysis/test_identify.py``).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from scipy.signal import savgol_filter
 from scipy.stats import t as student
 
 from rled.analysis.identify.motor import MotorIdentification
+from rled.analysis.identify.residuals import andrews_bandwidth, hac_covariance, ljung_box
 from rled.core.dependence import dependence
 from rled.core.errors import ParameterError
 from rled.core.interval import Interval
@@ -74,6 +76,12 @@ class ArmFit:
         The combinations the data identify in their place, e.g.
         ``inertial[1] + 225*rotor_inertia[1]``
         (:meth:`rled.core.dependence.Dependence.combination`).
+    whiteness_p : tuple of float
+        Per joint, the p-value of the Ljung-Box test of the equations' residuals
+        (:mod:`rled.analysis.identify.residuals`; one equation per filter window).
+    covariance : {"white", "hac"}
+        The intervals' covariance: the white-noise formula, or Newey-West's over time
+        where a joint's residuals fail the test.
     others : dict
         The kept inertial, rotor and friction columns: name, or combination where it
         absorbs dropped columns → (estimate, standard error), in the SI units of its
@@ -97,6 +105,8 @@ class ArmFit:
     theta_hi: FloatArray
     unidentified: tuple[str, ...]
     groups: tuple[str, ...]
+    whiteness_p: tuple[float, ...]
+    covariance: str
     others: dict[str, tuple[float, float]]
     rank: int
     columns: int
@@ -187,7 +197,13 @@ def identify_arm(
     coef = np.linalg.lstsq(B * w[:, None], y * w, rcond=None)[0]
     resid = (y - B @ coef) * w
     dof = B.shape[0] - B.shape[1]
-    cov = float(resid @ resid) / dof * np.linalg.inv((B * w[:, None]).T @ (B * w[:, None]))
+    per_joint = resid.reshape(-1, n)
+    whiteness = tuple(ljung_box(per_joint[:, j], parameters=0) for j in range(n))
+    if all(t.white for t in whiteness):
+        cov = float(resid @ resid) / dof * np.linalg.inv((B * w[:, None]).T @ (B * w[:, None]))
+    else:  # correlated residuals: Newey-West over time, the joints of one instant together
+        lag = max(andrews_bandwidth(per_joint[:, j]) for j in range(n))
+        cov = hac_covariance(B * w[:, None], resid, lag, group=n)
     est_all = coef / scale
     std_all = np.sqrt(np.diag(cov)) / scale
     others = {
@@ -210,6 +226,8 @@ def identify_arm(
     return ArmFit(
         gravity=est, lo=lo, hi=hi, theta_lo=theta.lo, theta_hi=theta.hi,
         unidentified=tuple(names[c] for c in dep.dropped), groups=groups, others=others,
+        whiteness_p=tuple(t.p_value for t in whiteness),
+        covariance="white" if all(t.white for t in whiteness) else "hac",
         rank=dep.rank, columns=A.shape[1],
         condition=cond,
         window=width * T, t=log.t[keep], measured=tau[keep], predicted=predicted,

@@ -115,7 +115,7 @@ def andrews_bandwidth(r: FloatArray) -> int:
     return int(min(N - 1, math.ceil(1.1447 * (alpha * N) ** (1.0 / 3.0))))
 
 
-def hac_covariance(J: FloatArray, r: FloatArray, bandwidth: int) -> FloatArray:
+def hac_covariance(J: FloatArray, r: FloatArray, bandwidth: int, *, group: int = 1) -> FloatArray:
     """The Newey-West covariance of a least-squares estimate (module docstring).
 
     Parameters
@@ -125,9 +125,14 @@ def hac_covariance(J: FloatArray, r: FloatArray, bandwidth: int) -> FloatArray:
     r : ndarray, shape (N,)
         Residuals at the estimate.
     bandwidth : int
-        L, the last lag weighted.
+        L, the last lag weighted, in time steps.
+    group : int
+        Rows per time step (the arm side's n joint equations of one instant): their
+        scores are summed, so that correlation between joints at one time counts and
+        the lags are lags in time.
     """
     g = J * np.asarray(r, dtype=float)[:, None]
+    g = g.reshape(-1, group, J.shape[1]).sum(axis=1)
     S = g.T @ g
     for lag in range(1, bandwidth + 1):
         gamma = g[lag:].T @ g[:-lag]
