@@ -93,8 +93,8 @@ def test_a_coarse_encoder_is_flagged(record: tuple[rled.Scenario, rled.Trajector
     _, traj = record
     coarse = identify_motors(measured(traj, 0, counts=4096))
     fine = identify_motors(measured(traj, 0))
-    assert all(f.quantization_share > 0.5 for f in coarse.joints)
-    assert all(f.quantization_share < 0.05 for f in fine.joints)
+    assert all(f.position_noise_share > 0.5 for f in coarse.joints)
+    assert all(f.position_noise_share < 0.05 for f in fine.joints)
 
 
 def write_log(path: Path, log: Log) -> Path:
@@ -284,17 +284,19 @@ def test_arm_side_gravity_parameters_and_what_is_not_identified(
     assert np.all((arm.theta_lo <= true.plant.theta_star) & (true.plant.theta_star <= arm.theta_hi))
 
 
-def test_quantization_is_found_only_where_the_log_has_it() -> None:
-    """An encoder's lattice is found from the changes between samples; a smooth signal
-    has none, so identify no longer blames quantization for its residual."""
-    from rled.analysis.identify.motor import quantization_step
+def test_the_position_error_is_found_only_where_the_log_has_it() -> None:
+    """σ_q from the third differences: an encoder's step/√12, white noise's σ, and about
+    nothing for a smooth signal (identify then no longer blames quantization that is not
+    there: it warned of 168 % and 803 % on unquantized logs)."""
+    from rled.analysis.identify.motor import position_noise
 
-    t = np.linspace(0.0, 2.0, 2001)
+    t = np.linspace(0.0, 8.0, 8001)
     q = 0.3 * np.sin(2.0 * t) + 0.1 * t
-    step = 2 * np.pi / (COUNTS * GEAR)
-    assert quantization_step(np.round(q / step) * step) == pytest.approx(step, rel=1e-9)
-    assert quantization_step(q) == 0.0
-    assert quantization_step(np.zeros(10)) == 0.0
+    step = 2 * np.pi / (4096 * GEAR)
+    assert position_noise(np.round(q / step) * step) == pytest.approx(step / np.sqrt(12), rel=0.2)
+    noisy = q + np.random.default_rng(3).normal(0.0, 2e-5, q.shape)
+    assert position_noise(noisy) == pytest.approx(2e-5, rel=0.05)
+    assert position_noise(q) < 1e-8
 
 
 def test_identify_never_writes_over_its_log_or_into_a_missing_folder(
@@ -353,3 +355,32 @@ def test_a_fit_the_log_refutes_writes_no_box(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "eq. (1) does not explain the log" in err[0], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
+
+
+def test_the_chain_from_a_log_to_a_checked_box(
+    paper: rled.Scenario, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """log -> box -> check, as a user runs it: three true plants drawn from the paper's
+    ±10 % box, each logged under rled experiment's table with the sensors above; the
+    [uncertainty] box identify writes holds each true plant's L, R and K_a, and rled
+    check runs on the identified scenario (exit 0 exactly when every condition holds)."""
+    from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
+
+    params = uncertain_parameters(paper)
+    ex = experiment(paper, duration=6.0, amplitude=20.0)
+    law = Playback(voltages=ex.voltages, sample_time=ex.sample_time)
+    for k, values in enumerate(draw(params, 3, seed=11)):
+        true = sample_scenario(paper, params, values)
+        traj = rled.simulate(true.plant, law, true.initial_state, duration=6.0 - ex.sample_time,
+                             output_interval=ex.sample_time, solver=true.solver)  # fmt: skip
+        log = write_log(tmp_path / f"log{k}.csv", measured(traj, 100 + k))
+        out = tmp_path / f"identified{k}.toml"
+        assert main(["identify", str(log), "--out", str(out)]) == 0
+        sc = rled.load_scenario(out)
+        for kind in ("inductance", "resistance", "torque_constant"):
+            box = sc.uncertainty.interval(kind, getattr(sc.plant.drives, kind))
+            exact = getattr(true.plant.drives, kind)
+            assert np.all((box.lo <= exact) & (exact <= box.hi)), (k, kind, box, exact)
+    capsys.readouterr()
+    code = main(["check", str(out), "--json"])
+    assert code == (0 if json.loads(capsys.readouterr().out)["all_hold"] else 1)

@@ -22,8 +22,8 @@ from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario
 #: Residual lag-1 autocorrelation above which a fit is refused: white noise gives about
 #: 0 (0.01-0.02 on rled experiment's logs); a wrong inter-sample assumption gave 0.9.
 MISFIT_LAG1 = 0.5
-#: Above this share of the residual variance, quantization biases the fit (warned).
-QUANTIZATION_WARNING = 0.2
+#: Above this share of the residual variance, position noise biases the fit (warned).
+POSITION_NOISE_WARNING = 0.2
 #: Above this condition number of a motor fit, the excitation is called poor (warned).
 POOR_EXCITATION = 1e4
 
@@ -108,12 +108,12 @@ def command(args: argparse.Namespace) -> int:
                 RLEDWarning,
                 stacklevel=1,
             )
-        if fit.quantization_share > QUANTIZATION_WARNING:
+        if fit.position_noise_share > POSITION_NOISE_WARNING:
             warnings.warn(
-                f"joint {j + 1}: position quantization explains "
-                f"{100 * fit.quantization_share:.0f} % of the residual variance; it biases "
-                "the fit, so the intervals may not hold the true values (use a finer "
-                "encoder or log the motor-side encoder)",
+                f"joint {j + 1}: the error in the logged positions (noise or quantization) "
+                f"explains {100 * fit.position_noise_share:.0f} % of the residual variance; "
+                "it biases the fit, so the intervals may not hold the true values (use a "
+                "finer encoder, log the motor-side encoder, or log at a lower rate)",
                 RLEDWarning,
                 stacklevel=1,
             )
@@ -243,7 +243,7 @@ def report_dict(ident: MotorIdentification, source: str, sc: Scenario) -> dict[s
                 "std": f.std.tolist(), "lo": f.lo.tolist(), "hi": f.hi.tolist(),
                 "initial_current": f.initial_current, "residual_rms": f.residual_rms,
                 "residual_lag1": f.residual_lag1, "condition": f.condition,
-                "quantization_share": f.quantization_share,
+                "position_noise_share": f.position_noise_share,
                 "whiteness_p": f.whiteness_p, "inter_sample": f.inter_sample,
                 "covariance": f.covariance, "systematic": f.systematic.tolist(),
             }

@@ -80,11 +80,11 @@ class MotorFit:
         mean the model or the noise assumption does not fit).
     condition : float
         Condition number of the column-scaled Jacobian.
-    quantization_share : float
-        Share of the residual variance that the log's position quantization (step Δ,
-        the smallest non-zero position change) explains through the back-EMF term:
-        K_b² (Δ²/12) 2β²/((1 + a) T²) over σ².  Where it is large, quantization is an
-        input error that biases the fit and the intervals may not cover.
+    position_noise_share : float
+        Share of the residual variance that the error in the logged positions (σ_q of
+        :func:`position_noise`: noise or quantization) explains through the back-EMF
+        term: K_b² σ_q² 2β²/((1 + a) T²) over σ².  Where it is large, it is an input
+        error that biases the fit and the intervals may not cover.
     predicted : ndarray, shape (N,)
         The output-error prediction of i [A].
     whiteness_p : float
@@ -110,7 +110,7 @@ class MotorFit:
     residual_rms: float
     residual_lag1: float
     condition: float
-    quantization_share: float
+    position_noise_share: float
     predicted: FloatArray
     whiteness_p: float
     inter_sample: str
@@ -187,27 +187,29 @@ def predict(
     return np.asarray(forced + i0 * a ** np.arange(w.size))
 
 
-def quantization_step(q: FloatArray) -> float:
-    """The step Δ of a quantized position signal, or 0 where it is not quantized.
+def position_noise(q: FloatArray) -> float:
+    """σ_q, the standard deviation of the error in logged positions [rad]: sensor noise or
+    an encoder's quantization (Δ/√12), estimated from the third differences of q.
 
-    The smallest change between samples is a candidate; the signal is quantized with
-    that step when every change is a whole multiple of it (to 1e-3 of a step, the
-    rounding of the logged decimals).  A smooth signal's changes are not: taking its
-    smallest change for Δ (as before) reported quantization explaining 168 % and 803 %
-    of the residual of logs that had none.
+    For white errors of variance σ², Δ³q has variance 20σ², while the motion contributes
+    about q⃛T³, negligible at the rates drives log; the median absolute deviation (× 1.4826)
+    makes the estimate robust to the few samples where the motion does show.  The error
+    enters the fit through the interval rates v_k, as an input error (errors in the
+    variables) that the output-error fit does not model: where it explains much of the
+    residual, the estimate is biased and the intervals may not hold.  (Taking the
+    smallest change in q for an encoder step, as before, reported 168 % and 803 % on logs
+    with no quantization at all.)
 
     Parameters
     ----------
     q : ndarray, shape (N,)
         Logged positions [rad].
     """
-    steps = np.abs(np.diff(q))
-    steps = steps[steps > 0]
-    if steps.size == 0:
+    d3 = np.diff(np.asarray(q, dtype=float), 3)
+    if d3.size == 0:
         return 0.0
-    delta = float(steps.min())
-    ratio = steps / delta
-    return delta if bool(np.all(np.abs(ratio - np.rint(ratio)) < 1e-3)) else 0.0
+    mad = float(np.median(np.abs(d3 - np.median(d3))))
+    return 1.4826 * mad / math.sqrt(20.0)
 
 
 def identify_motors(
@@ -295,16 +297,16 @@ def identify_motors(
         est = np.array([L, R, sol.x[2]])
         std = np.sqrt(np.diag(cov)[:3])
         lag1 = whiteness.lag1
-        delta = quantization_step(log.q[:, j])
+        sigma_q = position_noise(log.q[:, j])
         a, beta = _held(L, R, T)
-        share = sol.x[2] ** 2 * delta**2 / 12.0 * 2.0 * beta**2 / ((1.0 + a) * T**2) / sigma2
+        share = sol.x[2] ** 2 * sigma_q**2 * 2.0 * beta**2 / ((1.0 + a) * T**2) / sigma2
         fits.append(
             MotorFit(
                 inductance=L, resistance=R, back_emf=float(sol.x[2]), std=std,
                 lo=est - quantile * std - systematic, hi=est + quantile * std + systematic,
                 systematic=systematic,
                 initial_current=float(sol.x[3]), residual_rms=float(np.sqrt(np.mean(r**2))),
-                residual_lag1=lag1, condition=cond, quantization_share=float(share),
+                residual_lag1=lag1, condition=cond, position_noise_share=float(share),
                 predicted=r + i, whiteness_p=whiteness.p_value, inter_sample=mode,
                 covariance="white" if whiteness.white else "hac",
             )
