@@ -85,10 +85,6 @@ def test_cli_json_and_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
         (["check", "--max-epsilon", "--radius", "0"], "--radius: expected a positive number"),
         (["check", "--max-epsilon", "--umax", "-5"], "--umax"),
     ):
-        try:  # a flag's value is refused by argparse (SystemExit), the rest by the command
-            status = main(args)
-        except SystemExit as stop:
-            status = stop.code
-        assert status == 2
+        assert main(args) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and message in err[0]

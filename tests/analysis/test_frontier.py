@@ -88,9 +88,7 @@ def test_a_bad_target_is_refused_before_the_search(
         raise AssertionError("the search ran")
 
     monkeypatch.setattr(cli, "frontier", no_search)
-    with pytest.raises(SystemExit) as stop:  # refused by the flag's type, at parse time
-        main(["frontier", "--target-settling", "-3", "--out", str(tmp_path)])
-    assert stop.value.code == 2
+    assert main(["frontier", "--target-settling", "-3", "--out", str(tmp_path)]) == 2
     assert "--target-settling: expected a positive number" in capsys.readouterr().err
 
 

@@ -180,11 +180,7 @@ def test_cli_bad_arguments(
 ) -> None:
     path = tmp_path / "short.toml"
     path.write_text(SHORT)
-    try:  # a flag's value is refused by argparse (SystemExit), the rest by the command
-        status = main(["montecarlo", str(path), "--out", str(tmp_path / "o"), *args])
-    except SystemExit as stop:
-        status = stop.code
-    assert status == 2
+    assert main(["montecarlo", str(path), "--out", str(tmp_path / "o"), *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
 

@@ -164,9 +164,6 @@ def test_cli_tune_writes_a_valid_scenario(
 def test_cli_tune_bad_input(
     args: list[str], message: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    with pytest.raises(SystemExit) as info:
-        status = main(args)
-        raise SystemExit(status)
-    assert info.value.code == 2
+    assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]

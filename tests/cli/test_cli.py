@@ -144,9 +144,7 @@ def test_every_numeric_flag_is_checked_before_any_work(
     args: list[str], value: str, expected: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """One line naming the flag, what it expects and what it got; exit 2, no traceback."""
-    with pytest.raises(SystemExit) as stop:
-        main([*args, value])
-    assert stop.value.code == 2
+    assert main([*args, value]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
     assert f"argument {args[-1]}: expected {expected}" in err[0] and repr(value) in err[0]
@@ -173,10 +171,6 @@ def test_a_flag_value_in_range_is_taken_as_written() -> None:
 def test_a_flag_that_would_be_ignored_is_refused(
     args: list[str], message: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    try:  # a flag's value is refused by argparse (SystemExit), the rest by the command
-        status = main(args)
-    except SystemExit as stop:
-        status = stop.code
-    assert status == 2
+    assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err

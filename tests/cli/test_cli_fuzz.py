@@ -3,7 +3,7 @@ values for its flags (NaN, infinities, negative, zero, huge, wrong type, empty) 
 few scenario keys, and output paths (fresh, a file, the scenario itself, a missing
 folder), then checks what a user sees:
 
-* the exit status is 0, 1 or 2, and nothing but SystemExit leaves ``main`` (no traceback);
+* the exit status is 0, 1 or 2, and nothing leaves ``main`` but its status (no traceback);
 * exit 2 comes with exactly one error line on stderr (warnings printed before it aside);
 * afterwards every output folder holds one whole set (its manifest true to each file) or
   no set, and no temporary file is left anywhere.
@@ -122,10 +122,7 @@ def _sets_are_whole(root: Path) -> None:
 def _invoke(argv: list[str]) -> tuple[int, str]:
     err = io.StringIO()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
-        try:
-            code = main(argv)
-        except SystemExit as stop:  # argparse's usage errors
-            code = stop.code if isinstance(stop.code, int) else 2
+        code = main(argv)  # anything raised here is a traceback a user would see
     return code, err.getvalue()
 
 

@@ -221,11 +221,7 @@ def test_cli_export_and_run_with_the_library(
 def test_bad_export_input(
     args: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    try:
-        status = main([*args, "--out", str(tmp_path / "x")])
-    except SystemExit as exc:
-        status = int(exc.code or 0)
-    assert status == 2
+    assert main([*args, "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
 

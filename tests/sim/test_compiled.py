@@ -186,9 +186,7 @@ def test_bad_solver_name(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert main(["run", str(path)]) == 2
     err = capsys.readouterr().err
     assert "simulation.solver must be one of compiled, reference; got 'fast'" in err
-    with pytest.raises(SystemExit) as exc:
-        main(["run", "--solver", "fast"])
-    assert exc.value.code == 2
+    assert main(["run", "--solver", "fast"]) == 2
 
 
 @pytest.mark.parametrize(

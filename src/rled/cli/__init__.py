@@ -63,7 +63,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv : sequence of str, optional
         The arguments (default: ``sys.argv[1:]``).
     """
-    args = parser().parse_args(argv)
+    try:
+        args = parser().parse_args(argv)
+    except SystemExit as stop:  # a usage error (2) or --help (0), printed by argparse
+        return stop.code if isinstance(stop.code, int) else 2
     if sys.stdout is None:  # started with stdout closed (``>&-``): print would be lost
         return _fail(args.command, "standard output is closed; redirect it to a file", [])
     with warnings.catch_warnings(record=True) as caught:
