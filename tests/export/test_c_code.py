@@ -198,7 +198,16 @@ def test_cli_export_and_run_with_the_library(
     capsys.readouterr()
     assert main(["run", str(scenario), "--controller-lib", str(lib), "--no-figure",
                  "--out", str(tmp_path / "r")]) == 0  # fmt: skip
-    assert "compiled regulator libarm.so" in capsys.readouterr().out
+    out_err = capsys.readouterr()
+    assert "compiled regulator libarm.so" in out_err.out
+    assert "another scenario" not in out_err.err  # the scenario it was exported from
+    heavier = tmp_path / "s3.toml"  # the same code on another plant: run, but said so
+    heavier.write_text(scenario.read_text().replace("resistance = [2.3, 1.2]",
+                                                    "resistance = [2.4, 1.2]"))  # fmt: skip
+    assert "resistance = [2.4, 1.2]" in heavier.read_text()
+    assert main(["run", str(heavier), "--controller-lib", str(lib), "--no-figure",
+                 "--out", str(tmp_path / "h")]) == 0  # fmt: skip
+    assert "--controller-lib was exported from another scenario" in capsys.readouterr().err
     ran = json.loads((tmp_path / "r" / "manifest.json").read_text())
     assert ran["controller_lib_sha256"] == hashlib.sha256(lib.read_bytes()).hexdigest()
     other = tmp_path / "s2.toml"  # a library exported at 1 ms never runs a 2 ms scenario

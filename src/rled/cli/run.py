@@ -7,6 +7,7 @@ import hashlib
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import replace
 from datetime import UTC, datetime
@@ -16,7 +17,7 @@ from typing import IO, TYPE_CHECKING, Any
 
 from rled.analysis.metrics import metrics
 from rled.cli.common import add_format, add_scenario, add_solver, load, output_folder, path
-from rled.core.errors import RLEDError
+from rled.core.errors import RLEDError, RLEDWarning
 from rled.core.validation import FloatArray
 from rled.io.files import claim, write_metrics, write_set, write_trajectory
 from rled.io.plots import figure_files, formats
@@ -150,6 +151,13 @@ def _library(sc: Scenario, path: Path, prefix: str | None) -> CompiledRegulator:
         raise RLEDError(f"--controller-lib {str(path)!r} does not exist")
     resolution = None if sc.sensors is None else sc.sensors.resolution
     law = CompiledRegulator(path, prefix=prefix, resolution=resolution)
+    if law.scenario_sha256 is not None and law.scenario_sha256 != sc.digest():
+        warnings.warn(  # legitimate (the same code on a perturbed plant), but say so
+            f"--controller-lib was exported from another scenario (sha256 "
+            f"{law.scenario_sha256[:12]}...); this run's is {sc.digest()[:12]}...",
+            RLEDWarning,
+            stacklevel=2,
+        )
     if sc.sample_time is not None and not math.isclose(law.sample_time, sc.sample_time):
         raise RLEDError(
             f"--controller-lib samples every {law.sample_time:g} s; the scenario's "

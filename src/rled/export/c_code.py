@@ -11,8 +11,9 @@ armature current, which the regulator does not measure, so it stays the driver's
 
 Besides ``NAME_init``, ``NAME_reset`` and ``NAME_step`` the module exports small
 metadata functions (``NAME_state_size``, ``NAME_real_size``, ``NAME_uses_counts``,
-``NAME_sample_time``, ``NAME_joints``) so that :mod:`rled.export.loader` can run any
-library of this interface, hand-edited or not, in rled's loop.
+``NAME_sample_time``, ``NAME_joints``, ``NAME_scenario_sha256``) so that
+:mod:`rled.export.loader` can run any library of this interface, hand-edited or not, in
+rled's loop, and tell which scenario it was exported from.
 """
 
 from __future__ import annotations
@@ -85,6 +86,7 @@ def c_module(
     precision: str = "double",
     resolution: FloatArray | None = None,
     provenance: str = "",
+    scenario_sha256: str = "",
 ) -> CModule:
     """Generate the C99 module of ``regulator`` (module docstring).
 
@@ -104,6 +106,9 @@ def c_module(
         q = resolution × count.
     provenance : str
         Who generated it from what (scenario name, digest, rled version), for the comment.
+    scenario_sha256 : str
+        The scenario's digest, returned by ``NAME_scenario_sha256()`` so that a loader can
+        tell which scenario the code was generated from ("" where none).
     """
     real = PRECISIONS[choice("--precision", precision, tuple(PRECISIONS))]
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", prefix or ""):
@@ -142,7 +147,7 @@ def c_module(
         tables.append(_table("RES", np.asarray(resolution, dtype=float), real))
     source = _source(P, real, n, m, tables, velocity, q_arg, counts, anti,
                      c.voltage_limit is not None, regulator.velocity != "measured", T,
-                     provenance)  # fmt: skip
+                     provenance, scenario_sha256)  # fmt: skip
     readme = _readme(P, real, n, m, T, counts, regulator.velocity, c.voltage_limit, anti,
                      provenance)  # fmt: skip
     return CModule(prefix=P, header=header, source=source, readme=readme)
@@ -186,6 +191,7 @@ int {P}_real_size(void);
 int {P}_uses_counts(void);
 double {P}_sample_time(void);
 int {P}_joints(void);
+const char *{P}_scenario_sha256(void);
 
 #endif
 """
@@ -194,6 +200,7 @@ int {P}_joints(void);
 def _source(
     P: str, real: str, n: int, m: int, tables: list[str], velocity: str, q_arg: str,
     counts: bool, anti: bool, limited: bool, ignores_dq: bool, T: float, provenance: str,
+    digest: str,
 ) -> str:  # fmt: skip
     absu = "(u[i] < 0 ? -u[i] : u[i])"
     windup = (
@@ -307,6 +314,7 @@ int {P}_real_size(void) {{ return (int)sizeof({real}); }}
 int {P}_uses_counts(void) {{ return {int(counts)}; }}
 double {P}_sample_time(void) {{ return {format(T, ".17g")}; }}
 int {P}_joints(void) {{ return {n}; }}
+const char *{P}_scenario_sha256(void) {{ return "{digest}"; }}
 """
 
 
@@ -390,5 +398,6 @@ def scenario_module(
     resolution = None if sc.sensors is None else sc.sensors.resolution
     provenance = f"Scenario {sc.name!r} (sha256 {sc.digest()}), rled {release}."
     return c_module(
-        law, prefix=prefix, precision=precision, resolution=resolution, provenance=provenance
-    )
+        law, prefix=prefix, precision=precision, resolution=resolution, provenance=provenance,
+        scenario_sha256=sc.digest(),
+    )  # fmt: skip

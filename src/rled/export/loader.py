@@ -180,6 +180,12 @@ class CompiledRegulator:
         self._resolution = None if resolution is None else np.asarray(resolution, float)
         _probe(path, name, self._n, real, self._counts, size)
         self.sample_time = period
+        digest = getattr(lib, f"{name}_scenario_sha256", None)  # rled 0.1's exports have none
+        if digest is not None:
+            digest.restype = ctypes.c_char_p
+        text = digest() if digest is not None else None
+        #: The digest of the scenario the library was exported from (None: not recorded).
+        self.scenario_sha256 = text.decode(errors="replace") if text else None
         self._state = ctypes.create_string_buffer(size)
         self._q = np.zeros(self._n, np.int64 if self._counts else self._dtype)
         self._dq = np.zeros(self._n, self._dtype)

@@ -243,7 +243,7 @@ def _prepare(
         old = json.loads(meta_path.read_text()) if meta_path.exists() else None
         if old != meta:
             raise ParameterError(
-                f"--resume: {csv} was written by another scenario, seed, "
+                f"{csv} holds the rows of another scenario, seed, "
                 "sample count or solver; choose another --out"
             )
         done = finished_rows(csv, cols)

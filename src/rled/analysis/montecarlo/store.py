@@ -90,7 +90,7 @@ def finished_rows(csv: Path, cols: list[str]) -> int:
             os.fsync(f.fileno())
     lines = raw.decode().splitlines()
     if not lines or lines[0] != ",".join(cols):
-        raise ParameterError(f"--resume: {csv} has another header; choose another --out")
+        raise ParameterError(f"{csv} has another header; choose another --out")
     return len(lines) - 1
 
 
