@@ -209,7 +209,11 @@ def test_locked_joint_gives_the_reduced_arm(rng: np.random.Generator) -> None:
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"joints": ("joint9",)}, r"has no joint 'joint9'; its joints: joint1, joint2"),
+        ({"joints": ("joint9",)}, r"robot\.joints: .* has no joint 'joint9'; its joints: joint1"),
+        (
+            {"joints": ("joint1",), "locked": (("joint7", 0.1),)},
+            r"robot\.locked: .* has no joint 'joint7'",
+        ),  # it was named robot.joints
         ({"joints": ("joint1",), "locked": (("joint1", 0.1),)}, r"'joint1' is in robot\.joints"),
         ({"locked": (("joint2", 0.1),)}, r"robot\.locked needs robot\.joints"),
     ],

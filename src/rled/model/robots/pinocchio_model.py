@@ -231,11 +231,12 @@ def _reduce(
     import pinocchio as pin
 
     names = list(model.names)[1:]
-    for name in [*(joints or ()), *locked]:
-        if name not in names:
-            raise ParameterError(
-                f"robot.joints: {where} has no joint {name!r}; its joints: {', '.join(names)}"
-            )
+    for key, given in (("robot.joints", joints or ()), ("robot.locked", locked)):
+        for name in given:
+            if name not in names:
+                raise ParameterError(
+                    f"{key}: {where} has no joint {name!r}; its joints: {', '.join(names)}"
+                )
     if joints is None:
         if locked:
             raise ParameterError("robot.locked needs robot.joints (the actuated chain)")
