@@ -138,7 +138,7 @@ def test_refuses_to_mix_runs(short: rled.Scenario, tmp_path: Path) -> None:
     montecarlo(short, samples=2, seed=1, out=tmp_path, workers=1)
     with pytest.raises(rled.ParameterError, match=r"already holds samples\.csv; pass --resume"):
         montecarlo(short, samples=2, seed=1, out=tmp_path, workers=1)
-    with pytest.raises(rled.ParameterError, match="written by another scenario, seed"):
+    with pytest.raises(rled.ParameterError, match="holds the rows of another scenario, seed"):
         montecarlo(short, samples=2, seed=2, out=tmp_path, resume=True, workers=1)
     other = replace(short, solver=replace(short.solver, solver="reference"))
     with pytest.raises(rled.ParameterError, match="sample count or solver"):
