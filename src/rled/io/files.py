@@ -261,8 +261,8 @@ def write_set(
     try:
         for name, (dump, binary) in files.items():
             staged[name] = _staged(folder / name, dump, binary)
-        digests = {n: hashlib.sha256(tmp.read_bytes()).hexdigest() for n, tmp in staged.items()}
-        digests |= {n: hashlib.sha256((folder / n).read_bytes()).hexdigest() for n in kept}
+        digests = {n: _sha256(tmp) for n, tmp in staged.items()}
+        digests |= {n: _sha256(folder / n) for n in kept}
         if about is not None:
             old = _listed(folder)
             (folder / MANIFEST).unlink(missing_ok=True)
@@ -283,6 +283,15 @@ def write_set(
         atomic_write(folder / MANIFEST, lambda f: f.write(text))
         written.append(folder / MANIFEST)
     return written
+
+
+def _sha256(path: Path) -> str:
+    """The file's SHA-256, read in 1 MiB blocks (a Monte Carlo's samples.csv can be GBs)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(2**20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def _listed(folder: Path) -> set[str]:
