@@ -29,6 +29,51 @@ from rled.model.friction import Friction
 from rled.model.robots.protocol import Robot
 
 
+def link_inertia(robot: Robot, drives: Drives, q: FloatArray) -> FloatArray:
+    """D(q) = M(q) + N J N, shape (n, n) [kg m²], eq. (2): the robot's inertia with the
+    rotors reflected through the gears (the one definition the plant and the controllers
+    that model it call).
+
+    Parameters
+    ----------
+    robot : Robot
+        The rigid-body model (M(q), without rotors).
+    drives : Drives
+        The motors and gears (N J N).
+    q : ndarray, shape (n,)
+        Link positions [rad].
+    """
+    d = robot.mass_matrix(q)
+    add_reflected_inertia(d, drives.reflected_inertia)
+    return d
+
+
+def armature_voltage(
+    *, resistance: Any, Kb: Any, i: Any, dq: Any, inductance: Any = 0.0, di: Any = 0.0
+) -> FloatArray:
+    """u = L di/dt + R i + K_b q̇, eq. (1) solved for the voltage [V], shape (n,): what a
+    law that models the motor commands for the current i and its rate (the one
+    definition the controllers that invert eq. (1) call).
+
+    Parameters
+    ----------
+    resistance, Kb : array_like, shape (n,)
+        R [Ω] and K_b [V s/rad] (a law's estimates or the plant's values).
+    i : array_like, shape (n,)
+        Armature current [A].
+    dq : array_like, shape (n,)
+        Link rates [rad/s].
+    inductance : array_like, shape (n,)
+        L [H]; 0 (the default) for the static motor model.
+    di : array_like, shape (n,)
+        di/dt [A/s].
+    """
+    return np.asarray(
+        np.asarray(inductance) * di + np.asarray(resistance) * i + np.asarray(Kb) * dq,
+        dtype=float,
+    )
+
+
 @dataclass(frozen=True, kw_only=True)
 class Plant:
     """A rigid robot with one brushed DC drive per joint (eq. (1)-(2)).
@@ -97,9 +142,7 @@ class Plant:
         q : ndarray, shape (n,)
             Link positions [rad].
         """
-        d = self.robot.mass_matrix(q)
-        add_reflected_inertia(d, self.drives.reflected_inertia)
-        return d
+        return link_inertia(self.robot, self.drives, q)
 
     def dynamics(self, x: FloatArray, u: FloatArray) -> FloatArray:
         """ẋ = f(x, u) of eq. (1)-(2).

@@ -59,7 +59,7 @@ from rled.control.proposition1 import Proposition1
 from rled.control.protocol import measured_current
 from rled.core.validation import FloatArray
 from rled.model.drives import Drives
-from rled.model.plant import Plant
+from rled.model.plant import Plant, link_inertia
 from rled.model.robots.protocol import Robot
 
 #: Relative step of the central difference of Y(q) along q̇.
@@ -127,7 +127,7 @@ class Backstepping(CurrentLaw):
         s = q_err / (1.0 + np.linalg.norm(q_err))
         y = r.gravity_regressor(q)
         eta = i - (-self.Kp * q_err - self.Kd * dq + y @ pi_hat) / km
-        d = r.mass_matrix(q) + np.diag(self.drives.reflected_inertia)
+        d = link_inertia(r, self.drives, q)
         a = np.linalg.solve(d, km * i - r.coriolis_matrix(q, dq) @ dq - self.viscous * dq)
         dpi = self.Gamma * (y.T @ (-dq - self.epsilon * s))
         h = STEP * max(1.0, float(np.abs(q).max()))

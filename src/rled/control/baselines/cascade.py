@@ -33,7 +33,7 @@ from rled.control.baselines.torque import StaticMotorModel, TorqueGains
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import measured_current
 from rled.core.validation import FloatArray
-from rled.model.plant import Plant
+from rled.model.plant import Plant, armature_voltage
 from rled.model.robots.protocol import Robot
 
 #: Default current-loop bandwidth, in units of each winding's R̂/L̂.
@@ -120,9 +120,9 @@ class Cascade(CurrentLaw):
         """
         error = self.current_reference(q, dq) - measured_current(i, "the cascade law")
         a = self.bandwidth
-        return np.asarray(
-            a * self.inductance * error + a * self.motor.resistance * xc + self.motor.Kb * dq
-        )
+        # eq. (1) inverted with the PI loop's current a ∫e and rate a e
+        return armature_voltage(inductance=self.inductance, resistance=self.motor.resistance,
+                                Kb=self.motor.Kb, i=a * xc, di=a * error, dq=dq)  # fmt: skip
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
         """The integrators, as ``current_integral``.

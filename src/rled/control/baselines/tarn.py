@@ -36,7 +36,7 @@ from rled.control.proposition1 import Proposition1
 from rled.control.protocol import measured_current
 from rled.core.validation import FloatArray
 from rled.model.drives import Drives
-from rled.model.plant import Plant
+from rled.model.plant import Plant, armature_voltage, link_inertia
 from rled.model.robots.protocol import Robot
 
 #: Relative step of the central difference of τ_id.
@@ -73,7 +73,7 @@ class Tarn(CurrentLaw):
             Link positions, rates and accelerations.
         """
         r = self.robot
-        d = r.mass_matrix(q) + np.diag(self.drives.reflected_inertia)
+        d = link_inertia(r, self.drives, q)
         return np.asarray(d @ ddq + r.coriolis_matrix(q, dq) @ dq + r.gravity(q))
 
     def acceleration(self, q: FloatArray, dq: FloatArray, i: FloatArray) -> FloatArray:
@@ -87,7 +87,7 @@ class Tarn(CurrentLaw):
             Measured currents [A].
         """
         r = self.robot
-        d = r.mass_matrix(q) + np.diag(self.drives.reflected_inertia)
+        d = link_inertia(r, self.drives, q)
         rhs = self.drives.Km * i - r.coriolis_matrix(q, dq) @ dq - r.gravity(q)
         return np.asarray(np.linalg.solve(d, rhs))
 
@@ -116,10 +116,11 @@ class Tarn(CurrentLaw):
             self.inverse_dynamics(q + h * dq, dq + h * ddq, ddq)
             - self.inverse_dynamics(q - h * dq, dq - h * ddq, ddq)
         ) / (2 * h)
-        d = self.robot.mass_matrix(q) + np.diag(self.drives.reflected_inertia)
+        d = link_inertia(self.robot, self.drives, q)
         di = (d @ v + rate) / self.drives.Km
         dr = self.drives
-        return np.asarray(dr.inductance * di + dr.resistance * i + dr.Kb * dq)
+        return armature_voltage(inductance=dr.inductance, resistance=dr.resistance, Kb=dr.Kb,
+                                i=i, di=di, dq=dq)  # fmt: skip
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> Tarn:
@@ -133,7 +134,7 @@ class Tarn(CurrentLaw):
             Proposition 1's gains, from which K_p follows.
         """
         kp = TorqueGains.of(plant, c).Kp
-        d = plant.robot.mass_matrix(c.q_desired) + np.diag(plant.drives.reflected_inertia)
+        d = plant.inertia(c.q_desired)
         return cls(
             poles=np.sqrt(kp / np.diag(d)), q_desired=c.q_desired, robot=plant.robot,
             drives=plant.drives,

@@ -47,7 +47,7 @@ import numpy as np
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import Controller
 from rled.core.validation import FloatArray
-from rled.model.plant import Plant
+from rled.model.plant import Plant, armature_voltage
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ class StaticMotorModel:
         dq : ndarray, shape (n,)
             Link rates [rad/s].
         """
-        return self.resistance / self.Km * tau + self.Kb * dq
+        return armature_voltage(resistance=self.resistance, Kb=self.Kb, i=tau / self.Km, dq=dq)
 
 
 @dataclass(frozen=True, kw_only=True)
