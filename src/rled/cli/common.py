@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from rled.core.errors import ParameterError, RLEDError
-from rled.core.validation import parse_number, scalar
+from rled.core.validation import SIGN_WORDS, parse_number, scalar
 from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
 from rled.sim.options import SOLVERS
 
@@ -39,8 +39,7 @@ def number(sign: str = "positive", *, below: float | None = None) -> Callable[[s
     """
 
     def convert(text: str) -> float:
-        word = {"positive": "a positive", "nonnegative": "a non-negative", "finite": "a finite"}
-        expected = f"{word[sign]} number" + (f" below {below:g}" if below is not None else "")
+        expected = f"{SIGN_WORDS[sign]} number" + (f" below {below:g}" if below is not None else "")
         try:
             value = scalar("flag", parse_number(text), sign=sign)
         except (ValueError, ParameterError):

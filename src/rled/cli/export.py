@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-from functools import partial
-from typing import IO, Any
+from typing import Any
 
 from rled.cli.common import add_scenario, output_folder, path
 from rled.export.c_code import PRECISIONS, scenario_module
-from rled.io.files import write_set
+from rled.io.files import text_file, write_set
 from rled.io.scenario import load_scenario
 
 
@@ -29,16 +28,12 @@ def add(sub: Any) -> None:
     )  # fmt: skip
 
 
-def _write(text: str, f: IO[str]) -> None:
-    f.write(text)
-
-
 def command(args: argparse.Namespace) -> int:
     """Generate, then write the files as one set (:func:`rled.io.files.write_set`)."""
     sc = load_scenario(args.scenario)
     module = scenario_module(sc, prefix=args.prefix, precision=args.precision)
     out = output_folder(args.out, args.out)
-    files = {name: (partial(_write, text), False) for name, text in module.files().items()}
+    files = {name: text_file(text) for name, text in module.files().items()}
     about = {"scenario": sc.name, "scenario_sha256": sc.digest(), "prefix": args.prefix,
              "precision": args.precision}  # fmt: skip
     written = write_set(out, files, about, command="export")

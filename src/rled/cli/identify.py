@@ -14,7 +14,7 @@ from rled.analysis.identify.arm import ArmFit, identify_arm
 from rled.analysis.identify.motor import INTER_SAMPLE, MotorIdentification, identify_motors
 from rled.cli.common import number, path
 from rled.core.errors import ParameterError, RLEDError, RLEDWarning
-from rled.io.files import json_file, write_set
+from rled.io.files import json_file, text_file, write_set
 from rled.io.logs import read_log
 from rled.io.plots import figure_files, identification_figure
 from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_toml
@@ -84,7 +84,7 @@ def command(args: argparse.Namespace) -> int:
         title=f"{args.data.name}: eq. (1) and eq. (2) fits",
     )  # fmt: skip
     # the three together or none (an old figure never stands beside a new scenario)
-    files = {names[0]: ((lambda f: f.write(text)), False), names[1]: json_file(report),
+    files = {names[0]: text_file(text), names[1]: json_file(report),
              **figure_files(fig, f"{out.stem}-fit")}  # fmt: skip
     written = write_set(folder, files, None, command="identify")
     print(f"{log.source}: {ident.samples} samples every {log.sample_time:g} s; intervals at "

@@ -114,6 +114,10 @@ def vector(
     return arr
 
 
+#: How a message names each sign a number may be required to have.
+SIGN_WORDS = {"positive": "a positive", "nonnegative": "a non-negative", "finite": "a finite"}
+
+
 def scalar(name: str, value: Any, *, sign: str = "positive") -> float:
     """Return ``value`` as a finite float of the given sign, or raise :class:`ParameterError`.
 
@@ -126,8 +130,7 @@ def scalar(name: str, value: Any, *, sign: str = "positive") -> float:
     sign : {"positive", "nonnegative", "finite"}
         The sign the value must have.
     """
-    word = {"positive": "a positive", "nonnegative": "a non-negative", "finite": "a finite"}[sign]
-    message = f"{name} must be {word} number; got {_show(value)}"
+    message = f"{name} must be {SIGN_WORDS[sign]} number; got {_show(value)}"
     if isinstance(value, bool) or not isinstance(value, int | float | np.number):
         raise ParameterError(message)
     try:

@@ -155,6 +155,17 @@ def atomic_write(path: Path, dump: Callable[[IO[Any]], Any], *, binary: bool = F
         raise RLEDError(f"{path}: cannot write the file ({exc.strerror or exc})") from None
 
 
+def text_file(text: str) -> tuple[Callable[[IO[Any]], Any], bool]:
+    """``text`` as one file of an output set (:func:`write_set`): (dump, binary).
+
+    Parameters
+    ----------
+    text : str
+        The file's content.
+    """
+    return (lambda f: f.write(text)), False
+
+
 def json_file(doc: Any) -> tuple[Callable[[IO[Any]], Any], bool]:
     """``doc`` as one file of an output set: JSON, indented, NaN and infinities as null
     (:func:`json_ready`).
@@ -164,8 +175,7 @@ def json_file(doc: Any) -> tuple[Callable[[IO[Any]], Any], bool]:
     doc : Any
         The document.
     """
-    text = json.dumps(json_ready(doc), indent=2) + "\n"
-    return (lambda f: f.write(text)), False
+    return text_file(json.dumps(json_ready(doc), indent=2) + "\n")
 
 
 #: The file in an output folder that names the set of files one command wrote there.
@@ -184,11 +194,8 @@ def owner(folder: Path) -> str | None:
     folder : Path
         An output folder.
     """
-    try:
-        doc = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return str(doc.get("command", "run")) if isinstance(doc, dict) else None
+    doc = _manifest(folder)
+    return None if doc is None else str(doc.get("command", "run"))
 
 
 def claim(folder: Path, command: str) -> None:
@@ -294,11 +301,16 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _listed(folder: Path) -> set[str]:
-    """The files the folder's manifest names (none without one)."""
+def _manifest(folder: Path) -> dict[str, Any] | None:
+    """The folder's manifest as a mapping, or None (absent, unreadable, not an object)."""
     try:
         doc = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return set()
-    listed = doc.get("files", {}) if isinstance(doc, dict) else {}
-    return {str(k) for k in listed if isinstance(k, str) and "/" not in k and k != MANIFEST}
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+def _listed(folder: Path) -> set[str]:
+    """The files the folder's manifest names (none without one)."""
+    listed = (_manifest(folder) or {}).get("files", {})
+    return {k for k in listed if isinstance(k, str) and "/" not in k and k != MANIFEST}

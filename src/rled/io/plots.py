@@ -2,21 +2,20 @@
 
 Every figure: units on every axis, one colour per joint (or per law), legends outside
 the data, a title that names the scenario and what is shown.  Functions return a
-:class:`matplotlib.figure.Figure`; :func:`save` writes it in the requested formats.
+:class:`matplotlib.figure.Figure`; :func:`figure_files` makes it files of an output set
+(:func:`rled.io.files.write_set`) in the requested formats.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from functools import partial, wraps
-from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, ParamSpec, TypeVar, cast
 
 import numpy as np
 
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray
-from rled.io.files import atomic_write
 from rled.sim.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -73,26 +72,6 @@ def figure_files(
         Formats of :data:`FORMATS`.
     """
     return {f"{stem}.{kind}": (partial(fig.savefig, format=kind, dpi=110), True) for kind in kinds}
-
-
-def save(fig: Figure, stem: Path, kinds: Sequence[str] = ("png",)) -> list[Path]:
-    """Write ``fig`` as ``stem.png``, ``stem.svg``, … (atomically); the paths written.
-
-    Parameters
-    ----------
-    fig : Figure
-        The figure.
-    stem : Path
-        The path without its suffix.
-    kinds : sequence of str
-        Formats of :data:`FORMATS`.
-    """
-    paths = []
-    for kind in kinds:
-        path = stem.with_suffix(f".{kind}")
-        atomic_write(path, partial(fig.savefig, format=kind, dpi=110), binary=True)
-        paths.append(path)
-    return paths
 
 
 def _styled(draw: Callable[P, R]) -> Callable[P, R]:
