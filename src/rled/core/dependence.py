@@ -35,12 +35,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from rled.core.errors import ParameterError
-from rled.core.validation import FloatArray
-
-IntArray = NDArray[np.intp]
+from rled.core.validation import FloatArray, IntArray
 
 #: Relative size below which a singular value, a residual or a coefficient counts as zero.
 TOLERANCE = 1e-8

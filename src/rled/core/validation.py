@@ -19,6 +19,8 @@ from numpy.typing import NDArray
 from rled.core.errors import ParameterError, ScenarioError
 
 FloatArray = NDArray[np.float64]
+#: Index arrays (column and line numbers).
+IntArray = NDArray[np.intp]
 
 #: Largest magnitude accepted for any physical parameter, gain or setting: beyond it the
 #: products the model forms (m l², K_m R⁻¹ K̄_P, ...) lose all meaning or overflow.

@@ -16,12 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from rled.core.errors import ParameterError
-from rled.core.validation import FloatArray, parse_number
-
-IntArray = NDArray[np.intp]
+from rled.core.validation import FloatArray, IntArray, parse_number
 
 #: Largest relative deviation of a time step from the median step.
 JITTER = 1e-3

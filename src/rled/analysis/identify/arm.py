@@ -194,16 +194,18 @@ def identify_arm(
     coef = np.linalg.lstsq(B, y, rcond=None)[0]
     sigma = np.sqrt(np.mean((y - B @ coef).reshape(-1, n) ** 2, axis=0))
     w = np.tile(1.0 / sigma, keep.size)
-    coef = np.linalg.lstsq(B * w[:, None], y * w, rcond=None)[0]
+    Bw = B * w[:, None]
+    coef = np.linalg.lstsq(Bw, y * w, rcond=None)[0]
     resid = (y - B @ coef) * w
     dof = B.shape[0] - B.shape[1]
     per_joint = resid.reshape(-1, n)
     whiteness = tuple(ljung_box(per_joint[:, j], parameters=0) for j in range(n))
-    if all(t.white for t in whiteness):
-        cov = float(resid @ resid) / dof * np.linalg.inv((B * w[:, None]).T @ (B * w[:, None]))
+    white = all(t.white for t in whiteness)
+    if white:
+        cov = float(resid @ resid) / dof * np.linalg.inv(Bw.T @ Bw)
     else:  # correlated residuals: Newey-West over time, the joints of one instant together
         lag = max(andrews_bandwidth(per_joint[:, j]) for j in range(n))
-        cov = hac_covariance(B * w[:, None], resid, lag, group=n)
+        cov = hac_covariance(Bw, resid, lag, group=n)
     est_all = coef / scale
     std_all = np.sqrt(np.diag(cov)) / scale
     others = {
@@ -227,7 +229,7 @@ def identify_arm(
         gravity=est, lo=lo, hi=hi, theta_lo=theta.lo, theta_hi=theta.hi,
         unidentified=tuple(names[c] for c in dep.dropped), groups=groups, others=others,
         whiteness_p=tuple(t.p_value for t in whiteness),
-        covariance="white" if all(t.white for t in whiteness) else "hac",
+        covariance="white" if white else "hac",
         rank=dep.rank, columns=A.shape[1],
         condition=cond,
         window=width * T, t=log.t[keep], measured=tau[keep], predicted=predicted,

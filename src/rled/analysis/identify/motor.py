@@ -223,9 +223,10 @@ def identify_motors(
         Needs currents.
     confidence : float
         Simultaneous confidence of the intervals, in (0, 1).
-    inter_sample : {"auto", "held", "linear"}
+    inter_sample : {"auto", "held", "linear", "quadratic"}
         What u does between the logged samples (:data:`INTER_SAMPLE`); "auto" fits
-        both and keeps the one with the smaller residual, per joint.
+        all three per joint: held where it fits best, else the quadratic estimate with
+        the linear one's difference as a systematic part of each interval.
 
     Raises
     ------
@@ -274,7 +275,7 @@ def identify_motors(
             # order's difference bounds the higher order's error, as an embedded
             # Runge-Kutta pair's does), carried by the interval as a systematic part
             mode = "quadratic"
-            systematic = np.abs(_physical(found["linear"].x) - _physical(found[mode].x))
+            systematic = np.abs(_theta(found["linear"].x) - _theta(found[mode].x))[:3]
         sol = found[mode]
         L, R = math.exp(sol.x[0]), math.exp(sol.x[1])
         jac = sol.jac * np.array([1.0 / L, 1.0 / R, 1.0, 1.0])  # d/d(L, R, K_b, i0)
@@ -334,11 +335,6 @@ def _output_error(
 def _theta(p: FloatArray) -> FloatArray:
     """(L, R, K_b, i₀) from the fitted (log L, log R, K_b, i₀)."""
     return np.array([math.exp(p[0]), math.exp(p[1]), p[2], p[3]])
-
-
-def _physical(p: FloatArray) -> FloatArray:
-    """(L, R, K_b) from the fitted (log L, log R, K_b, i₀)."""
-    return _theta(p)[:3]
 
 
 def _held(inductance: float, resistance: float, T: float) -> tuple[float, float]:
