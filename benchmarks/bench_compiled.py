@@ -36,7 +36,7 @@ import rled
 from common import best_time, machine
 from rled.analysis.montecarlo.runner import BATCH, montecarlo
 from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
-from rled.sim.compiled import compile_kernels
+from rled.sim.plan import plan
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)
 TOLERANCES = ((1e-6, 1e-6), (1e-8, 1e-10))
@@ -196,7 +196,7 @@ def sampled() -> None:
         name = label(path, method, kernel)
         s = with_solver(sc, path, 1e-8, 1e-10, method, kernel)
         if path == "compiled":
-            compile_kernels(s.plant, s.law(), s.solver)  # compiled or loaded, not timed
+            plan([s.plant], [s.law()], s.solver).warm()  # compiled or loaded, not timed
         times[name] = best_time(s.simulate, repeat=3)
         print(f"{name:<18} {times[name]:>7.3f} s  {times['reference'] / times[name]:>5.1f}x")
 
@@ -216,7 +216,7 @@ def main() -> None:
     sc = rled.load_scenario("paper")
     for path, method, kernel in PATHS[1:]:
         options = replace(sc.solver, method=method, kernel=kernel)
-        took = compile_kernels(sc.plant, sc.controller, options)
+        took = plan([sc.plant], [sc.controller], options).warm()
         print(f"compile or cache load for {label(path, method, kernel)}: {took:.2f} s")
     single_runs(sc)
     monte_carlo(sc, args.samples)

@@ -68,9 +68,9 @@ def test_it_regulates_the_nominal_plant(
     assert err[-1] < 1e-6 and err[-1] < 1e-3 * err[0]
 
 
-def test_it_runs_on_the_reference_path_only_and_says_what_it_needs(paper: rled.Scenario) -> None:
+def test_it_runs_compiled_reading_i_and_says_what_it_needs(paper: rled.Scenario) -> None:
     traj = paper.simulate(paper.regulator("cascade"))  # the scenario asks for "compiled"
-    assert traj.stats.solver == "reference"
+    assert traj.stats.solver == "compiled"  # its kernels read i from the loop state
     with pytest.raises(rled.RLEDError, match="measures the armature currents"):
         paper.regulator("cascade").voltage(0.0, np.zeros(2), np.zeros(2), np.zeros(2))
     assert set(NEEDS) == set(KINDS)

@@ -41,7 +41,7 @@ def test_the_paths_agree(paper: rled.Scenario) -> None:
 
 
 def test_a_law_without_a_compiled_form_runs_on_the_reference_path(paper: rled.Scenario) -> None:
-    for law in (rled.OpenLoop(paper.plant.n), paper.regulator("pid")):
+    for law in (rled.OpenLoop(paper.plant.n), paper.regulator("tarn")):
         assert _run(paper, law, solver="compiled").stats.solver == "reference"
 
 

@@ -14,7 +14,7 @@ from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_p
 from rled.cli import main
 from rled.model.rigid_body import FourierDynamics
 from rled.model.robots.urdf import URDFRobot
-from rled.sim.compiled import run_batch
+from rled.sim.compiled import packed
 from rled.sim.options import SolverOptions
 
 DATA = Path(__file__).parent.parent / "data"
@@ -133,26 +133,37 @@ def test_evaluation_budget_and_wrong_controller(paper: rled.Scenario) -> None:
             paper.plant, paper.controller, paper.initial_state, duration=5.0,
             solver=SolverOptions(max_evaluations=100),
         )  # fmt: skip
-    pd = paper.regulator("pd_gravity")
-    with pytest.raises(rled.ParameterError, match="compiled_rows"):
-        run_batch([paper.plant], [pd], paper.initial_state, duration=1.0, options=SolverOptions())
-    # a baseline in a scenario runs on the reference path by itself
-    ran = paper.simulate(pd).stats
+    tarn = paper.regulator("tarn")
+    with pytest.raises(rled.ParameterError, match="compiled_law"):
+        packed([paper.plant], [tarn], paper.initial_state)
+    # a compiled integrator or kernel set named for it cannot be honoured: one line
+    for opts, named in (
+        (SolverOptions(method="RODAS"), "simulation.method = 'RODAS'"),
+        (SolverOptions(kernel="generic"), "simulation.kernel = 'generic'"),
+    ):
+        message = rf"^{named} names the compiled path, and Tarn has no compiled form; drop it"
+        with pytest.raises(rled.ParameterError, match=message):
+            rled.simulate(paper.plant, tarn, paper.initial_state, duration=0.1, solver=opts)
+    # by default (no integrator named), it runs on the reference path by itself
+    ran = paper.simulate(tarn).stats
     assert (ran.solver, ran.integrator) == ("reference", "LSODA")
 
 
 def test_an_lsoda_failure_holds_the_last_reached_state(paper: rled.Scenario) -> None:
     from rled.sim.compiled import _integrate
+    from rled.sim.generated import generic_module
     from rled.sim.packing import CompiledModel
+    from rled.sim.rodas import KernelSet
 
-    model = CompiledModel.pack([paper.plant] * 2, [paper.controller.compiled_rows()] * 2)
+    model = CompiledModel.pack([paper.plant] * 2, [paper.controller.compiled_law()] * 2)
     w = model.width
     y0 = np.zeros((2, w))
     y0[:, : paper.initial_state.size] = paper.initial_state
     limits = np.array([1e6, 1e9, 0.0])  # the evaluation budget is not what stops it
     args = (model.params, model.ints, np.zeros((2, 2)), limits, np.empty(2 * w))
     t = np.linspace(0.0, 1.0, 11)
-    Y, message, t_stop = _integrate(y0.ravel(), t, args, w, SolverOptions(max_evaluations=5))
+    found = KernelSet("generic", generic_module(model.kernel))
+    Y, message, t_stop = _integrate(found, y0.ravel(), t, args, w, SolverOptions(max_evaluations=5))
     assert message.startswith("LSODA: ") and Y.shape == (2, 11, w) and 0.0 < t_stop < 1.0
     assert np.all(np.isfinite(Y))
     # odeint leaves the rows it never reached unset; ours repeat the last state reached

@@ -67,14 +67,15 @@ def test_generated_kernels_are_the_generic_kernel_and_its_derivative(
     """At random loop states: f equal to the generic kernel's to rounding; ∂f/∂y equal
     to central differences of the generic kernel; the applied voltage its own."""
     model = _rows(request.getfixturevalue(name))
-    module = generated.loop_module(model.params, model.ints, model.width)
+    module = generated.loop_module(model.kernel, model.params, model.ints, model.width)
     assert module is not None
     n, w, p = model.n, model.width, model.params[0]
-    args = (p, model.ints, np.empty(12 * n + 3 * int(model.ints[4])), np.empty((n, n)))
+    args = (p, model.ints, np.empty(kernels.work_size(n, int(model.ints[4]))), np.empty((n, n)))
+    rhs, voltage = kernels.loop_kernels(model.kernel)  # the generic loop, run in Python
 
     def generic(y: np.ndarray) -> np.ndarray:
         out = np.empty(w)
-        kernels.sample_rhs(y, p, model.ints, args[2], args[3], out)
+        rhs(y, args, out)
         return out
 
     for _ in range(5):
@@ -91,7 +92,7 @@ def test_generated_kernels_are_the_generic_kernel_and_its_derivative(
                                    for k, e in enumerate(np.eye(w))])  # fmt: skip
         np.testing.assert_allclose(jac, central, atol=1e-6 * np.abs(central).max())
         u_ref = np.empty(n)
-        kernels.loop_voltage(y, args, u_ref)
+        voltage(y, args, u_ref)
         np.testing.assert_allclose(u, u_ref, rtol=1e-13)
 
 
@@ -111,7 +112,7 @@ def test_a_loop_that_does_not_trace_keeps_the_generic_kernels(paper: rled.Scenar
     """A finite supply limit is a branch on the state: the generic kernels run, and say so."""
     plant = replace(paper.plant, voltage_limit=np.array([120.0, 60.0]))
     model = CompiledModel.pack([plant], laws_of([paper.controller]))
-    assert generated.loop_module(model.params, model.ints, model.width) is None
+    assert generated.loop_module(model.kernel, model.params, model.ints, model.width) is None
     opts = rled.SolverOptions(method="RODAS")
     traj = rled.simulate(plant, paper.controller, paper.initial_state, duration=1.0, solver=opts)
     assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generic")
@@ -138,7 +139,9 @@ def test_one_kernel_serves_a_box_of_plants(
     real_source = generated.source
     monkeypatch.setattr(generated, "source", lambda *a: made.append(1) or real_source(*a))
     models = [CompiledModel.pack([p], laws_of([paper.controller])) for p in plants]
-    assert all(generated.loop_module(m.params, m.ints, m.width) is not None for m in models)
+    assert all(
+        generated.loop_module(m.kernel, m.params, m.ints, m.width) is not None for m in models
+    )
     assert len(made) == 1
 
 
@@ -208,7 +211,7 @@ def test_a_large_loop_says_once_that_it_compiles(
     written: list[str] = []
     monkeypatch.setattr(generated, "_cached", lambda text: written.append(text))
     model = CompiledModel.pack([paper.plant], laws_of([paper.controller]))
-    args = (model.params, model.ints, model.width)
+    args = (model.kernel, model.params, model.ints, model.width)
     monkeypatch.setattr(generated, "_kernels", {})
     with pytest.warns(rled.RLEDWarning, match=r"406 trace nodes.*compiles them once"):
         generated.loop_module(*args, any_size=True)
@@ -245,23 +248,23 @@ def test_the_cli_says_it_before_the_wait(
     assert "compiles them once" not in later
 
 
-def test_an_unwritable_cache_falls_back_to_the_generic_kernels(
+def test_an_unwritable_cache_compiles_into_a_temporary_folder(
     paper: rled.Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """A cache folder that cannot be made: one warning naming it and the variable to set,
-    and the run goes on (LSODA by default, RODAS's generic kernels when RODAS is named)."""
+    and the run goes on, its kernels written to a temporary folder (not the cache)."""
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     monkeypatch.setenv("RLED_CACHE_DIR", str(blocker / "rled"))
     monkeypatch.setattr(generated, "_kernels", {})
     monkeypatch.setattr(generated, "_loaded", {})
+    monkeypatch.setattr(generated, "_FALLBACK", [])
     kw = {"duration": 0.1, "output_interval": 0.01}
-    with pytest.warns(rled.RLEDWarning, match="cannot write the generated kernels.*RLED_CACHE_DIR"):
+    with pytest.warns(rled.RLEDWarning, match="cannot write the compiled kernels.*RLED_CACHE_DIR"):
         traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, **kw)
-    assert traj.stats.integrator == "LSODA"
-    opts = rled.SolverOptions(method="RODAS")
-    traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, solver=opts, **kw)
-    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generic")
+    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generated")
+    (folder,) = generated._FALLBACK
+    assert list(folder.glob("loop_*.py")) and not blocker.with_name("rled").exists()
 
 
 def test_generated_kernels_asked_for_where_they_cannot_run_are_refused(

@@ -78,7 +78,9 @@ def loop_jacobian(
     laws = laws_of([controller])
     if exact and laws is not None:
         model = CompiledModel.pack([plant], laws)
-        module = generated.loop_module(model.params, model.ints, model.width, any_size=any_size)
+        module = generated.loop_module(
+            model.kernel, model.params, model.ints, model.width, any_size=any_size
+        )
         if module is not None:
             jac = np.empty((y.size, y.size))
             module.jacobian(np.asarray(y, dtype=float), model.params[0], jac)

@@ -116,7 +116,7 @@ def batch_metrics(
         True peak |u| and |i| between the samples (:mod:`rled.sim.peaks`; NaN where
         unknown); without them the peaks are the largest samples.
     """
-    from rled.analysis.metrics_kernel import metric_rows
+    from rled.sim.metrics_kernel import metric_rows
 
     rows = metric_rows(t, q, current, voltage, q_desired, band)
     return from_rows(rows, peaks)
@@ -130,7 +130,7 @@ def from_rows(
     Parameters
     ----------
     rows : ndarray, shape (S, 6, n)
-        :data:`rled.analysis.metrics_kernel.FIELDS` of each run (its samples).
+        :data:`rled.sim.metrics_kernel.FIELDS` of each run (its samples).
     peaks : (ndarray, ndarray), each shape (S, n), optional
         True peak |u| and |i| between the samples (NaN where unknown): the refined peaks
         are never below the samples, so the larger of the two is kept.

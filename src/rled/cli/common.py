@@ -117,12 +117,14 @@ def load(args: argparse.Namespace, *, summaries: bool = False) -> Scenario:
     if getattr(args, "solver", None) is not None:
         sc = replace(sc, solver=replace(sc.solver, solver=args.solver))
     if sc.solver.path == "compiled":
-        from rled.sim.compiled import compile_kernels
+        from rled.sim.plan import plan
 
         with warnings.catch_warnings():  # a compile notice is worth most before the wait
             warnings.showwarning = print_warning
-            ready = compile_kernels(sc.plant, sc.law(), sc.solver, summaries=summaries)
-        print(f"compiled path ready in {ready:.2f} s (numba, cached on disk)")
+            path = plan([sc.plant], [sc.law()], sc.solver, sensors=sc.sensors)
+            ready = path.warm(summaries=summaries)
+        if path.kind != "reference":
+            print(f"compiled path ready in {ready:.2f} s (numba, cached on disk)")
     return sc
 
 

@@ -14,11 +14,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
 
 import numpy as np
 
-from rled.control.protocol import Controller
+from rled.control.protocol import CompiledLaw, Controller, LawKernel
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, scalar, vector
 
@@ -181,16 +180,16 @@ class Proposition1(Controller):
         # ``vartheta`` (..., n) [rad] and ``theta_hat`` (..., m) [V].
         return MappingProxyType({"vartheta": xc[..., : self.n], "theta_hat": xc[..., self.n :]})
 
-    def compiled_rows(self) -> Mapping[str, Any]:
-        """The law's rows for the compiled path (:data:`rled.sim.kernels.LAW_ROWS`):
-        the gains, q_d and the anti-windup level per joint, then ε, Γ and Φ(q_d)."""
-        return MappingProxyType(
-            {
-                "KP": self.KP, "KD": self.KD, "KV": self.KV, "A": self.A, "B": self.B,
-                "q_desired": self.q_desired, "windup_limit": self.windup_limit,
-                "epsilon": self.epsilon, "Gamma": self.Gamma, "phi_desired": self.phi_desired,
-            }
+    def compiled_law(self) -> CompiledLaw:
+        """The compiled form (:data:`KERNEL`): the block (K̄_P, K̄_D, K̄_V, A, B, q_d,
+        anti-windup level; n each), ε, Γ (m,) and Φ(q_d) (n × m, row-major)."""
+        block = np.concatenate(
+            (
+                self.KP, self.KD, self.KV, self.A, self.B, self.q_desired, self.windup_limit,
+                [self.epsilon], self.Gamma, np.ravel(self.phi_desired),
+            )
         )  # fmt: skip
+        return CompiledLaw(kernel=KERNEL, block=block, n_states=self.n_states)
 
 
 # -- kernels: loop form, shared with the compiled path (rled.sim.kernels) -----------------
@@ -248,3 +247,40 @@ def regulator_rate(
         for i in range(n):
             s += phi[i, c] * work[i]
         out[n + c] = Gamma[c] * s
+
+
+def law_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    ghat: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """:data:`KERNEL`'s voltage: eq. (8) with the gains of the block ``lp``
+    (:meth:`Proposition1.compiled_law`)."""
+    n = q.shape[0]
+    m = xc.shape[0] - n
+    phi = lp[7 * n + 1 + m : 7 * n + 1 + m + n * m].reshape((n, m))
+    regulator_voltage(q, dq, xc, lp[:n], lp[n : 2 * n], lp[2 * n : 3 * n], lp[5 * n : 6 * n],
+                      phi, out)  # fmt: skip
+
+
+def law_rate(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
+    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """:data:`KERNEL`'s state rate: (9) and θ̂'s integrand in (8), block as
+    :func:`law_voltage`'s."""
+    n = q.shape[0]
+    m = xc.shape[0] - n
+    phi = lp[7 * n + 1 + m : 7 * n + 1 + m + n * m].reshape((n, m))
+    regulator_rate(
+        q, dq, xc, u, lp[3 * n : 4 * n], lp[4 * n : 5 * n], lp[7 * n], lp[5 * n : 6 * n],
+        lp[7 * n + 1 : 7 * n + 1 + m], phi, lp[6 * n : 7 * n], work, out,
+    )  # fmt: skip
+
+
+#: Proposition 1's compiled kernels.
+KERNEL = LawKernel(
+    voltage=law_voltage,
+    rate=law_rate,
+    name="rled.control.proposition1:KERNEL",
+    helpers=(regulator_voltage, regulator_rate),
+)

@@ -3,14 +3,16 @@
 A continuous controller owns its state x_c (filters, integrators), exposes its
 derivative and its voltage output, and knows nothing of the solver: the simulator
 stacks the plant state and x_c and calls both on every right-hand-side evaluation.
-A controller the compiled path can run says so by declaring its parameter rows, by
-name, in ``compiled_rows()`` (:class:`CompiledController`); others run on the
-reference path.
+A controller the compiled path can run says so by giving its compiled form,
+``compiled_law()`` (:class:`CompiledController`): a :class:`CompiledLaw`, its parameters
+as one block of numbers and the :class:`LawKernel` that reads them (its voltage and
+state-rate functions in loop form, which numba compiles into the closed loop's kernels);
+others run on the reference path.
 
 A law that also measures the armature currents (a servo drive's current loop, the RLED
 laws that need i) says so with ``measures_current = True``; its ``derivative`` and
 ``voltage`` then take the currents as a keyword, ``i`` (:func:`measures_current`), and
-it runs on the reference path.
+its compiled kernels read the currents from the loop state.
 
 A discrete (sampled-data) regulator has a sample time, keeps its state inside, and is
 driven by ``reset()`` and ``step(q, q̇) -> u`` once per sample; the simulator holds u
@@ -19,11 +21,68 @@ between samples (zero-order hold).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any, Protocol, TypeGuard, runtime_checkable
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, TypeGuard, runtime_checkable
 
 from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray
+
+if TYPE_CHECKING:
+    from rled.model.robots.protocol import Robot
+
+
+@dataclass(frozen=True, eq=False)
+class LawKernel:
+    """A law's compiled kernels: plain functions in loop form (scalars and 1-D arrays,
+    loops, arithmetic) that numba compiles into the closed loop and the kernel tracer
+    (:mod:`rled.sim.trace`) can run on symbols.
+
+    ``voltage(q, dq, i, xc, lp, ghat, out)`` writes the commanded voltage u, shape (n,)
+    [V], and ``rate(q, dq, i, xc, u, lp, ghat, work, out)`` the rate of the law's state,
+    shape (n_states,), for link positions q, rates q̇ and armature currents i (n,), the
+    law's state xc (n_states,), its parameter block ``lp`` (:attr:`CompiledLaw.block`),
+    ĝ(q) of its gravity model (n,; zeros for a law without one), the command u and
+    scratch ``work`` of shape (3n,).
+
+    Parameters
+    ----------
+    voltage, rate : callable
+        The two functions (module-level functions of an importable module).
+    name : str
+        ``module:attribute`` where this kernel is found (generated kernel modules import
+        it from there).
+    helpers : tuple of callable
+        Loop-form functions the two call (compiled with them).
+    """
+
+    voltage: Callable[..., None]
+    rate: Callable[..., None]
+    name: str
+    helpers: tuple[Callable[..., None], ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class CompiledLaw:
+    """A continuous law in compiled form: its kernel and its numbers.
+
+    Parameters
+    ----------
+    kernel : LawKernel
+        The functions that read :attr:`block`.
+    block : ndarray, shape (b,)
+        The law's parameters, in the layout its kernel reads.
+    n_states : int
+        Size of the law's state x_c.
+    gravity_model : Robot, optional
+        The robot whose g(q) the law compensates (its nominal model): the compiled loop
+        evaluates ĝ(q) from it and passes it to the kernel.
+    """
+
+    kernel: LawKernel
+    block: FloatArray
+    n_states: int
+    gravity_model: Robot | None = None
 
 
 @runtime_checkable
@@ -85,11 +144,10 @@ class Controller(Protocol):
 
 @runtime_checkable
 class CompiledController(Controller, Protocol):
-    """A continuous law the compiled path can run: it declares its parameter rows."""
+    """A continuous law the compiled path can run: it gives its compiled form."""
 
-    def compiled_rows(self) -> Mapping[str, Any]:
-        """The law's rows by name (:data:`rled.sim.kernels.LAW_ROWS` and
-        :data:`rled.sim.kernels.LAW_EXTRAS`)."""
+    def compiled_law(self) -> CompiledLaw:
+        """The law's kernel and parameter block (:class:`CompiledLaw`)."""
         ...
 
 
@@ -123,8 +181,8 @@ class DiscreteController(Protocol):
         ...
 
 
-def compiled_rows(controller: Controller | DiscreteController) -> Mapping[str, Any] | None:
-    """The compiled rows ``controller`` declares, or ``None`` (it runs on SciPy's path).
+def compiled_law(controller: Controller | DiscreteController) -> CompiledLaw | None:
+    """The compiled form ``controller`` gives, or ``None`` (it runs on SciPy's path).
 
     Parameters
     ----------
@@ -133,8 +191,8 @@ def compiled_rows(controller: Controller | DiscreteController) -> Mapping[str, A
     """
     # attribute look-ups, not isinstance on the protocols: a runtime protocol check walks
     # every member and cost about 0.3 ms per simulate call (profiled)
-    rows = getattr(controller, "compiled_rows", None)
-    return None if rows is None or is_discrete(controller) else rows()
+    form = getattr(controller, "compiled_law", None)
+    return None if form is None or is_discrete(controller) else form()
 
 
 def measures_current(controller: Controller | DiscreteController) -> bool:

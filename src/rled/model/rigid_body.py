@@ -270,6 +270,31 @@ def rigid_body_terms(
     cos k q_j, sin k q_j (k = 0, 1, 2) per joint.  cos and sin of f·q come from the
     products Π_j exp(i f_j q_j) (2n trigonometric calls in all, not 2F).
     """
+    trig_table(q, dq, freqs, work)
+    n = q.shape[0]
+    nf = freqs.shape[0]
+    for i in range(n):
+        coriolis[i] = 0.0
+        gravity[i] = 0.0
+        for j in range(n):
+            mass[i, j] = 0.0
+    for t in range(m_term.shape[0]):
+        k, i, j = m_term[t], m_row[t], m_col[t]
+        c, s = work[k], work[nf + k]
+        mass[i, j] += m_a[t] * c + m_b[t] * s
+        e = m_b[t] * c - m_a[t] * s  # ∂M_ij/∂q_r = f_r e
+        # Σ_k ∂M_ij/∂q_k q̇_j q̇_k = e q̇_j (f·q̇);  −½ ∂M_ij/∂q_r q̇_i q̇_j for every row r
+        coriolis[i] += e * dq[j] * work[2 * nf + k]
+        half = 0.5 * e * dq[i] * dq[j]
+        for r in range(n):
+            coriolis[r] -= freqs[k, r] * half
+    gravity_sum(g_term, g_row, g_a, g_b, work, nf, gravity)
+
+
+def trig_table(q: FloatArray, dq: FloatArray, freqs: IntArray, work: FloatArray) -> None:
+    """Kernel: cos f·q, sin f·q and f·q̇ of every frequency f into ``work`` (3F,), then
+    cos k q_j, sin k q_j (k = 0, 1, 2) per joint into ``work[3F:]`` (6n,), from the
+    products Π_j exp(i f_j q_j) (2n trigonometric calls in all, not 2F)."""
     n = q.shape[0]
     nf = freqs.shape[0]
     base = 3 * nf
@@ -290,21 +315,14 @@ def rigid_body_terms(
         work[k] = re
         work[nf + k] = im
         work[2 * nf + k] = rate
-    for i in range(n):
-        coriolis[i] = 0.0
-        gravity[i] = 0.0
-        for j in range(n):
-            mass[i, j] = 0.0
-    for t in range(m_term.shape[0]):
-        k, i, j = m_term[t], m_row[t], m_col[t]
-        c, s = work[k], work[nf + k]
-        mass[i, j] += m_a[t] * c + m_b[t] * s
-        e = m_b[t] * c - m_a[t] * s  # ∂M_ij/∂q_r = f_r e
-        # Σ_k ∂M_ij/∂q_k q̇_j q̇_k = e q̇_j (f·q̇);  −½ ∂M_ij/∂q_r q̇_i q̇_j for every row r
-        coriolis[i] += e * dq[j] * work[2 * nf + k]
-        half = 0.5 * e * dq[i] * dq[j]
-        for r in range(n):
-            coriolis[r] -= freqs[k, r] * half
+
+
+def gravity_sum(
+    g_term: IntArray, g_row: IntArray, g_a: FloatArray, g_b: FloatArray, work: FloatArray,
+    nf: int, gravity: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel: adds g(q) of the coefficients g_a, g_b (G,) into ``gravity`` (n,), from the
+    table ``work`` of :func:`trig_table` (F frequencies)."""
     for t in range(g_term.shape[0]):
         k = g_term[t]
         gravity[g_row[t]] += g_a[t] * work[k] + g_b[t] * work[nf + k]

@@ -1,208 +1,268 @@
-"""The compiled closed loop: the model's own kernels, compiled by numba.
+"""The compiled closed loop: the model's own kernels and the law's, compiled by numba.
 
 Nothing here re-types an equation.  The electrical equation (1), the drive limits,
-friction, eq. (2) (D = M + N J N and its Cholesky solve) and Proposition 1's (8)-(9)
-are the loop-form kernels of :mod:`rled.model.plant`, :mod:`rled.model.friction`,
-:mod:`rled.core.linalg` and :mod:`rled.control.proposition1`, which the reference path
-runs in Python; here they are registered with numba (``register_jitable``: the same
-function objects, compiled where a compiled caller uses them).  The rigid-body terms
-M(q), C(q, q̇)q̇, g(q) are the robot's own, as exact trigonometric polynomials
-(:mod:`rled.model.rigid_body`).
+friction and eq. (2) (D = M + N J N and its Cholesky solve) are the loop-form kernels
+of :mod:`rled.model.plant`, :mod:`rled.model.friction` and :mod:`rled.core.linalg`,
+which the reference path runs in Python; the control law is the one its
+:class:`~rled.control.protocol.LawKernel` gives (Proposition 1's (8)-(9), a baseline's,
+or :data:`HELD`, the voltage held by a zero-order hold).  Here they are registered with
+numba (``register_jitable``: the same function objects, compiled where a compiled
+caller uses them).  The rigid-body terms M(q), C(q, q̇)q̇, g(q) are the robot's own, as
+exact trigonometric polynomials (:mod:`rled.model.rigid_body`).
 
-A loop's parameters are one row of numbers whose per-joint block holds :data:`ROWS`,
-by name: the plant's rows (:data:`PLANT_ROWS`), then the law's (:data:`LAW_ROWS`, which
-a controller declares in its ``compiled_rows()``); the kernels read them through the
-named indices below.  numba caches the machine code on disk (``cache=True``).
+A loop's parameters are one row of numbers: the plant's per-joint rows
+(:data:`PLANT_ROWS`), the friction width, the robot's rigid-body coefficients, the law's
+block (:attr:`rled.control.protocol.CompiledLaw.block`), and, for a law with a gravity
+model, that model's coefficients of g(q); the integer structure (:data:`HEADER`, then
+the rigid-body terms) goes apart.  This module holds the factories: the compiled entry
+points of one law are made, and cached by numba, in a module of their own
+(:mod:`rled.sim.generated`).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import numba
 import numpy as np
 from numba.extending import register_jitable
-from numpy.typing import NDArray
 
-from rled.analysis.metrics_kernel import run_metrics
-from rled.control.proposition1 import regulator_rate, regulator_voltage
+from rled.control.protocol import LawKernel
 from rled.core.linalg import cholesky_solve
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, IntArray
 from rled.model.friction import friction_torque
 from rled.model.plant import add_reflected_inertia, armature_rate, drive_voltage, link_acceleration
-from rled.model.rigid_body import rigid_body_terms
-from rled.sim.rosenbrock import dense_value, make_integrator, specialised
+from rled.model.rigid_body import gravity_sum, rigid_body_terms, trig_table
+from rled.sim.metrics_kernel import run_metrics
+from rled.sim.rosenbrock import dense_value, specialised
 
-IntArray = NDArray[np.int64]
+_registered: set[int] = set()
 
-for _kernel in (
+
+def register(*functions: Any) -> None:
+    """Register loop-form kernels with numba (once each), inlined where called."""
+    for f in functions:
+        if id(f) not in _registered:
+            register_jitable(inline="always", error_model="numpy")(f)
+            _registered.add(id(f))
+
+
+register(
     cholesky_solve, add_reflected_inertia, link_acceleration, armature_rate, drive_voltage,
-    friction_torque, regulator_voltage, regulator_rate, rigid_body_terms,
-):  # fmt: skip
-    register_jitable(inline="always", error_model="numpy")(_kernel)
+    friction_torque, rigid_body_terms, trig_table, gravity_sum,
+)  # fmt: skip
 
 #: Per-joint rows the plant supplies (drives, friction, driver limits).
 PLANT_ROWS = (
     "resistance", "inductance", "Kb", "Km", "reflected_inertia", "viscous_friction",
     "coulomb_friction", "friction_ratio", "current_limit", "voltage_limit",
 )  # fmt: skip
-#: Per-joint rows the control law supplies (``compiled_rows()`` of a controller), besides
-#: its scalars and matrices :data:`LAW_EXTRAS`.
-LAW_ROWS = ("KP", "KD", "KV", "A", "B", "q_desired", "windup_limit")
-#: The law's other entries: ε [1/s], Γ (m,), Φ(q_d) (n, m).
-LAW_EXTRAS = ("epsilon", "Gamma", "phi_desired")
-#: Every per-joint row, in the order of a parameter row.
-ROWS = PLANT_ROWS + LAW_ROWS
-(_R, _L, _KB, _KM, _JR, _FV, _FC, _RATIO, _ILIM, _VLIM,
- _KP, _KD, _KV, _A, _B, _QD, _WINDUP) = range(len(ROWS))  # fmt: skip
-_NR = len(ROWS)
+(_R, _L, _KB, _KM, _JR, _FV, _FC, _RATIO, _ILIM, _VLIM) = range(len(PLANT_ROWS))
+_NR = len(PLANT_ROWS)
+#: The integer structure's header: joints n, law states, rigid-body terms K (of M) and G
+#: (of g), frequencies F, 1 where the law has a gravity model, the law block's length.
+HEADER = ("n", "n_states", "mass_terms", "gravity_terms", "frequencies", "gravity_model",
+          "block")  # fmt: skip
+_H = len(HEADER)
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+def work_size(n: int, nf: int) -> int:
+    """Scratch of one loop evaluation: u, applied u, three n-blocks of the plant, ĝ, the
+    law's 3n, and the rigid-body table (3F + 6n)."""
+    return 16 * n + 3 * nf
+
+
+@register_jitable(inline="always", error_model="numpy")
 def _row_blocks(
-    p: FloatArray, n: int, m: int, nk: int, ng: int
-) -> tuple[FloatArray, float, float, FloatArray, FloatArray, FloatArray, FloatArray,
+    p: FloatArray, ints: IntArray
+) -> tuple[FloatArray, float, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
            FloatArray, FloatArray]:  # fmt: skip
     """The blocks of one parameter row (the layout :meth:`rled.sim.packing.CompiledModel.
-    pack` writes): per-joint rows (:data:`ROWS`, n), ε, friction width, Γ (m,), Φ(q_d)
-    (n, m), then the rigid-body coefficients m_a, m_b (nk,) and g_a, g_b (ng,)."""
+    pack` writes): per-joint plant rows (:data:`PLANT_ROWS`, n), friction width, the
+    rigid-body coefficients m_a, m_b (K,) and g_a, g_b (G,), the law's block, then the
+    law's gravity model ĝ_a, ĝ_b (G each, or empty)."""
+    n, nk, ng, grav, b = ints[0], ints[2], ints[3], ints[5], ints[6]
     vec = p[: _NR * n].reshape((_NR, n))
     o = _NR * n
-    eps, width = p[o], p[o + 1]
-    o += 2
-    gamma = p[o : o + m]
-    o += m
-    phi = p[o : o + n * m].reshape((n, m))
-    o += n * m
+    width = p[o]
+    o += 1
     m_a, m_b = p[o : o + nk], p[o + nk : o + 2 * nk]
     o += 2 * nk
-    return vec, eps, width, gamma, phi, m_a, m_b, p[o : o + ng], p[o + ng : o + 2 * ng]
+    g_a, g_b = p[o : o + ng], p[o + ng : o + 2 * ng]
+    o += 2 * ng
+    lp = p[o : o + b]
+    o += b
+    gg = ng * grav
+    return vec, width, m_a, m_b, g_a, g_b, lp, p[o : o + gg], p[o + gg : o + 2 * gg]
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _loop_voltage(
-    y: FloatArray, vec: FloatArray, phi: FloatArray, n: int, u: FloatArray, ua: FloatArray
-) -> None:
-    """u of (8) into ``u`` and the voltage the drivers apply into ``ua``, state y."""
-    q, dq = y[n : 2 * n], y[2 * n : 3 * n]
-    regulator_voltage(q, dq, y[3 * n :], vec[_KP], vec[_KD], vec[_KV], vec[_QD], phi, u)
-    drive_voltage(u, y[:n], dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], ua)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def sample_rhs(
-    y: FloatArray, p: FloatArray, ints: IntArray, work: FloatArray, mass: FloatArray,
-    out: FloatArray,
-) -> None:  # fmt: skip
-    """ẏ of one closed loop y = (i, q, q̇, ϑ, θ̂) for the parameter row ``p``."""
-    n, m, nk, ng, nf = ints[0], ints[1], ints[2], ints[3], ints[4]
-    o = 5
+@register_jitable(inline="always", error_model="numpy")
+def _structure(
+    ints: IntArray,
+) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray, IntArray]:
+    """The rigid-body structure after :data:`HEADER`: frequencies (F, n), then the terms
+    of M (term, row, column) and of g (term, row)."""
+    n, nk, ng, nf = ints[0], ints[2], ints[3], ints[4]
+    o = _H
     freqs = ints[o : o + nf * n].reshape((nf, n))
     o += nf * n
-    m_term, m_row, m_col = (
-        ints[o : o + nk],
-        ints[o + nk : o + 2 * nk],
-        ints[o + 2 * nk : o + 3 * nk],
-    )
+    m_term, m_row = ints[o : o + nk], ints[o + nk : o + 2 * nk]
+    m_col = ints[o + 2 * nk : o + 3 * nk]
     o += 3 * nk
-    g_term, g_row = ints[o : o + ng], ints[o + ng : o + 2 * ng]
-    vec, eps, width, gamma, phi, m_a, m_b, g_a, g_b = _row_blocks(p, n, m, nk, ng)
-    i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
-    u, ua, tmp = work[:n], work[n : 2 * n], work[2 * n : 3 * n]
-    h, g, f = work[3 * n : 4 * n], work[4 * n : 5 * n], work[5 * n : 6 * n]
-    _loop_voltage(y, vec, phi, n, u, ua)
-    armature_rate(ua, i, dq, vec[_R], vec[_KB], vec[_L], out[:n])
-    rigid_body_terms(
-        q, dq, freqs, m_term, m_row, m_col, m_a, m_b, g_term, g_row, g_a, g_b,
-        work[6 * n :], mass, h, g,
-    )  # fmt: skip
-    friction_torque(dq, vec[_FV], vec[_FC], width, vec[_RATIO], f)
-    for j in range(n):
-        out[n + j] = dq[j]
-    link_acceleration(vec[_KM], i, h, g, f, vec[_JR], mass, tmp, out[2 * n : 3 * n])
-    regulator_rate(
-        q, dq, xc, u, vec[_A], vec[_B], eps, vec[_QD], gamma, phi, vec[_WINDUP], tmp,
-        out[3 * n :],
-    )  # fmt: skip
+    return freqs, m_term, m_row, m_col, ints[o : o + ng], ints[o + ng : o + 2 * ng]
 
 
-@numba.njit(cache=True, error_model="numpy")
-def batch_rhs(
-    y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
-    limits: FloatArray, out: FloatArray,
-) -> FloatArray:  # fmt: skip
-    """ẏ of S stacked closed loops (odeint's argument order); frozen ones stay put.
+def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
+    """The closed loop of ``law`` in :func:`rled.sim.rosenbrock.make_integrator`'s form:
+    ``rhs(y, args, out)``, ẏ of y = (i, q, q̇, x_c) for ``args = (p, ints, work, mass)``
+    (work of :func:`work_size`, mass (n, n)), and ``voltage(y, args, out)``, the applied
+    voltage (n,) (``args`` starting with p, ints); both jitable, named after the law."""
+    if id(law) in _LOOPS:
+        return _LOOPS[id(law)]
+    register(*law.helpers, law.voltage, law.rate)
+    law_voltage, law_rate = law.voltage, law.rate
 
-    ``status[s] = (kind, t)``: 0 running, 1 diverged, 2 budget used up.  ``limits`` =
+    @register_jitable(error_model="numpy")
+    def rhs(y: FloatArray, args: Any, out: FloatArray) -> None:
+        p, ints, work, mass = args
+        n, grav = ints[0], ints[5]
+        freqs, m_term, m_row, m_col, g_term, g_row = _structure(ints)
+        vec, width, m_a, m_b, g_a, g_b, lp, gh_a, gh_b = _row_blocks(p, ints)
+        i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
+        u, ua, tmp = work[:n], work[n : 2 * n], work[2 * n : 3 * n]
+        h, g, f = work[3 * n : 4 * n], work[4 * n : 5 * n], work[5 * n : 6 * n]
+        ghat, scratch, table = work[6 * n : 7 * n], work[7 * n : 10 * n], work[10 * n :]
+        rigid_body_terms(
+            q, dq, freqs, m_term, m_row, m_col, m_a, m_b, g_term, g_row, g_a, g_b, table,
+            mass, h, g,
+        )  # fmt: skip
+        ghat[:] = 0.0
+        if grav != 0:
+            gravity_sum(g_term, g_row, gh_a, gh_b, table, freqs.shape[0], ghat)
+        law_voltage(q, dq, i, xc, lp, ghat, u)
+        drive_voltage(u, i, dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], ua)
+        armature_rate(ua, i, dq, vec[_R], vec[_KB], vec[_L], out[:n])
+        friction_torque(dq, vec[_FV], vec[_FC], width, vec[_RATIO], f)
+        for j in range(n):
+            out[n + j] = dq[j]
+        link_acceleration(vec[_KM], i, h, g, f, vec[_JR], mass, tmp, out[2 * n : 3 * n])
+        law_rate(q, dq, i, xc, u, lp, ghat, scratch, out[3 * n :])
+
+    @register_jitable(error_model="numpy")
+    def voltage(y: FloatArray, args: Any, out: FloatArray) -> None:
+        p, ints = args[0], args[1]
+        n, grav = ints[0], ints[5]
+        vec, _, _, _, _, _, lp, gh_a, gh_b = _row_blocks(p, ints)
+        i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
+        ghat, u = np.zeros(n), np.empty(n)
+        if grav != 0:
+            freqs, _, _, _, g_term, g_row = _structure(ints)
+            table = np.empty(3 * freqs.shape[0] + 6 * n)
+            trig_table(q, dq, freqs, table)
+            gravity_sum(g_term, g_row, gh_a, gh_b, table, freqs.shape[0], ghat)
+        law_voltage(q, dq, i, xc, lp, ghat, u)
+        drive_voltage(u, i, dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], out)
+
+    _LOOPS[id(law)] = (specialised(rhs, law.voltage), specialised(voltage, law.voltage))
+    return _LOOPS[id(law)]
+
+
+_LOOPS: dict[int, tuple[Any, Any]] = {}
+
+
+def _held_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    ghat: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """The held command: u = x_c, the voltage a zero-order hold set for the interval."""
+    for j in range(q.shape[0]):
+        out[j] = xc[j]
+
+
+def _held_rate(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
+    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """The held command does not move within an interval."""
+    for j in range(xc.shape[0]):
+        out[j] = 0.0
+
+
+#: The plant under a zero-order hold: no law, the voltage held in the loop state (n).
+HELD = LawKernel(voltage=_held_voltage, rate=_held_rate, name="rled.sim.kernels:HELD")
+
+
+def batch_of(rhs: Any) -> tuple[Any, Any]:
+    """ẏ of S stacked loops and its banded Jacobian, for LSODA (``odeint``'s argument
+    order), from ``rhs`` of :func:`loop_kernels`; jitable.
+
+    ``batch_rhs(y, t, P, ints, status, limits, out)``: frozen loops stay put;
+    ``status[s] = (kind, t)``: 0 running, 1 diverged, 2 budget used up; ``limits`` =
     (divergence limit, evaluation budget, evaluations so far).
+    ``batch_jacobian`` (same arguments): ∂ẏ/∂y by forward differences, one loop's block
+    at a time, in LSODA's banded storage ``jac[i − j + w − 1, j] = ∂f_i/∂y_j`` (block
+    diagonal, so half-bandwidth w − 1): one call replaces the 2w − 1 calls LSODA would
+    make to difference the band itself.
     """
-    n, nf = ints[0], ints[4]
-    S = P.shape[0]
-    w = y.shape[0] // S
-    limits[2] += 1.0
-    if limits[2] > limits[1]:
+
+    @register_jitable(error_model="numpy")
+    def batch_rhs(
+        y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
+        limits: FloatArray, out: FloatArray,
+    ) -> FloatArray:  # fmt: skip
+        n, nf = ints[0], ints[4]
+        S = P.shape[0]
+        w = y.shape[0] // S
+        limits[2] += 1.0
+        if limits[2] > limits[1]:
+            for s in range(S):
+                if status[s, 0] == 0.0:
+                    status[s, 0], status[s, 1] = 2.0, t
+        work = np.empty(16 * n + 3 * nf)
+        mass = np.empty((n, n))
         for s in range(S):
+            ys, outs = y[s * w : (s + 1) * w], out[s * w : (s + 1) * w]
             if status[s, 0] == 0.0:
-                status[s, 0], status[s, 1] = 2.0, t
-    work = np.empty(12 * n + 3 * nf)
-    mass = np.empty((n, n))
-    for s in range(S):
-        ys, outs = y[s * w : (s + 1) * w], out[s * w : (s + 1) * w]
-        if status[s, 0] == 0.0:
-            big = 0.0
+                big = 0.0
+                for k in range(w):
+                    big = max(big, abs(ys[k]))
+                if not big <= limits[0]:  # also catches NaN
+                    status[s, 0], status[s, 1] = 1.0, t
+            if status[s, 0] != 0.0:
+                outs[:] = 0.0
+                continue
+            rhs(ys, (P[s], ints, work, mass), outs)
+        return out
+
+    @register_jitable(error_model="numpy")
+    def batch_jacobian(
+        y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
+        limits: FloatArray, out: FloatArray,
+    ) -> FloatArray:  # fmt: skip
+        n, nf = ints[0], ints[4]
+        S = P.shape[0]
+        w = y.shape[0] // S
+        limits[2] += w + 1.0
+        jac = np.zeros((2 * w - 1, y.shape[0]))
+        work = np.empty(16 * n + 3 * nf)
+        mass = np.empty((n, n))
+        f0, f1, yp = np.empty(w), np.empty(w), np.empty(w)
+        for s in range(S):
+            if status[s, 0] != 0.0:
+                continue
+            ys = y[s * w : (s + 1) * w]
+            args = (P[s], ints, work, mass)
+            rhs(ys, args, f0)
+            yp[:] = ys
             for k in range(w):
-                big = max(big, abs(ys[k]))
-            if not big <= limits[0]:  # also catches NaN
-                status[s, 0], status[s, 1] = 1.0, t
-        if status[s, 0] != 0.0:
-            outs[:] = 0.0
-            continue
-        sample_rhs(ys, P[s], ints, work, mass, outs)
-    return out
+                h = 1.4901161193847656e-08 * max(abs(ys[k]), 1.0)  # √(machine ε) scaled
+                yp[k] = ys[k] + h
+                rhs(yp, args, f1)
+                yp[k] = ys[k]
+                for i in range(w):
+                    jac[w - 1 + i - k, s * w + k] = (f1[i] - f0[i]) / h
+        return jac
 
-
-@numba.njit(cache=True, error_model="numpy")
-def batch_jacobian(
-    y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
-    limits: FloatArray, out: FloatArray,
-) -> FloatArray:  # fmt: skip
-    """∂ẏ/∂y of the S stacked loops by forward differences, one plant's block at a time,
-    in LSODA's banded storage: ``jac[i − j + w − 1, j] = ∂f_i/∂y_j`` (block diagonal, so
-    half-bandwidth w − 1).  The same kernels as :func:`batch_rhs`; one call replaces
-    the 2w − 1 calls LSODA would make to difference the band itself."""
-    n, nf = ints[0], ints[4]
-    S = P.shape[0]
-    w = y.shape[0] // S
-    limits[2] += w + 1.0
-    jac = np.zeros((2 * w - 1, y.shape[0]))
-    work = np.empty(12 * n + 3 * nf)
-    mass = np.empty((n, n))
-    f0, f1, yp = np.empty(w), np.empty(w), np.empty(w)
-    for s in range(S):
-        if status[s, 0] != 0.0:
-            continue
-        ys = y[s * w : (s + 1) * w]
-        sample_rhs(ys, P[s], ints, work, mass, f0)
-        yp[:] = ys
-        for k in range(w):
-            h = 1.4901161193847656e-08 * max(abs(ys[k]), 1.0)  # √(machine ε) scaled
-            yp[k] = ys[k] + h
-            sample_rhs(yp, P[s], ints, work, mass, f1)
-            yp[k] = ys[k]
-            for i in range(w):
-                jac[w - 1 + i - k, s * w + k] = (f1[i] - f0[i]) / h
-    return jac
-
-
-@numba.njit(cache=True, error_model="numpy")
-def applied_voltages(Y: FloatArray, P: FloatArray, ints: IntArray, U: FloatArray) -> None:
-    """Applied voltages U (S, T, n) of the states Y (S, T, w), by the kernels of (8)."""
-    n, m, nk, ng = ints[0], ints[1], ints[2], ints[3]
-    u = np.empty(n)
-    for s in range(P.shape[0]):
-        vec, _, _, _, phi, _, _, _, _ = _row_blocks(P[s], n, m, nk, ng)
-        for k in range(Y.shape[1]):
-            _loop_voltage(Y[s, k], vec, phi, n, u, U[s, k])
+    return specialised(batch_rhs, rhs), specialised(batch_jacobian, rhs)
 
 
 # --- The closed loop under RODAS (rled.sim.rosenbrock), one loop per thread -----------
@@ -216,24 +276,6 @@ PEAK_FIELDS = ("voltage", "voltage_time", "current", "current_time")
 PEAK_SAMPLES = 8
 #: Golden-section iterations: the bracket of two samples shrinks to 0.618^40 ≈ 5e-9 of it.
 GOLDEN_ITERATIONS = 40
-
-
-@numba.njit(cache=True, error_model="numpy")
-def loop_rhs(y: FloatArray, args: Any, out: FloatArray) -> None:
-    """:func:`sample_rhs` in :func:`rled.sim.rosenbrock.make_integrator`'s form, with
-    ``args = (p, ints, work, mass)``."""
-    p, ints, work, mass = args
-    sample_rhs(y, p, ints, work, mass, out)
-
-
-@register_jitable(error_model="numpy")
-def loop_voltage(y: FloatArray, args: Any, out: FloatArray) -> None:
-    """The applied voltage of the loop state y into ``out`` (n,), ``args = (p, ints, …)``
-    as :func:`loop_rhs`'s."""
-    p, ints = args[0], args[1]
-    n = ints[0]
-    vec, _, _, _, phi, _, _, _, _ = _row_blocks(p, n, ints[1], ints[2], ints[3])
-    _loop_voltage(y, vec, phi, n, np.empty(n), out)
 
 
 def peaks_of(voltage: Any) -> Any:
@@ -299,12 +341,6 @@ def peaks_of(voltage: Any) -> Any:
     return specialised(observe, voltage)
 
 
-#: The observer of the generic kernels.
-loop_peaks = peaks_of(loop_voltage)
-
-_integrate_loop = make_integrator(loop_rhs, loop_peaks)
-
-
 def loop_of(integrate: Any) -> Any:
     """One closed loop (parameter row ``p``) on ``integrate`` (a
     :func:`rled.sim.rosenbrock.make_integrator` result) from y0 over ``times``, first step
@@ -318,7 +354,7 @@ def loop_of(integrate: Any) -> Any:
         out: FloatArray, record: FloatArray, stats: IntArray,
     ) -> tuple[int, float]:  # fmt: skip
         n, nf = ints[0], ints[4]
-        args = (p, ints, np.empty(12 * n + 3 * nf), np.empty((n, n)))
+        args = (p, ints, np.empty(16 * n + 3 * nf), np.empty((n, n)))
         return integrate(  # type: ignore[no-any-return]
             args, y0, times, rtol, atol, h0, False, max_evaluations, divergence_limit, out,
             record, stats,
@@ -333,7 +369,10 @@ def loops_of(integrate: Any) -> Any:
 
     Not ``prange``: numba's thread pools do not survive the fork of the Monte Carlo's
     worker processes (measured: the pool's workers die), and those processes already
-    use the cores.  Arguments as :func:`rodas_batch`'s.
+    use the cores.  Arguments: parameter rows P (S, p), ints, initial states Y0 (S, w),
+    output times, rtol, atol, max_evaluations, divergence_limit, then ``out`` (S, T, w)
+    receiving the states, ``records`` (S, 4n) the peaks, ``status`` (S, 2) each loop's
+    integrator code and time reached, ``stats`` (S, 5) its counts.
     """
     loop = loop_of(integrate)
 
@@ -355,13 +394,13 @@ def loops_of(integrate: Any) -> Any:
 
 def summaries_of(integrate: Any, voltage: Any) -> Any:
     """S closed loops, each on its own steps of ``integrate`` (:func:`loop_of`), each
-    reduced to its set-point metrics (:func:`rled.analysis.metrics_kernel.run_metrics`)
+    reduced to its set-point metrics (:func:`rled.sim.metrics_kernel.run_metrics`)
     on its samples as soon as it is integrated, so no trajectory is kept; ``voltage`` as
     :func:`peaks_of`'s.  Jitable.
 
-    Arguments as :func:`rodas_batch`'s, but for ``out``: ``q_desired`` (n,) [rad] and
+    Arguments as :func:`loops_of`'s, but for ``out``: ``q_desired`` (n,) [rad] and
     ``band`` (the relative settling band), then ``results`` (S, 6, n) receiving the
-    metrics (:data:`rled.analysis.metrics_kernel.FIELDS`).
+    metrics (:data:`rled.sim.metrics_kernel.FIELDS`).
     """
     loop = loop_of(integrate)
 
@@ -388,53 +427,3 @@ def summaries_of(integrate: Any, voltage: Any) -> Any:
             )  # fmt: skip
 
     return specialised(summaries, integrate)
-
-
-_loop = loop_of(_integrate_loop)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def rodas_loop(
-    p: FloatArray, ints: IntArray, y0: FloatArray, times: FloatArray, rtol: float,
-    atol: float, h0: float, max_evaluations: float, divergence_limit: float,
-    out: FloatArray, record: FloatArray, stats: IntArray,
-) -> tuple[int, float]:  # fmt: skip
-    """:func:`loop_of` on the generic kernels."""
-    return _loop(  # type: ignore[no-any-return]
-        p, ints, y0, times, rtol, atol, h0, max_evaluations, divergence_limit, out, record,
-        stats,
-    )  # fmt: skip
-
-
-_loops = loops_of(_integrate_loop)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def rodas_batch(
-    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
-    atol: float, max_evaluations: float, divergence_limit: float, out: FloatArray,
-    records: FloatArray, status: FloatArray, stats: IntArray,
-) -> None:  # fmt: skip
-    """S closed loops on RODAS with the generic kernels (:func:`loops_of`).
-
-    ``out`` (S, T, w) receives the states at ``times``, ``records`` (S, 4n) the peaks
-    (:func:`loop_peaks`), ``status`` (S, 2) the integrator's code and the time reached,
-    ``stats`` (S, 5) its counts.
-    """
-    _loops(P, ints, Y0, times, rtol, atol, max_evaluations, divergence_limit, out, records,
-           status, stats)  # fmt: skip
-
-
-_summaries = summaries_of(_integrate_loop, loop_voltage)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def rodas_summaries(
-    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
-    atol: float, max_evaluations: float, divergence_limit: float, q_desired: FloatArray,
-    band: float, results: FloatArray, records: FloatArray, status: FloatArray,
-    stats: IntArray,
-) -> None:  # fmt: skip
-    """:func:`summaries_of` on the generic kernels."""
-    _summaries(P, ints, Y0, times, rtol, atol, max_evaluations, divergence_limit, q_desired,
-               band, results, records, status, stats)  # fmt: skip

@@ -1,92 +1,95 @@
 """Closed loops packed for the compiled kernels: one parameter row of numbers per loop.
 
-A row holds, by name, the plant's per-joint rows (:data:`rled.sim.kernels.PLANT_ROWS`:
-drives, friction, driver limits), the law's (:data:`rled.sim.kernels.LAW_ROWS` and
-:data:`rled.sim.kernels.LAW_EXTRAS`, which a controller declares in its
-``compiled_rows()``), then the robot's rigid-body coefficients
-(:class:`rled.model.rigid_body.FourierDynamics`); the integer structure shared by the
-loops of a batch goes apart.
+A row holds the plant's per-joint rows (:data:`rled.sim.kernels.PLANT_ROWS`: drives,
+friction, driver limits), the friction width, the robot's rigid-body coefficients
+(:class:`rled.model.rigid_body.FourierDynamics`), the law's block
+(:attr:`rled.control.protocol.CompiledLaw.block`) and, for a law with a gravity model,
+that model's coefficients of g(q) on the same term structure; the integer structure
+shared by the loops of a batch goes apart (:data:`rled.sim.kernels.HEADER`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from rled.control.protocol import Controller, compiled_rows
+from rled.control.protocol import CompiledLaw, Controller, LawKernel, compiled_law
 from rled.core.errors import ParameterError
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, IntArray
 from rled.model.plant import Plant
 from rled.model.rigid_body import FourierDynamics
 from rled.sim import kernels
 
-IntArray = kernels.IntArray
-
 
 @dataclass(frozen=True, kw_only=True)
 class CompiledModel:
-    """S closed loops packed for the compiled kernels (built by :meth:`pack`).
+    """S closed loops of one law packed for the compiled kernels (built by :meth:`pack`).
 
     Parameters
     ----------
     params : ndarray, shape (S, p)
-        One row per loop: the per-joint block of :data:`rled.sim.kernels.ROWS`, ε,
-        friction width, Γ, Φ(q_d), then the rigid-body coefficients.
+        One row per loop (module docstring).
     ints : ndarray, int, shape (r,)
-        n, m and the shared rigid-body term structure.
-    n, m : int
-        Joints and adapted parameters.
+        :data:`rled.sim.kernels.HEADER` and the shared rigid-body term structure.
+    n, n_states : int
+        Joints and the law's states.
+    kernel : LawKernel
+        The law's kernels.
     """
 
     params: FloatArray
     ints: IntArray
     n: int
-    m: int
+    n_states: int
+    kernel: LawKernel
 
     @property
     def width(self) -> int:
-        """State size of one loop, 3n + n + m."""
-        return 4 * self.n + self.m
+        """State size of one loop, 3n + n_states."""
+        return 3 * self.n + self.n_states
 
     @classmethod
-    def pack(cls, plants: Sequence[Plant], laws: Sequence[Mapping[str, Any]]) -> CompiledModel:
-        """Parameter rows from plants and their laws' ``compiled_rows()`` (same n and m).
+    def pack(cls, plants: Sequence[Plant], laws: Sequence[CompiledLaw]) -> CompiledModel:
+        """Parameter rows from plants and their laws' compiled forms (one kernel, block
+        size, state size and n).
 
         Parameters
         ----------
         plants : sequence of Plant, length S
             The plants.
-        laws : sequence of Mapping, length S
-            Each law's rows by name: :data:`rled.sim.kernels.LAW_ROWS` (shape (n,)) and
-            :data:`rled.sim.kernels.LAW_EXTRAS`.
+        laws : sequence of CompiledLaw, length S
+            Each plant's law.
 
         Raises
         ------
         ParameterError
-            A law lacks a row, or the loops differ in n or m.
+            The loops differ in law, n, block or state size, or in having a gravity model.
         """
-        expected = set(kernels.LAW_ROWS) | set(kernels.LAW_EXTRAS)
-        n, m = plants[0].n, int(np.shape(laws[0]["Gamma"])[0])
+        first = laws[0]
+        n = plants[0].n
+        shape = (first.kernel, first.block.size, first.n_states, first.gravity_model is None)
         for p, law in zip(plants, laws, strict=True):
-            if set(law) != expected:
+            found = (law.kernel, law.block.size, law.n_states, law.gravity_model is None)
+            if p.n != n or found != shape:
                 raise ParameterError(
-                    f"a compiled law must declare the rows {sorted(expected)}; got {sorted(law)}"
+                    "a compiled batch needs one law kernel, block size, state size and n; "
+                    f"got {law.kernel.name} (block {law.block.size}, {law.n_states} states, "
+                    f"n = {p.n}) against {first.kernel.name} (block {first.block.size}, "
+                    f"{first.n_states} states, n = {n})"
                 )
-            if p.n != n or np.shape(law["Gamma"])[0] != m:
-                raise ParameterError(
-                    f"a compiled batch needs one n and m; got n = {p.n}, m = "
-                    f"{np.shape(law['Gamma'])[0]} against {n} and {m}"
-                )
-        robots = list({id(p.robot): p.robot for p in plants}.values())
+        models = [law.gravity_model for law in laws if law.gravity_model is not None]
+        robots = list({id(r): r for r in [p.robot for p in plants] + models}.values())
         row_of = {id(r): k for k, r in enumerate(robots)}
         fd = FourierDynamics.of(robots)
         nk, ng = fd.m_term.size, fd.g_term.size
+        gravity = int(first.gravity_model is not None)
+        header = [n, first.n_states, nk, ng, fd.freqs.shape[0], gravity, first.block.size]
         ints = np.concatenate(
             (
-                np.array([n, m, nk, ng, fd.freqs.shape[0]], dtype=np.int64),
+                np.array(header, dtype=np.int64),
                 fd.freqs.ravel(), fd.m_term, fd.m_row, fd.m_col, fd.g_term, fd.g_row,
             )
         ).astype(np.int64)  # fmt: skip
@@ -94,35 +97,37 @@ class CompiledModel:
         for p, law in zip(plants, laws, strict=True):
             plant_rows = _plant_rows(p)
             k = row_of[id(p.robot)]
+            model: list[Any] = []
+            if law.gravity_model is not None:
+                km = row_of[id(law.gravity_model)]
+                model = [fd.g_a[km], fd.g_b[km]]
             rows.append(
                 np.concatenate(
                     (
                         np.concatenate([plant_rows[r] for r in kernels.PLANT_ROWS]),
-                        np.concatenate([np.asarray(law[r], float) for r in kernels.LAW_ROWS]),
-                        [law["epsilon"], plant_rows["friction_width"]],
-                        law["Gamma"], np.ravel(law["phi_desired"]),
+                        [plant_rows["friction_width"]],
                         fd.m_a[k], fd.m_b[k], fd.g_a[k], fd.g_b[k],
+                        np.asarray(law.block, dtype=float), *model,
                     )
                 )
             )  # fmt: skip
-        return cls(params=np.ascontiguousarray(rows, dtype=float), ints=ints, n=n, m=m)
+        return cls(
+            params=np.ascontiguousarray(rows, dtype=float), ints=ints, n=n,
+            n_states=first.n_states, kernel=first.kernel,
+        )  # fmt: skip
 
     @classmethod
     def held(cls, plant: Plant) -> CompiledModel:
-        """The plant alone under a voltage held constant (zero-order hold): the loop's
-        law with zero gains, Φ = I and Γ = 0, so u = θ̂ and θ̂ never moves; set θ̂ (the
-        last n states) to the held voltage before each interval.
+        """The plant alone under a voltage held constant (zero-order hold), no law in it
+        (:data:`rled.sim.kernels.HELD`): set the last n states to the held voltage before
+        each interval.
 
         Parameters
         ----------
         plant : Plant
             The plant.
         """
-        n = plant.n
-        zero = np.zeros(n)
-        law: dict[str, Any] = {key: zero for key in kernels.LAW_ROWS}
-        law |= {"A": np.ones(n), "B": np.ones(n), "windup_limit": np.full(n, np.inf)}
-        law |= {"epsilon": 0.0, "Gamma": zero, "phi_desired": np.eye(n)}
+        law = CompiledLaw(kernel=kernels.HELD, block=np.zeros(0), n_states=plant.n)
         return cls.pack([plant], [law])
 
 
@@ -146,13 +151,13 @@ def _plant_rows(p: Plant) -> dict[str, Any]:
     }
 
 
-def laws_of(controllers: Sequence[Controller]) -> list[Mapping[str, Any]] | None:
-    """Every controller's ``compiled_rows()``, or ``None`` if any has no compiled form.
+def laws_of(controllers: Sequence[Controller]) -> list[CompiledLaw] | None:
+    """Every controller's compiled form, or ``None`` if any has none.
 
     Parameters
     ----------
     controllers : sequence of Controller
         The laws.
     """
-    rows = [compiled_rows(c) for c in controllers]
-    return None if any(r is None for r in rows) else [r for r in rows if r is not None]
+    forms = [compiled_law(c) for c in controllers]
+    return None if any(f is None for f in forms) else [f for f in forms if f is not None]

@@ -3,29 +3,30 @@
 RODAS (:mod:`rled.sim.rosenbrock`, Hairer & Wanner's stiffly accurate Rosenbrock method
 of order 4(3)) integrates each closed loop of a batch on its own steps, entirely in
 numba, on the loop's generated kernels and their exact Jacobian
-(:mod:`rled.sim.generated`) or on the generic ones with a forward-difference Jacobian
-(:func:`rled.sim.kernels.rodas_batch`), as ``options.kernel`` asks.  The peaks of |u|
+(:mod:`rled.sim.generated`) or on the law's generic ones with a forward-difference
+Jacobian (:func:`rled.sim.generated.generic_module`), as ``options.kernel`` asks: a
+:class:`KernelSet`.  The peaks of |u|
 and |i| are tracked on its accepted steps and their dense output
 (:func:`rled.sim.kernels.peaks_of`), with no second integration.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from types import ModuleType
 
 import numpy as np
 
-from rled.analysis.metrics_kernel import FIELDS
 from rled.core.errors import ParameterError, SimulationError
 from rled.core.interrupts import check as check_interrupt
-from rled.core.validation import FloatArray
-from rled.sim import generated, kernels, rosenbrock
+from rled.core.validation import FloatArray, IntArray
+from rled.sim import generated, rosenbrock
 from rled.sim.failures import Failure, failure
+from rled.sim.metrics_kernel import FIELDS
 from rled.sim.options import SolverOptions
+from rled.sim.packing import CompiledModel
 from rled.sim.peaks import Peaks
 from rled.sim.trajectory import Batch, SolverStats, Summaries, peak_arrays
-
-IntArray = kernels.IntArray
 
 #: Solver name recorded in :class:`rled.sim.trajectory.SolverStats`.
 METHOD = "RODAS (Hairer-Wanner order 4(3), numba, compiled)"
@@ -39,11 +40,30 @@ RODAS_FAILURES = {
 }
 
 
+@dataclass(frozen=True, eq=False)
+class KernelSet:
+    """The compiled entry points one run calls: a law's generic kernels or those generated
+    for its loop structure (:mod:`rled.sim.generated`).
+
+    Parameters
+    ----------
+    kind : {"generic", "generated"}
+        Which.
+    module : module
+        Its entry points (``loop``, ``batch``, ``summaries``, ``voltages``; the generic
+        module also ``lsoda_rhs`` and ``lsoda_jacobian``, the held plant's ``sampled``).
+    """
+
+    kind: str
+    module: ModuleType
+
+
 def run_rodas(
     params: FloatArray, ints: IntArray, y0: FloatArray, t_eval: FloatArray,
-    options: SolverOptions, module: ModuleType | None = None,
+    options: SolverOptions, kernels: KernelSet,
 ) -> Batch:  # fmt: skip
-    """S packed closed loops on RODAS (:func:`rled.sim.kernels.rodas_batch`).
+    """S packed closed loops on RODAS (the ``batch`` entry of ``kernels``, made by
+    :func:`rled.sim.kernels.loops_of`).
 
     Parameters
     ----------
@@ -55,9 +75,8 @@ def run_rodas(
         Output times [s].
     options : SolverOptions
         rtol, atol, max_evaluations, divergence_limit.
-    module : module, optional
-        The loops' generated kernels (:func:`rled.sim.generated.loop_module`); without
-        it, the generic ones.
+    kernels : KernelSet
+        The entry points.
 
     Returns
     -------
@@ -71,18 +90,18 @@ def run_rodas(
     records = np.zeros((S, 4 * n))
     status = np.zeros((S, 2))
     counts = np.zeros((S, 5), dtype=np.int64)
-    (kernels.rodas_batch if module is None else module.batch)(
+    kernels.module.batch(
         params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit, Y, records, status, counts,
     )  # fmt: skip
     check_interrupt()
-    errors, peaks, stats = _outcomes(status, records, counts, options, module)
+    errors, peaks, stats = _outcomes(status, records, counts, options, kernels)
     return Batch(
         t=t_eval,
         q=Y[:, :, n : 2 * n],
         dq=Y[:, :, 2 * n : 3 * n],
         current=Y[:, :, :n],
-        voltage=voltages(Y, params, ints, n, module),
+        voltage=voltages(Y, params, ints, n, kernels),
         controller_states={"states": Y[:, :, 3 * n :]},
         errors=errors,
         stats=stats,
@@ -92,7 +111,7 @@ def run_rodas(
 
 def run_summaries(
     params: FloatArray, ints: IntArray, y0: FloatArray, t_eval: FloatArray,
-    options: SolverOptions, module: ModuleType | None, q_desired: FloatArray, band: float,
+    options: SolverOptions, kernels: KernelSet, q_desired: FloatArray, band: float,
 ) -> Summaries:  # fmt: skip
     """:func:`run_rodas`, each loop reduced to its set-point metrics on its samples as
     soon as it is integrated (:func:`rled.sim.kernels.summaries_of`), keeping no
@@ -100,7 +119,7 @@ def run_summaries(
 
     Parameters
     ----------
-    params, ints, y0, t_eval, options, module
+    params, ints, y0, t_eval, options, kernels
         As in :func:`run_rodas`.
     q_desired : ndarray, shape (n,)
         Desired positions [rad].
@@ -112,14 +131,14 @@ def run_summaries(
     records = np.zeros((S, 4 * n))
     status = np.zeros((S, 2))
     counts = np.zeros((S, 5), dtype=np.int64)
-    (kernels.rodas_summaries if module is None else module.summaries)(
+    kernels.module.summaries(
         params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit,
         np.ascontiguousarray(q_desired, dtype=float), float(band), rows, records, status,
         counts,
     )  # fmt: skip
     check_interrupt()
-    errors, peaks, stats = _outcomes(status, records, counts, options, module)
+    errors, peaks, stats = _outcomes(status, records, counts, options, kernels)
     peak_u, peak_i = peak_arrays(peaks, n)
     return Summaries(
         rows=rows, peak_voltage=peak_u, peak_current=peak_i, errors=errors, stats=stats
@@ -128,7 +147,7 @@ def run_summaries(
 
 def _outcomes(
     status: FloatArray, records: FloatArray, counts: IntArray, options: SolverOptions,
-    module: ModuleType | None,
+    kernels: KernelSet,
 ) -> tuple[tuple[SimulationError | None, ...], tuple[Peaks | None, ...], SolverStats]:  # fmt: skip
     """Each loop's failure and peaks, and the batch's work, from RODAS's status (S, 2),
     peak records (S, 4n) and counts (S, 5)."""
@@ -149,7 +168,7 @@ def _outcomes(
         for s, e in enumerate(errors)
     )  # fmt: skip
     total = counts.sum(axis=0)
-    kernel = "generic" if module is None else "generated"
+    kernel = kernels.kind
     stats = SolverStats(
         solver="compiled", integrator="RODAS", kernel=kernel, held="",
         method=f"{METHOD}, {kernel} kernel",
@@ -161,8 +180,7 @@ def _outcomes(
 
 
 def voltages(
-    states: FloatArray, params: FloatArray, ints: IntArray, n: int,
-    module: ModuleType | None = None,
+    states: FloatArray, params: FloatArray, ints: IntArray, n: int, kernels: KernelSet,
 ) -> FloatArray:  # fmt: skip
     """Applied voltages (S, T, n) of the states (S, T, w), by the kernels of (8).
 
@@ -174,41 +192,42 @@ def voltages(
         The loops' rows and structure.
     n : int
         Joints.
-    module : module, optional
-        The loops' generated kernels (:func:`rled.sim.generated.loop_module`), if any.
+    kernels : KernelSet
+        The entry points.
     """
     u = np.empty((*states.shape[:2], n))
-    run = kernels.applied_voltages if module is None else module.voltages
-    run(np.ascontiguousarray(states), params, ints, u)
+    kernels.module.voltages(np.ascontiguousarray(states), params, ints, u)
     return u
 
 
-def resolved_method(
-    options: SolverOptions, params: FloatArray, ints: IntArray, width: int
-) -> tuple[str, ModuleType | None]:
-    """The integrator these loops run and RODAS's generated kernels for them, if any:
-    ``options.method`` when named; otherwise RODAS where the generated kernels apply (or
-    ``options.kernel`` is "generic"), else LSODA.
+def resolved_method(options: SolverOptions, model: CompiledModel) -> tuple[str, KernelSet]:
+    """The integrator these loops run and the kernel set it calls: ``options.method``
+    when named; otherwise RODAS where the generated kernels apply (or ``options.kernel``
+    is "generic"), else LSODA; the generated kernels where ``options.kernel`` allows and
+    the loop traces, else the law's generic ones.
 
     Parameters
     ----------
     options : SolverOptions
         The run's options.
-    params, ints : ndarray
-        The loops' rows and structure (:class:`rled.sim.packing.CompiledModel`).
-    width : int
-        State size w.
+    model : CompiledModel
+        The packed loops.
     """
     module = None
+    params, ints, width, law = model.params, model.ints, model.width, model.kernel
     if options.kernel != "generic" and options.method in (None, "RODAS"):
         any_size = options.kernel == "generated"
-        module = generated.loop_module(params, ints, width, any_size=any_size)
-        if module is None and any_size and not generated.traceable(params, ints, width):
+        module = generated.loop_module(law, params, ints, width, any_size=any_size)
+        if module is None and any_size and not generated.traceable(law, params, ints, width):
             raise ParameterError(
                 f"{options.prefix}kernel = 'generated': this loop cannot be generated (a "
                 "voltage or current limit is a branch on the state); set it to 'auto' or "
                 "'generic'"
             )
+    found = (
+        KernelSet("generated", module) if module is not None
+        else KernelSet("generic", generated.generic_module(law))
+    )  # fmt: skip
     if options.method is not None:
-        return str(options.method), module
-    return ("RODAS" if module is not None or options.kernel == "generic" else "LSODA"), module
+        return str(options.method), found
+    return ("RODAS" if module is not None or options.kernel == "generic" else "LSODA"), found

@@ -16,13 +16,12 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numba
 import numpy as np
 from numba.extending import register_jitable
 
 from rled.control import sampled
-from rled.core.validation import FloatArray
-from rled.sim.kernels import IntArray, _integrate_loop, loop_of, loop_voltage
+from rled.core.validation import FloatArray, IntArray
+from rled.sim.kernels import loop_of
 from rled.sim.rosenbrock import specialised
 
 sampled.compiled_step()  # registers the Tustin recursion for the compiled loop below
@@ -41,7 +40,7 @@ def sampled_of(integrate: Any, voltage: Any) -> Any:
     k)`` runs the samples k_start ≤ k < k_stop of a run of ``steps`` intervals of T [s]
     (the last sample, k = steps, ends the run), so a caller can report progress between
     calls: ``p`` the held plant's row (:meth:`rled.sim.packing.CompiledModel.held`);
-    ``y`` (5n,) the held loop's state, its first 3n the plant's (i, q, q̇), and
+    ``y`` (4n,) the held loop's state, its first 3n the plant's (i, q, q̇), and
     ``state`` (5, n) the regulator's (:func:`rled.control.sampled.tustin_step`), both
     carried from call to call; every ``stride``-th sample goes into out_x (K, 3n),
     out_u (K, n, the applied voltage) and out_theta (K, m); the regulator's constants
@@ -63,7 +62,7 @@ def sampled_of(integrate: Any, voltage: Any) -> Any:
         nfev: FloatArray,
     ) -> tuple[int, int]:  # fmt: skip
         n, m = state.shape[1], gphi_t.shape[0]
-        Y = np.empty((2, 5 * n))  # the held loop: (i, q, q̇), ϑ = 0, θ̂ = u (Φ = I, Γ = 0)
+        Y = np.empty((2, 4 * n))  # the held loop: (i, q, q̇), then the held u
         qm, dqm, u, theta = np.empty(n), np.empty(n), np.empty(n), np.empty(m)
         work = np.zeros((3, n))
         record, counts = np.zeros(4 * n), np.zeros(5, dtype=np.int64)
@@ -77,8 +76,7 @@ def sampled_of(integrate: Any, voltage: Any) -> Any:
                     qm[j] = resolution[j] * np.rint(qm[j] / resolution[j])
             sampled.tustin_step(qm, dqm, rows, gphi_t, phi, T, half_eps_t, velocity, state,
                                 theta, u, work)  # fmt: skip
-            y[3 * n : 4 * n] = 0.0
-            y[4 * n :] = u
+            y[3 * n :] = u
             if k % stride == 0:
                 row = k // stride
                 out_x[row] = y[: 3 * n]
@@ -109,8 +107,6 @@ def sampled_of(integrate: Any, voltage: Any) -> Any:
     return specialised(run, integrate)
 
 
-_sampled = sampled_of(_integrate_loop, loop_voltage)
-
 #: The arguments of :func:`sampled_of`'s function, in order.
 ARGUMENTS = (
     "p", "ints", "y", "state", "T", "k_start", "k_stop", "steps", "stride", "rtol", "atol",
@@ -118,20 +114,3 @@ ARGUMENTS = (
     "velocity", "resolution", "q_noise", "dq_noise", "out_x", "out_u", "out_theta",
     "peaks", "nfev",
 )  # fmt: skip
-
-
-@numba.njit(cache=True, error_model="numpy")
-def rodas_sampled(
-    p: FloatArray, ints: IntArray, y: FloatArray, state: FloatArray, T: float,
-    k_start: int, k_stop: int, steps: int, stride: int, rtol: float, atol: float,
-    max_evaluations: float, divergence_limit: float, rows: FloatArray, gphi_t: FloatArray,
-    phi: FloatArray, half_eps_t: float, velocity: int, resolution: FloatArray,
-    q_noise: FloatArray, dq_noise: FloatArray, out_x: FloatArray, out_u: FloatArray,
-    out_theta: FloatArray, peaks: FloatArray, nfev: FloatArray,
-) -> tuple[int, int]:  # fmt: skip
-    """:func:`sampled_of` on the generic kernels."""
-    return _sampled(  # type: ignore[no-any-return]
-        p, ints, y, state, T, k_start, k_stop, steps, stride, rtol, atol, max_evaluations,
-        divergence_limit, rows, gphi_t, phi, half_eps_t, velocity, resolution, q_noise,
-        dq_noise, out_x, out_u, out_theta, peaks, nfev,
-    )  # fmt: skip

@@ -1,6 +1,6 @@
 """Straight-line code from the model's own loop-form kernels, and its exact Jacobian.
 
-The compiled closed loop (:func:`rled.sim.kernels.sample_rhs`) is written once, in loop
+The compiled closed loop (:func:`rled.sim.kernels.loop_kernels`) is written once, in loop
 form over arrays.  Run in Python on arrays of :class:`Node` values, the same function
 records every scalar operation it performs: loops over joints and over the robot's
 Fourier terms unroll, and what is known when tracing (the robot's term structure, and
@@ -178,30 +178,23 @@ class _Math:
 
 
 @contextmanager
-def tracing(modules: Sequence[Any], compiled: Sequence[tuple[Any, str]]) -> Iterator[None]:
-    """Within: each module's ``math`` records nodes, and each (module, name) compiled
-    function is its Python original, so the kernels run on :class:`Node` values.
+def tracing(modules: Sequence[Any]) -> Iterator[None]:
+    """Within: each module's ``math`` records nodes, so the kernels run on :class:`Node`
+    values.
 
     Parameters
     ----------
     modules : sequence of modules
-        Modules whose kernels call ``math``.
-    compiled : sequence of (module, str)
-        numba dispatchers to run as Python (``.py_func``) while tracing.
+        Modules whose kernels call ``math`` (others are left alone).
     """
-    saved_math = [(m, m.math) for m in modules]
-    saved = [(m, name, getattr(m, name)) for m, name in compiled]
+    saved_math = [(m, m.math) for m in modules if hasattr(m, "math")]
     try:
-        for m in modules:
+        for m, _ in saved_math:
             m.math = _Math()
-        for m, name, f in saved:
-            setattr(m, name, f.py_func)
         yield
     finally:
         for m, f in saved_math:
             m.math = f
-        for m, name, f in saved:
-            setattr(m, name, f)
 
 
 #: Derivative rules: op -> (args, d op / d arg_k) as a function of the node's arguments.

@@ -201,7 +201,7 @@ class Summaries:
     ----------
     rows : ndarray, shape (S, 6, n)
         Each run's metrics on its samples
-        (:data:`rled.analysis.metrics_kernel.FIELDS`: final error [rad], settling time
+        (:data:`rled.sim.metrics_kernel.FIELDS`: final error [rad], settling time
         [s], largest sampled |u| [V] and |i| [A], overshoot [%], energy [J]); a failed
         run's rows are those of the samples it reached.
     peak_voltage, peak_current : ndarray, shape (S, n)

@@ -7,7 +7,7 @@ At each sample t_k = kT the regulator reads (q, q̇)(t_k) through the sensor mod
 (and i(t_k), through the current sensor, when it measures the currents),
 returns u_k, and the plant (1)-(2) is integrated over [t_k, t_{k+1}] with u held
 constant (zero-order hold).  With ``simulation.solver = "compiled"`` (the default) each
-interval runs the compiled plant kernels (:func:`rled.sim.compiled.held_plant`) under
+interval runs the compiled plant kernels (:func:`rled.sim.held.held_plant`) under
 ``simulation.method`` (RODAS by default, or LSODA); with "reference" the plant's Python
 right-hand side under ODEPACK's LSODA (``scipy.integrate.odeint``, with a lower
 per-call cost for the many short intervals than ``solve_ivp``; another reference
@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.integrate import ODEintWarning, odeint
@@ -34,11 +35,13 @@ from rled.core.errors import ParameterError
 from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray, scalar, vector
 from rled.model.plant import Plant
-from rled.model.sensors import Sensors
 from rled.sim.failures import Failure, failure
 from rled.sim.options import SolverOptions
 from rled.sim.peaks import Peaks, true_peaks, unresolved
 from rled.sim.trajectory import HeldMethod, SolverStats, Trajectory
+
+if TYPE_CHECKING:
+    from rled.sim.plan import SampledPath
 
 
 def simulate_sampled(
@@ -48,11 +51,12 @@ def simulate_sampled(
     *,
     duration: float,
     output_interval: float,
-    options: SolverOptions,
-    sensors: Sensors | None = None,
+    path: SampledPath,
     progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
-    """Simulate the sampled loop from ``x0`` (regulator reset first).
+    """Simulate the sampled loop from ``x0`` (regulator reset first), as ``path`` says
+    (:func:`rled.sim.plan.plan` resolved it: the held plant's integrator and kernels, or
+    the loop compiled whole)
 
     Parameters
     ----------
@@ -66,11 +70,10 @@ def simulate_sampled(
         Simulated time [s].
     output_interval : float
         Sampling of the returned trajectory [s]; a whole multiple of T.
-    options : SolverOptions
-        Path of the plant between samples ("compiled" or "reference"), rtol and atol of
-        each interval's integration, budget and divergence limit.
-    sensors : Sensors, optional
-        Encoder quantization and noise (ideal sensors when omitted).
+    path : SampledPath
+        How the plant runs between samples; its options (rtol and atol of each
+        interval's integration, budget, divergence limit) and sensors (encoder
+        quantization and noise; ideal when ``None``).
     progress : callable, optional
         Called as ``progress(done, total)`` in sample intervals, about 200 times a run.
 
@@ -81,13 +84,8 @@ def simulate_sampled(
         drivers' limits, ``controller_states`` the regulator's recorded states
         (``theta_hat``: θ̂_k for Proposition 1); ``stats.solver`` is "sampled".
     """
-    opts = options
+    opts, sensors = path.options, path.sensors
     n = plant.n
-    if opts.solver == "reference" and opts.reference_method != "LSODA":
-        raise ParameterError(
-            f"simulation.method = {opts.method!r}: the sampled loop's reference path "
-            "integrates each interval with LSODA only; set simulation.method = 'LSODA'"
-        )
     if regulator.n != n:
         raise ParameterError(f"controller drives {regulator.n} joints but the plant has {n}")
     x = vector("initial state", x0, length=3 * n, sign="finite", per="(i, q, dq)").copy()
@@ -106,16 +104,17 @@ def simulate_sampled(
     if sensors is not None:
         sensors.reset()
     u = np.zeros(n)
-    if opts.solver == "compiled" and isinstance(regulator, SampledProposition1) and steps:
-        from rled.sim.compiled import held_regulator_run
+    if path.held == "whole" and isinstance(regulator, SampledProposition1) and steps:
+        from rled.sim.held import held_regulator_run
 
-        found = held_regulator_run(plant, regulator, x, steps, stride, opts, sensors, progress)
-        if found is not None:
-            return _compiled_run(found, regulator.sample_time, stride, n, opts)
-    if opts.solver == "compiled":
-        from rled.sim.compiled import held_plant
+        assert path.kernels is not None
+        found = held_regulator_run(plant, regulator, x, steps, stride, opts, sensors,
+                                   path.kernels, progress)  # fmt: skip
+        return _compiled_run(found, regulator.sample_time, stride, n, opts)
+    if path.kernels is not None:
+        from rled.sim.held import held_plant
 
-        advance, held = held_plant(plant, opts)
+        advance, held = held_plant(plant, opts, path.method, path.kernels)
     else:
         held = HeldMethod(integrator="LSODA", kernel="", held="reference", text="LSODA (odeint)")
         advance = _held_reference(plant, opts)
@@ -190,7 +189,7 @@ def _compiled_run(
     found: tuple[dict[str, FloatArray], tuple[int, int, float], HeldMethod], T: float, stride: int,
     n: int, opts: SolverOptions,
 ) -> Trajectory:  # fmt: skip
-    """The trajectory of :func:`rled.sim.compiled.held_regulator_run`, or the failure it
+    """The trajectory of :func:`rled.sim.held.held_regulator_run`, or the failure it
     met, raised as the Python loop raises it."""
     from rled.sim import sampled_kernel
     from rled.sim.rodas import RODAS_FAILURES
@@ -260,7 +259,7 @@ def _held_peaks(
 def _held_reference(
     plant: Plant, opts: SolverOptions
 ) -> Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]]:
-    """:func:`rled.sim.compiled.held_plant` on the reference path: ``odeint`` calling the
+    """:func:`rled.sim.held.held_plant` on the reference path: ``odeint`` calling the
     plant's Python right-hand side (the cross-check of the compiled one)."""
 
     def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:

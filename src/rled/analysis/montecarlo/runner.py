@@ -57,7 +57,7 @@ from rled.core.validation import FloatArray, integer
 from rled.io.files import atomic_write, claim, json_file, write_set
 from rled.io.plots import figure_files
 from rled.io.scenario import Scenario
-from rled.sim.api import stacks
+from rled.sim.plan import plan
 
 #: Samples per task (a row block written at once) on the reference path.
 CHUNK = 10
@@ -252,7 +252,8 @@ def _prepare(
         atomic_write(meta_path, lambda f: f.write(text))
         atomic_write(csv, lambda f: f.write(",".join(cols) + "\n"))
     todo = [(k, values[k]) for k in range(done, samples)]
-    chunk = BATCH if stacks([sc.law()], sc.solver) else CHUNK
+    stacked = plan([sc.plant], [sc.law()], sc.solver, sensors=sc.sensors).kind == "compiled"
+    chunk = BATCH if stacked else CHUNK
     blocks = [todo[i : i + chunk] for i in range(0, len(todo), chunk)]
     return csv, done, blocks
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from types import MappingProxyType
 
 import numpy as np
@@ -31,13 +32,56 @@ import numpy as np
 from rled.control.baselines.current import CurrentLaw
 from rled.control.baselines.torque import StaticMotorModel, TorqueGains
 from rled.control.proposition1 import Proposition1
-from rled.control.protocol import measured_current
+from rled.control.protocol import CompiledLaw, LawKernel, measured_current
 from rled.core.validation import FloatArray
-from rled.model.plant import Plant, armature_voltage
+from rled.model.plant import Plant
 from rled.model.robots.protocol import Robot
 
 #: Default current-loop bandwidth, in units of each winding's R̂/L̂.
 BANDWIDTH_RATIO = 10.0
+
+
+def current_reference(
+    q: FloatArray, dq: FloatArray, lp: FloatArray, ghat: FloatArray, out: FloatArray
+) -> None:
+    """Kernel of i* = K̂_m⁻¹ (−K_p q̃ − K_d q̇ + ĝ(q)) [A] (block: R̂, K̂_m, K̂_b, q_d,
+    K_p, K_d, L̂, α)."""
+    n = q.shape[0]
+    for j in range(n):
+        tau = -lp[4 * n + j] * (q[j] - lp[3 * n + j]) - lp[5 * n + j] * dq[j] + ghat[j]
+        out[j] = tau / lp[n + j]
+
+
+def cascade_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    ghat: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of u = α L̂ (i* − i) + α R̂ ∫(i* − i) dt + K̂_b q̇ [V]: eq. (1) inverted with
+    the PI loop's current α ∫e and rate α e (:func:`rled.model.plant.armature_voltage`)."""
+    n = q.shape[0]
+    current_reference(q, dq, lp, ghat, out)
+    for j in range(n):
+        a = lp[7 * n + j]
+        out[j] = lp[6 * n + j] * (a * (out[j] - i[j])) + lp[j] * (a * xc[j]) + lp[2 * n + j] * dq[j]
+
+
+def cascade_rate(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
+    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of d/dt ∫(i* − i) dt = i* − i."""
+    current_reference(q, dq, lp, ghat, out)
+    for j in range(q.shape[0]):
+        out[j] -= i[j]
+
+
+#: The cascade's compiled kernels (they read i from the loop state).
+KERNEL = LawKernel(
+    voltage=cascade_voltage,
+    rate=cascade_rate,
+    name="rled.control.baselines.cascade:KERNEL",
+    helpers=(current_reference,),
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -73,6 +117,18 @@ class Cascade(CurrentLaw):
         """The current loops' integrators ∫(i* − i) dt, one per joint."""
         return self.n
 
+    @cached_property
+    def block(self) -> FloatArray:
+        """The law's parameter block: R̂, K̂_m, K̂_b, q_d, K_p, K_d, L̂, α (n each)."""
+        m = self.motor
+        return np.concatenate((m.resistance, m.Km, m.Kb, self.q_desired, self.Kp, self.Kd,
+                               self.inductance, self.bandwidth))  # fmt: skip
+
+    def compiled_law(self) -> CompiledLaw:
+        """The law's kernel (:data:`KERNEL`), block and gravity model."""
+        return CompiledLaw(kernel=KERNEL, block=self.block, n_states=self.n,
+                           gravity_model=self.robot)  # fmt: skip
+
     def current_reference(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """i* = K̂_m⁻¹ (−K_p q̃ − K_d q̇ + ĝ(q)) [A].
 
@@ -81,8 +137,9 @@ class Cascade(CurrentLaw):
         q, dq : ndarray, shape (n,)
             Link positions [rad] and rates [rad/s].
         """
-        tau = -self.Kp * (q - self.q_desired) - self.Kd * dq + self.robot.gravity(q)
-        return np.asarray(tau / self.motor.Km)
+        out = np.empty(self.n)
+        current_reference(q, dq, self.block, self.robot.gravity(q), out)
+        return out
 
     def derivative(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
@@ -100,7 +157,10 @@ class Cascade(CurrentLaw):
         i : ndarray, shape (n,)
             Measured armature currents [A] (required: the law measures them).
         """
-        return self.current_reference(q, dq) - measured_current(i, "the cascade law")
+        out = np.empty(self.n)
+        cascade_rate(q, dq, measured_current(i, "the cascade law"), xc, out, self.block,
+                     self.robot.gravity(q), out, out)  # fmt: skip
+        return out
 
     def voltage(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
@@ -118,11 +178,10 @@ class Cascade(CurrentLaw):
         i : ndarray, shape (n,)
             Measured armature currents [A] (required: the law measures them).
         """
-        error = self.current_reference(q, dq) - measured_current(i, "the cascade law")
-        a = self.bandwidth
-        # eq. (1) inverted with the PI loop's current a ∫e and rate a e
-        return armature_voltage(inductance=self.inductance, resistance=self.motor.resistance,
-                                Kb=self.motor.Kb, i=a * xc, di=a * error, dq=dq)  # fmt: skip
+        out = np.empty(self.n)
+        cascade_voltage(q, dq, measured_current(i, "the cascade law"), xc, self.block,
+                        self.robot.gravity(q), out)  # fmt: skip
+        return out
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
         """The integrators, as ``current_integral``.

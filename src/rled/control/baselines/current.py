@@ -2,7 +2,8 @@
 
 Such a law declares ``measures_current = True``; the simulator then passes the currents
 to its ``derivative`` and ``voltage`` as the keyword ``i``
-(:func:`rled.control.protocol.measures_current`), on the reference path.
+(:func:`rled.control.protocol.measures_current`); compiled, their kernels read i from the
+loop state.
 """
 
 from __future__ import annotations

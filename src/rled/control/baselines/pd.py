@@ -5,14 +5,45 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rled.control.baselines.torque import StaticMotorModel, TorqueGains, TorqueLaw
+from rled.control.baselines.torque import (
+    CompiledTorqueLaw,
+    StaticMotorModel,
+    TorqueGains,
+    no_rate,
+    static_voltage,
+)
 from rled.control.proposition1 import Proposition1
+from rled.control.protocol import LawKernel
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 
 
+def pd_torque(
+    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, ghat: FloatArray,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of τ = −K_p q̃ − K_d q̇ [N m] (block: R̂, K̂_m, K̂_b, q_d, K_p, K_d)."""
+    n = q.shape[0]
+    for j in range(n):
+        out[j] = -lp[4 * n + j] * (q[j] - lp[3 * n + j]) - lp[5 * n + j] * dq[j]
+
+
+def pd_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    ghat: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of plain PD's command through the static motor model [V]."""
+    pd_torque(q, dq, xc, lp, ghat, out)
+    static_voltage(out, dq, lp, out)
+
+
+#: Plain PD's compiled kernels.
+KERNEL = LawKernel(voltage=pd_voltage, rate=no_rate, name="rled.control.baselines.pd:KERNEL",
+                   helpers=(pd_torque, static_voltage))  # fmt: skip
+
+
 @dataclass(frozen=True, kw_only=True)
-class PD(TorqueLaw):
+class PD(CompiledTorqueLaw):
     """Plain PD (module docstring).
 
     Parameters
@@ -27,9 +58,12 @@ class PD(TorqueLaw):
     Kd: FloatArray
     q_desired: FloatArray
     motor: StaticMotorModel
+    kernel = KERNEL
+    _torque_kernel = staticmethod(pd_torque)
 
-    def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        return -self.Kp * (q - self.q_desired) - self.Kd * dq
+    def gains(self) -> tuple[FloatArray, ...]:
+        # K_p, K_d after the motor rows and q_d
+        return self.Kp, self.Kd
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> PD:

@@ -8,15 +8,51 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rled.control.baselines.torque import StaticMotorModel, TorqueGains, TorqueLaw
+from rled.control.baselines.pd import pd_torque
+from rled.control.baselines.torque import (
+    CompiledTorqueLaw,
+    StaticMotorModel,
+    TorqueGains,
+    no_rate,
+    static_voltage,
+)
 from rled.control.proposition1 import Proposition1
+from rled.control.protocol import LawKernel
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.robots.protocol import Robot
 
 
+def pd_gravity_torque(
+    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, ghat: FloatArray,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of τ = −K_p q̃ − K_d q̇ + ĝ(q) [N m] (block as plain PD's)."""
+    pd_torque(q, dq, xc, lp, ghat, out)
+    for j in range(q.shape[0]):
+        out[j] += ghat[j]
+
+
+def pd_gravity_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    ghat: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of PD + ĝ's command through the static motor model [V]."""
+    pd_gravity_torque(q, dq, xc, lp, ghat, out)
+    static_voltage(out, dq, lp, out)
+
+
+#: PD + ĝ's compiled kernels.
+KERNEL = LawKernel(
+    voltage=pd_gravity_voltage,
+    rate=no_rate,
+    name="rled.control.baselines.pd_gravity:KERNEL",
+    helpers=(pd_torque, pd_gravity_torque, static_voltage),
+)
+
+
 @dataclass(frozen=True, kw_only=True)
-class PDGravity(TorqueLaw):
+class PDGravity(CompiledTorqueLaw):
     """PD plus gravity compensation (Takegaki & Arimoto 1981), behind the static motor model.
 
     Parameters
@@ -36,10 +72,17 @@ class PDGravity(TorqueLaw):
     q_desired: FloatArray
     robot: Robot
     motor: StaticMotorModel
+    kernel = KERNEL
+    _torque_kernel = staticmethod(pd_gravity_torque)
 
-    def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        # τ = −K_p q̃ − K_d q̇ + ĝ(q) [N m].
-        return -self.Kp * (q - self.q_desired) - self.Kd * dq + self.robot.gravity(q)
+    def gains(self) -> tuple[FloatArray, ...]:
+        # K_p, K_d after the motor rows and q_d
+        return self.Kp, self.Kd
+
+    @property
+    def gravity_model(self) -> Robot:
+        """The nominal robot: ĝ(q)."""
+        return self.robot
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> PDGravity:

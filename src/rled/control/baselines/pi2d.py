@@ -12,16 +12,58 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-import numpy as np
-
-from rled.control.baselines.torque import StaticMotorModel, TorqueGains, TorqueLaw
+from rled.control.baselines.torque import (
+    CompiledTorqueLaw,
+    StaticMotorModel,
+    TorqueGains,
+    static_voltage,
+)
 from rled.control.proposition1 import Proposition1
+from rled.control.protocol import LawKernel
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 
 
+def pi2d_torque(
+    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, ghat: FloatArray,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of τ = −K_p q̃ − K_d ϑ − K_i ∫(q̃ − ϑ) [N m] (block: R̂, K̂_m, K̂_b, q_d,
+    K_p, K_d, K_i, A, B; xc = (ϑ, ∫(q̃ − ϑ)))."""
+    n = q.shape[0]
+    for j in range(n):
+        out[j] = (-lp[4 * n + j] * (q[j] - lp[3 * n + j]) - lp[5 * n + j] * xc[j]
+                  - lp[6 * n + j] * xc[n + j])  # fmt: skip
+
+
+def pi2d_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    ghat: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of PI²D's command through the static motor model [V]."""
+    pi2d_torque(q, dq, xc, lp, ghat, out)
+    static_voltage(out, dq, lp, out)
+
+
+def pi2d_rate(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
+    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of (ϑ̇ = −A ϑ + B q̇, d/dt ∫(q̃ − ϑ) = q̃ − ϑ)."""
+    n = q.shape[0]
+    for j in range(n):
+        out[j] = -lp[7 * n + j] * xc[j] + lp[8 * n + j] * dq[j]
+        out[n + j] = (q[j] - lp[3 * n + j]) - xc[j]
+
+
+#: PI²D's compiled kernels.
+KERNEL = LawKernel(voltage=pi2d_voltage, rate=pi2d_rate,
+                   name="rled.control.baselines.pi2d:KERNEL",
+                   helpers=(pi2d_torque, static_voltage))  # fmt: skip
+
+
 @dataclass(frozen=True, kw_only=True)
-class PI2D(TorqueLaw):
+class PI2D(CompiledTorqueLaw):
     """PI²D (Ortega, Loría & Kelly 1995, the paper's [9]) behind the static motor model.
 
     Parameters
@@ -43,20 +85,17 @@ class PI2D(TorqueLaw):
     B: FloatArray
     q_desired: FloatArray
     motor: StaticMotorModel
+    kernel = KERNEL
+    _torque_kernel = staticmethod(pi2d_torque)
 
     @property
     def n_states(self) -> int:
         """ϑ and ∫(q̃ − ϑ), n each."""
         return 2 * self.n
 
-    def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        # (ϑ̇ = −Aϑ + Bq̇, q̃ − ϑ).
-        vartheta = xc[: self.n]
-        return np.concatenate((-self.A * vartheta + self.B * dq, (q - self.q_desired) - vartheta))
-
-    def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        # τ = −K_p q̃ − K_d ϑ − K_i ∫(q̃ − ϑ) [N m].
-        return -self.Kp * (q - self.q_desired) - self.Kd * xc[: self.n] - self.Ki * xc[self.n :]
+    def gains(self) -> tuple[FloatArray, ...]:
+        # K_p, K_d, K_i, A, B after the motor rows and q_d
+        return self.Kp, self.Kd, self.Ki, self.A, self.B
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
         # ``vartheta`` (..., n) [rad] and ``integral`` (..., n) [rad s].

@@ -10,14 +10,57 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-from rled.control.baselines.torque import StaticMotorModel, TorqueGains, TorqueLaw
+from rled.control.baselines.pd import pd_torque
+from rled.control.baselines.torque import (
+    CompiledTorqueLaw,
+    StaticMotorModel,
+    TorqueGains,
+    static_voltage,
+)
 from rled.control.proposition1 import Proposition1
+from rled.control.protocol import LawKernel
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 
 
+def pid_torque(
+    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, ghat: FloatArray,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of τ = −K_p q̃ − K_d q̇ − K_i ∫q̃ [N m] (block: R̂, K̂_m, K̂_b, q_d, K_p, K_d,
+    K_i; xc = ∫q̃)."""
+    pd_torque(q, dq, xc, lp, ghat, out)
+    n = q.shape[0]
+    for j in range(n):
+        out[j] -= lp[6 * n + j] * xc[j]
+
+
+def pid_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    ghat: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of PID's command through the static motor model [V]."""
+    pid_torque(q, dq, xc, lp, ghat, out)
+    static_voltage(out, dq, lp, out)
+
+
+def pid_rate(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
+    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of d/dt ∫q̃ = q̃."""
+    n = q.shape[0]
+    for j in range(n):
+        out[j] = q[j] - lp[3 * n + j]
+
+
+#: PID's compiled kernels.
+KERNEL = LawKernel(voltage=pid_voltage, rate=pid_rate, name="rled.control.baselines.pid:KERNEL",
+                   helpers=(pd_torque, pid_torque, static_voltage))  # fmt: skip
+
+
 @dataclass(frozen=True, kw_only=True)
-class PID(TorqueLaw):
+class PID(CompiledTorqueLaw):
     """Linear PID behind the static motor model.
 
     Parameters
@@ -35,19 +78,17 @@ class PID(TorqueLaw):
     Ki: FloatArray
     q_desired: FloatArray
     motor: StaticMotorModel
+    kernel = KERNEL
+    _torque_kernel = staticmethod(pid_torque)
 
     @property
     def n_states(self) -> int:
         """∫q̃, one per joint."""
         return self.n
 
-    def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        # d/dt ∫q̃ = q̃.
-        return q - self.q_desired
-
-    def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        # τ = −K_p q̃ − K_d q̇ − K_i ∫q̃ [N m].
-        return -self.Kp * (q - self.q_desired) - self.Kd * dq - self.Ki * xc
+    def gains(self) -> tuple[FloatArray, ...]:
+        # K_p, K_d, K_i after the motor rows and q_d
+        return self.Kp, self.Kd, self.Ki
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
         # ``integral`` (..., n) [rad s].

@@ -38,16 +38,19 @@ baseline is tuned to lose, or to win.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 
 from rled.control.proposition1 import Proposition1
-from rled.control.protocol import Controller
+from rled.control.protocol import CompiledLaw, Controller, LawKernel
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant, armature_voltage
+from rled.model.robots.protocol import Robot
 
 
 @dataclass(frozen=True)
@@ -204,3 +207,72 @@ class TorqueLaw(BaselineLaw, Controller):
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
         return MappingProxyType({})  # none by default
+
+
+class CompiledTorqueLaw(TorqueLaw):
+    """Mixin of a torque-level law with a compiled form.
+
+    A subclass also has its compiled kernels (``kernel``, and ``_torque_kernel(q, dq, xc,
+    lp, ghat, out)``, τ [N m] from the block ``lp``) and the gains that follow R̂, K̂_m,
+    K̂_b and q_d in its block (``gains``); this supplies its compiled form, and τ and the
+    state's rate by those kernels (one definition for both paths).
+    """
+
+    kernel: ClassVar[LawKernel]
+    _torque_kernel: ClassVar[Callable[..., None]]
+
+    def gains(self) -> tuple[FloatArray, ...]:
+        """The block's rows after R̂, K̂_m, K̂_b and q_d, n each; defined by each law."""
+        raise NotImplementedError
+
+    @property
+    def gravity_model(self) -> Robot | None:
+        """The robot whose g(q) the law compensates (none by default)."""
+        return None
+
+    @cached_property
+    def block(self) -> FloatArray:
+        """The law's parameter block: R̂, K̂_m, K̂_b, q_d, then :meth:`gains` (n each)."""
+        m = self.motor
+        return np.concatenate((m.resistance, m.Km, m.Kb, self.q_desired, *self.gains()))
+
+    def compiled_law(self) -> CompiledLaw:
+        """The law's kernel and block (:class:`~rled.control.protocol.CompiledLaw`)."""
+        return CompiledLaw(
+            kernel=self.kernel, block=self.block, n_states=self.n_states,
+            gravity_model=self.gravity_model,
+        )  # fmt: skip
+
+    def _ghat(self, q: FloatArray) -> FloatArray:
+        """ĝ(q) of the gravity model [N m] (zeros without one)."""
+        model = self.gravity_model
+        return np.zeros(self.n) if model is None else np.asarray(model.gravity(q), dtype=float)
+
+    def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
+        out = np.empty(self.n)
+        type(self)._torque_kernel(q, dq, xc, self.block, self._ghat(q), out)
+        return out
+
+    def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
+        out = np.empty(self.n_states)
+        if self.n_states:
+            zero = np.zeros(self.n)
+            self.kernel.rate(q, dq, zero, xc, zero, self.block, self._ghat(q),
+                             np.empty(3 * self.n), out)  # fmt: skip
+        return out
+
+
+# -- kernels: loop form, shared with the compiled path (rled.sim.kernels) -----------------
+def static_voltage(tau: FloatArray, dq: FloatArray, lp: FloatArray, out: FloatArray) -> None:
+    """Kernel of u = R̂ (τ / K̂_m) + K̂_b q̇ into ``out`` (may be ``tau``) [V], R̂, K̂_m,
+    K̂_b the first three rows of a torque law's block ``lp``."""
+    n = dq.shape[0]
+    for j in range(n):
+        out[j] = lp[j] * (tau[j] / lp[n + j]) + lp[2 * n + j] * dq[j]
+
+
+def no_rate(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
+    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """The state rate of a static law: it has no state."""

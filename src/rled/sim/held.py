@@ -1,0 +1,181 @@
+"""The plant under a zero-order hold, compiled: what the sampled-data loop integrates
+between samples (:mod:`rled.sim.zoh`).
+
+The held plant is the closed loop of :data:`rled.sim.kernels.HELD`, a kernel with no
+law in it: the voltage held for the interval is part of its state.  Proposition 1's
+sampled loop can also run compiled whole, sensors and Tustin recursion included
+(:mod:`rled.sim.sampled_kernel`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from rled.control.sampled import SampledProposition1
+from rled.core.interrupts import check as check_interrupt
+from rled.core.validation import FloatArray
+from rled.model.plant import Plant
+from rled.model.sensors import Sensors
+from rled.sim import rosenbrock
+from rled.sim.compiled import METHOD, lsoda
+from rled.sim.options import SolverOptions
+from rled.sim.packing import CompiledModel
+from rled.sim.rodas import RODAS_FAILURES, KernelSet, resolved_method
+from rled.sim.trajectory import HeldMethod
+
+
+def held_model(plant: Plant, options: SolverOptions) -> tuple[CompiledModel, str, KernelSet]:
+    """The held plant packed, with the integrator and kernels ``options`` resolve to for it.
+
+    Parameters
+    ----------
+    plant : Plant
+        The continuous plant.
+    options : SolverOptions
+        The run's options.
+    """
+    model = CompiledModel.held(plant)
+    integrator, kernels = resolved_method(options, model)
+    return model, integrator, kernels
+
+
+def held_plant(
+    plant: Plant, options: SolverOptions, integrator: str, kernels: KernelSet
+) -> tuple[Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]], HeldMethod]:
+    """The compiled plant under a zero-order hold, for the sampled-data loop.
+
+    Parameters
+    ----------
+    plant : Plant
+        The continuous plant.
+    options : SolverOptions
+        rtol and atol of each interval.
+    integrator, kernels : str, KernelSet
+        What integrates it (:func:`held_model`).
+
+    Returns
+    -------
+    advance : callable
+        ``advance(x, u, times) -> (states, evaluations, message)``: eq. (1)-(2) from
+        x (i, q, q̇), shape (3n,), at ``times[0]``, with the voltage u, shape (n,), held,
+        states (i, q, q̇) at each of ``times`` (shape (len(times), 3n); ``[0, T]`` for one
+        sample interval), by ``options.method`` (RODAS in numba, on the generated
+        kernels where ``options.kernel`` asks for them and the plant traces, or LSODA
+        through ``odeint``) with the compiled right-hand side; ``message`` is empty on
+        success.
+    method : HeldMethod
+        What integrates the plant.
+    """
+    model = CompiledModel.held(plant)
+    n, w = model.n, model.width
+    y = np.zeros(w)
+    status = np.zeros((1, 2))
+    limits = np.array([math.inf, math.inf, 0.0])
+    args = (model.params, model.ints, status, limits, np.empty(w))
+    record, counts = np.zeros(4 * n), np.zeros(5, dtype=np.int64)
+    method, found = integrator, kernels
+    rodas_loop = found.module.loop
+
+    def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:
+        y[: 3 * n], y[3 * n :] = x, u
+        if method == "RODAS":
+            Y = np.empty((times.size, w))
+            code, _ = rodas_loop(
+                model.params[0], model.ints, y, times, options.rtol, options.atol,
+                times[-1] - times[0], 1e9, math.inf, Y, record, counts,
+            )  # fmt: skip
+            check_interrupt()
+            message = "" if code == 0 else RODAS_FAILURES[code][1] or "the state became non-finite"
+            return Y[:, : 3 * n], int(counts[rosenbrock.NFEV]), message
+        limits[2] = 0.0
+        Y, info = lsoda(found, y, times, args, w, options, mxstep=100_000)  # message returned
+        message = str(info["message"])
+        if status[0, 0] != 0.0:
+            status[:] = 0.0
+            message = "the state became non-finite"
+        elif message == "Integration successful.":
+            message = ""
+        check_interrupt()
+        return Y[:, : 3 * n], int(limits[2]), message
+
+    if method != "RODAS":
+        return advance, HeldMethod(integrator=method, kernel="", held="compiled", text=METHOD)
+    kernel = found.kind
+    return advance, HeldMethod(
+        integrator="RODAS",
+        kernel=kernel,
+        held="compiled",
+        text=f"RODAS (numba, compiled), {kernel} kernel",
+    )
+
+
+def held_regulator_run(
+    plant: Plant, regulator: SampledProposition1, x0: FloatArray, steps: int, stride: int,
+    options: SolverOptions, sensors: Sensors | None, kernels: KernelSet,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[dict[str, FloatArray], tuple[int, int, float], HeldMethod]:  # fmt: skip
+    """Proposition 1's sampled loop compiled whole (:mod:`rled.sim.sampled_kernel`), the
+    held plant on RODAS.
+
+    Parameters
+    ----------
+    plant : Plant
+        The continuous plant.
+    regulator : SampledProposition1
+        The regulator (its constants; its own state is not used).
+    x0 : ndarray, shape (3n,)
+        Initial plant state.
+    steps, stride : int
+        Sample intervals, and the samples per output row.
+    options : SolverOptions
+        The run's options.
+    sensors : Sensors, optional
+        The sensor model (no current sensor is read).
+    kernels : KernelSet
+        The held plant's RODAS kernels (:func:`held_model`).
+    progress : callable, optional
+        ``progress(done, total)`` in sample intervals, about 200 times a run.
+
+    Returns
+    -------
+    (outputs, (status, k, nfev), method)
+        ``x`` (K, 3n), ``u`` (K, n) applied voltages, ``theta_hat`` (K, m) and
+        ``peaks`` (4n,); the kernel's status (:mod:`rled.sim.sampled_kernel`), the sample
+        it stopped at and its evaluations; what integrated the plant.
+    """
+    model, found = CompiledModel.held(plant), kernels
+    n, m, rows = plant.n, regulator.regulator.m, steps // stride + 1
+    out = {"x": np.zeros((rows, 3 * n)), "u": np.zeros((rows, n)),
+           "theta_hat": np.zeros((rows, m)), "peaks": np.full(4 * n, -1.0)}  # fmt: skip
+    zeros = np.zeros((steps + 1, n))
+    q_noise, dq_noise = (zeros, zeros) if sensors is None else sensors.noise_table(steps + 1, n)
+    res = None if sensors is None else sensors.resolution
+    rows_k, gphi_t, phi, T, half_eps_t, velocity = regulator.recursion()
+    y, state, nfev = np.zeros(4 * n), regulator.rest_state(), np.zeros(1)
+    y[: 3 * n] = x0
+    run = found.module.sampled
+    resolution = np.zeros(n) if res is None else np.asarray(res, dtype=float)
+    chunk = max(1, -(-steps // 200))  # ceiling: about 200 calls, a progress report each
+    status, k = 0, 0
+    while status == 0 and k <= steps:
+        if progress is not None and k < steps:
+            progress(k, steps)
+        status, k = run(
+            model.params[0], model.ints, y, state, T, k, min(k + chunk, steps + 1), steps,
+            stride, options.rtol, options.atol, float(options.max_evaluations),
+            options.divergence_limit, rows_k, gphi_t, phi, half_eps_t, velocity, resolution,
+            q_noise, dq_noise, out["x"], out["u"], out["theta_hat"], out["peaks"], nfev,
+        )  # fmt: skip
+        check_interrupt()
+    if status == 0 and progress is not None:
+        progress(steps, steps)
+    kernel = found.kind
+    return (
+        out,
+        (status, k, nfev[0]),
+        HeldMethod(integrator="RODAS", kernel=kernel, held="whole",
+                   text=f"RODAS (numba, compiled), {kernel} kernel, loop compiled whole"),
+    )  # fmt: skip

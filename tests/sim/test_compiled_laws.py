@@ -1,0 +1,105 @@
+"""Every law with a compiled form runs compiled, and the compiled run is its reference-path
+run: the same closed loop integrated by numba's RODAS (or LSODA) on the law's kernels,
+against SciPy's LSODA on the law's Python methods at tight tolerances."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import rled
+from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
+from rled.control.protocol import compiled_law
+from rled.control.registry import KINDS
+
+TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-12)
+#: The compiled path (its default kernels) at a tolerance that leaves PI²D's divergence,
+#: which amplifies every error, within the comparison's bound.
+CLOSE = rled.SolverOptions(rtol=1e-10, atol=1e-12)
+#: The laws with a compiled form; the others (their note in the issue) run on SciPy.
+COMPILED = ("proposition1", "pd_gravity", "pid", "pi2d", "pd", "cascade")
+KW = {"duration": 2.0, "output_interval": 0.01}
+
+
+@pytest.mark.parametrize("kind", COMPILED)
+def test_a_compiled_law_is_its_reference_run(kind: str, paper: rled.Scenario) -> None:
+    """On the Section 4 arm, each law compiled (the default kernels) against its reference
+    run: positions within 1e-8 rad, currents within 1e-6 of their peak, the voltages
+    too, and the run says it was the compiled path (PI²D diverges on this arm with these
+    gains, test_baselines; its first 0.25 s are compared, then both paths must report the
+    divergence)."""
+    law = paper.regulator(kind)
+    assert compiled_law(law) is not None
+    kw = dict(KW, duration=0.25) if kind == "pi2d" else KW
+    ran = rled.simulate(paper.plant, law, paper.initial_state, solver=CLOSE, **kw)  # type: ignore[arg-type]
+    ref = rled.simulate(paper.plant, law, paper.initial_state, solver=TIGHT, **kw)  # type: ignore[arg-type]
+    assert (ran.stats.solver, ran.stats.integrator) == ("compiled", "RODAS")
+    assert ref.stats.solver == "reference"
+    assert np.abs(ran.q - ref.q).max() < 1e-8
+    scale = np.abs(ref.current).max()
+    assert np.abs(ran.current - ref.current).max() < 1e-6 * scale
+    assert np.abs(ran.voltage - ref.voltage).max() < 1e-6 * np.abs(ref.voltage).max()
+    for key, states in ref.controller_states.items():
+        np.testing.assert_allclose(ran.controller_states[key], states, rtol=1e-6,
+                                   atol=1e-8 * max(1.0, np.abs(states).max()))  # fmt: skip
+    if kind == "pi2d":
+        for solver in ("compiled", TIGHT):
+            with pytest.raises(rled.SimulationError, match="diverged"):
+                rled.simulate(paper.plant, law, paper.initial_state, duration=5.0, solver=solver)
+
+
+def test_a_law_with_a_gravity_model_on_every_kernel_set(paper: rled.Scenario) -> None:
+    """PD + ĝ (its ĝ(q) from the nominal robot, packed beside the plant's own g(q)) on the
+    generic kernels under RODAS and under LSODA: each the path it names, each its
+    reference run."""
+    law = paper.regulator("pd_gravity")
+    ref = rled.simulate(paper.plant, law, paper.initial_state, solver=TIGHT, **KW)
+    for opts, ran_as in (
+        (rled.SolverOptions(kernel="generic"), ("RODAS", "generic")),
+        (rled.SolverOptions(method="LSODA", rtol=1e-10, atol=1e-12), ("LSODA", "")),
+    ):
+        ran = rled.simulate(paper.plant, law, paper.initial_state, solver=opts, **KW)
+        assert (ran.stats.integrator, ran.stats.kernel) == ran_as
+        assert np.abs(ran.q - ref.q).max() < 1e-8
+
+
+def test_the_gravity_model_is_the_nominal_robot_not_the_plant(paper: rled.Scenario) -> None:
+    """A law designed on the nominal robot and run on a heavier arm compensates the
+    nominal g(q), on both paths: the compiled loop reads the law's model, not the
+    plant's (the two runs agree, and differ from a law whose model is the true arm)."""
+    arm = paper.plant.robot
+    assert isinstance(arm, rled.PlanarTwoLink)
+    heavy = replace(paper.plant, robot=replace(arm, masses=arm.masses * 1.3))
+    law = paper.regulator("pd_gravity")
+    ran = rled.simulate(heavy, law, paper.initial_state, **KW)
+    ref = rled.simulate(heavy, law, paper.initial_state, solver=TIGHT, **KW)
+    assert np.abs(ran.q - ref.q).max() < 1e-8
+    matched = replace(law, robot=heavy.robot)
+    other = rled.simulate(heavy, matched, paper.initial_state, **KW)
+    assert np.abs(other.q - ran.q).max() > 1e-4
+
+
+def test_a_box_of_plants_runs_as_one_compiled_batch(paper: rled.Scenario) -> None:
+    """The cascade on four plants of the ±10 % box: one stacked compiled batch, each run
+    the one it gives alone."""
+    params = uncertain_parameters(paper)
+    plants = [sample_scenario(paper, params, v).plant for v in draw(params, 4, seed=5)]
+    law = paper.regulator("cascade")
+    batch = rled.simulate_many(plants, [law] * 4, paper.initial_state, **KW)
+    assert batch.stats.solver == "compiled"
+    for plant, run in zip(plants, batch.outcomes(), strict=True):
+        alone = rled.simulate(plant, law, paper.initial_state, solver=TIGHT, **KW)
+        assert isinstance(run, rled.Trajectory)
+        assert np.abs(run.q - alone.q).max() < 1e-8
+
+
+@pytest.mark.parametrize("kind", sorted(set(KINDS) - set(COMPILED)))
+def test_a_law_without_a_compiled_form_says_it_ran_on_scipy(
+    kind: str, paper: rled.Scenario
+) -> None:
+    law = paper.regulator(kind)
+    assert compiled_law(law) is None
+    ran = rled.simulate(paper.plant, law, paper.initial_state, duration=0.05)
+    assert (ran.stats.solver, ran.stats.integrator) == ("reference", "LSODA")
