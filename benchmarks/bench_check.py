@@ -18,7 +18,7 @@ from rled.analysis.certify.check import check
 from rled.analysis.certify.compiled import certified_gaps
 from rled.analysis.certify.conditions import evaluate
 from rled.analysis.certify.remark2 import Gains, derive
-from rled.analysis.certify.uncertainty import MotorBox
+from rled.model.uncertainty import MotorBox
 
 
 def candidates(c: rled.Proposition1, k: int, rng: np.random.Generator) -> Gains:

@@ -34,8 +34,9 @@ import numpy as np
 
 import rled
 from common import best_time, machine
-from rled.analysis.montecarlo.runner import BATCH, montecarlo
+from rled.analysis.montecarlo.runner import BATCH
 from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
+from rled.io.montecarlo import montecarlo
 from rled.sim.plan import plan
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)

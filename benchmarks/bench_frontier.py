@@ -13,9 +13,9 @@ from dataclasses import replace
 
 import rled
 from common import machine
-from rled.analysis.certify.uncertainty import Uncertainty
 from rled.analysis.frontier import frontier
 from rled.analysis.tune import tune_scenario
+from rled.model.uncertainty import Uncertainty
 
 DELTAS = (0.0, 0.0125, 0.025, 0.0375, 0.05, 0.0625, 0.075, 0.0875, 0.1)
 

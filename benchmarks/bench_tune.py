@@ -15,11 +15,12 @@ kernel); the winners must be the same.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import rled
 from common import machine
 from rled.analysis.certify.check import check
-from rled.analysis.tune import TuneSettings, tune
+from rled.analysis.tune import SEARCH_SOLVER, TuneSettings, tune
 
 
 def settling(sc: rled.Scenario, c: rled.Proposition1) -> tuple[float, float]:
@@ -39,7 +40,8 @@ def main() -> None:
         f"paper gains: settling {base_ts:.2f} s, peak |u| {base_u:.1f} V, "
         f"certified over the box: {base_ok}"
     )
-    paths = {"before": {"method": "LSODA", "kernel": "generic", "certificate": "numpy"}, "now": {}}
+    before = replace(SEARCH_SOLVER, method="LSODA", kernel="generic")
+    paths = {"before": {"solver": before, "certificate": "numpy"}, "now": {}}
     for seed in (0, 1, 2):
         took, found = {}, {}
         for name, kw in paths.items():

@@ -33,10 +33,10 @@ import numpy as np
 import rled
 from common import machine
 from rled.analysis.identify.excitation import experiment
+from rled.analysis.identify.log import Log
 from rled.analysis.identify.motor import identify_motors
 from rled.cli.identify import MISFIT_LAG1, POSITION_NOISE_WARNING
 from rled.control.playback import Playback
-from rled.io.logs import Log
 
 RATES = (10_000, 1_000, 500)
 EXPERIMENTS = ("multisine", "proposition1", "pd_gravity")

@@ -83,9 +83,43 @@ def test_the_cycle_finder_finds_a_cycle() -> None:
 
 def test_the_import_graph_sees_function_level_imports() -> None:
     graph = import_graph()
-    # rled.cli.common imports rled.sim.compiled inside a function
-    assert "rled.sim.compiled" in graph["rled.cli.common"]
+    # rled.cli.common imports rled.sim.plan inside a function
+    assert "rled.sim.plan" in graph["rled.cli.common"]
     assert "rled.model.plant" in graph["rled.sim.kernels"]
+
+
+#: The layers, lowest first: a module may import its own layer and those below it.
+#: Plant, controller and solver meet in sim (the scenario record with them); analysis
+#: computes on them; io reads and writes files, export makes code, cli is the commands.
+LAYERS = ("core", "model", "control", "sim", "analysis", "io", "export", "cli")
+
+
+def _layer(module: str) -> int | None:
+    parts = module.split(".")
+    return LAYERS.index(parts[1]) if len(parts) > 1 and parts[1] in LAYERS else None
+
+
+def upward_imports(graph: dict[str, set[str]]) -> list[tuple[str, str]]:
+    """Every import of a module from a layer above its own (``rled`` itself, the facade
+    that re-exports the public names, has no layer)."""
+    found = []
+    for module, targets in sorted(graph.items()):
+        low = _layer(module)
+        for target in sorted(targets):
+            high = _layer(target)
+            if low is not None and high is not None and high > low:
+                found.append((module, target))
+    return found
+
+
+def test_the_order_check_finds_an_upward_import() -> None:
+    graph = {"rled.sim.api": {"rled.model.plant", "rled.analysis.metrics"},
+             "rled.model.plant": {"rled.core.errors"}}  # fmt: skip
+    assert upward_imports(graph) == [("rled.sim.api", "rled.analysis.metrics")]
+
+
+def test_no_module_imports_from_a_layer_above_it() -> None:
+    assert upward_imports(import_graph()) == []
 
 
 def test_no_module_imports_one_that_imports_it_back() -> None:

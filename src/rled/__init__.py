@@ -46,7 +46,7 @@ _EXPORTS = {
     "SolverStats": "rled.sim.trajectory",
     "Trajectory": "rled.sim.trajectory",
     "URDFRobot": "rled.model.robots.urdf",
-    "Uncertainty": "rled.analysis.certify.uncertainty",
+    "Uncertainty": "rled.model.uncertainty",
     "check": "rled.analysis.certify.check",
     "controller": "rled.control.registry",
     "embedded_scenarios": "rled.io.scenario",
@@ -117,7 +117,6 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:
     from rled.analysis.certify.check import check
-    from rled.analysis.certify.uncertainty import Uncertainty
     from rled.analysis.metrics import Metrics, metrics
     from rled.analysis.tune import tune
     from rled.control.baselines.adaptive_pd import AdaptivePD
@@ -147,6 +146,7 @@ if TYPE_CHECKING:
     from rled.model.robots.protocol import Robot
     from rled.model.robots.urdf import URDFRobot
     from rled.model.sensors import Sensors
+    from rled.model.uncertainty import Uncertainty
     from rled.sim.api import simulate, simulate_many
     from rled.sim.options import SolverOptions
     from rled.sim.trajectory import Batch, SolverStats, Trajectory

@@ -12,10 +12,10 @@ import pytest
 import rled
 from rled.analysis.certify import compiled
 from rled.analysis.certify.remark2 import piece
-from rled.analysis.certify.uncertainty import MotorBox, Uncertainty
 from rled.analysis.gain_space import GainSpace, gaps
 from rled.analysis.tune import TuneSettings, tune
 from rled.core import interval as iv
+from rled.model.uncertainty import MotorBox, Uncertainty
 
 
 def _population(sc: rled.Scenario, size: int, seed: int) -> tuple[GainSpace, np.ndarray]:

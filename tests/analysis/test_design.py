@@ -14,8 +14,8 @@ import rled
 from rled.analysis.certify.check import check
 from rled.analysis.certify.conditions import CONDITIONS, evaluate
 from rled.analysis.certify.remark2 import Gains, derive, implementable_gains
-from rled.analysis.certify.uncertainty import MotorBox
 from rled.cli import main
+from rled.model.uncertainty import MotorBox
 
 IDS = [cid for cid, _ in CONDITIONS]
 

@@ -10,10 +10,10 @@ import pytest
 
 import rled
 from rled.analysis.certify.check import check
-from rled.analysis.certify.uncertainty import Uncertainty
 from rled.analysis.epsilon_cap import EpsilonCap, max_epsilon
 from rled.cli import main
 from rled.control.proposition1 import Proposition1
+from rled.model.uncertainty import Uncertainty
 
 UMAX = 160.0
 

@@ -14,9 +14,9 @@ import pytest
 import rled
 from rled.analysis.cap_sensitivity import KindSensitivity, Sensitivity, varied_kinds
 from rled.analysis.certify.check import check
-from rled.analysis.certify.uncertainty import Uncertainty
 from rled.analysis.frontier import FrontierPoint, frontier, largest_uncertainty
 from rled.cli import main
+from rled.model.uncertainty import Uncertainty
 
 
 @pytest.fixture(scope="module")

@@ -14,10 +14,10 @@ import pytest
 
 import rled
 from rled.analysis.identify.excitation import experiment
+from rled.analysis.identify.log import Log
 from rled.analysis.identify.motor import identify_motors
 from rled.cli import main
 from rled.control.playback import Playback
-from rled.io.logs import Log
 
 DATA = Path(__file__).parent.parent / "data"
 #: A current sensor's noise [A] and a 17-bit motor-side encoder (gear ratio 15).

@@ -12,9 +12,9 @@ import pytest
 
 import rled
 import rled.analysis.montecarlo.runner
-from rled.analysis.montecarlo.runner import montecarlo
 from rled.analysis.montecarlo.sampling import draw, uncertain_parameters
 from rled.cli import main
+from rled.io.montecarlo import montecarlo
 
 SHORT = (
     rled.embedded_scenarios()["paper"]

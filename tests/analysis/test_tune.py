@@ -11,7 +11,7 @@ import pytest
 import rled
 from rled.analysis.certify.check import check
 from rled.analysis.linearize import decay_rate
-from rled.analysis.tune import TuneSettings, tune
+from rled.analysis.tune import SEARCH_SOLVER, TuneSettings, tune
 from rled.cli import main
 
 SMALL = {"generations": 40, "population": 8, "simulate_best": 4, "refine_steps": 4}
@@ -109,14 +109,15 @@ def test_the_search_paths_agree(paper: rled.Scenario) -> None:
     before it (LSODA, differenced linearisation, the certificate in numpy) pick the same
     gains."""
 
-    def run(**kw: str) -> rled.Proposition1:
+    def run(**kw: object) -> rled.Proposition1:
         return tune(
             paper.plant, paper.controller, paper.initial_state, duration=30.0,
             uncertainty=paper.uncertainty,
             settings=TuneSettings(umax=160.0, radius=1.0, seed=5, **SMALL, **kw),  # type: ignore[arg-type]
         ).controller  # fmt: skip
 
-    new, old = run(), run(method="LSODA", kernel="generic", certificate="numpy")
+    before = replace(SEARCH_SOLVER, method="LSODA", kernel="generic")
+    new, old = run(), run(solver=before, certificate="numpy")
     for key in ("KP", "KD", "KV", "Gamma", "A", "B"):
         np.testing.assert_allclose(getattr(new, key), getattr(old, key), rtol=1e-9)
 
@@ -167,3 +168,28 @@ def test_cli_tune_bad_input(
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
+
+
+def test_the_scenarios_solver_reaches_the_search(
+    paper: rled.Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """tune_settings carries the scenario's path, integrator and kernels to every
+    candidate's run (the search's own tolerances aside): the options asked for are the
+    options that ran (it used to pass the path name only)."""
+    from rled.analysis import tune as tune_module
+
+    sc = replace(paper, solver=replace(paper.solver, method="LSODA", kernel="generic"))
+    settings = replace(tune_module.tune_settings(sc, umax=160.0), **SMALL)
+    assert (settings.solver.method, settings.solver.kernel) == ("LSODA", "generic")
+    assert settings.solver.rtol == SEARCH_SOLVER.rtol
+    seen = []
+    real = tune_module.simulate
+
+    def spy(*args: object, **kw: object) -> rled.Trajectory:
+        seen.append(kw["solver"])
+        return real(*args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(tune_module, "simulate", spy)
+    tune(sc.plant, sc.controller, sc.initial_state, duration=5.0, uncertainty=sc.uncertainty,
+         settings=settings)  # fmt: skip
+    assert seen and all(s is settings.solver for s in seen)

@@ -15,9 +15,9 @@ import pytest
 import rled
 from rled.analysis.certify.conditions import evaluate
 from rled.analysis.certify.remark2 import Gains, derive
-from rled.analysis.certify.uncertainty import MotorBox
 from rled.analysis.montecarlo.sampling import draw, sample_plant, uncertain_parameters
 from rled.cli import main
+from rled.model.uncertainty import MotorBox
 
 #: A datasheet-style box: K_t ±10 %, R ±15 %, L ±30 %, and R of joint 2 measured.
 DATASHEET = {

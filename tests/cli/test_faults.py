@@ -17,8 +17,8 @@ from typing import Any
 import pytest
 
 import rled
-import rled.analysis.montecarlo.store as store
 import rled.io.files as files
+import rled.io.montecarlo as store
 from rled.cli import main
 
 CLI = [sys.executable, "-m", "rled.cli"]

@@ -91,7 +91,7 @@ def test_histograms_and_svg(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert main(args) == 0
     assert (out / "histograms.png").stat().st_size > 0
     assert (out / "histograms.svg").read_text().lstrip().startswith("<?xml")
-    from rled.analysis.montecarlo.store import histograms, load
+    from rled.io.montecarlo import histograms, load
 
     cols, data = load(out / "samples.csv")
     sc = rled.parse_scenario(scenario.read_text())

@@ -20,12 +20,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from rled.analysis.certify.uncertainty import KINDS, Uncertainty, nominal_values
 from rled.analysis.epsilon_cap import max_epsilon, scenario_umax
 from rled.core.errors import ParameterError
+from rled.model.uncertainty import KINDS, Uncertainty, nominal_values
 
 if TYPE_CHECKING:
-    from rled.io.scenario import Scenario
+    from rled.sim.scenario import Scenario
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,7 +35,7 @@ class KindSensitivity:
     Parameters
     ----------
     kind : str
-        The kind (:data:`rled.analysis.certify.uncertainty.KINDS`).
+        The kind (:data:`rled.model.uncertainty.KINDS`).
     half_width : float
         Its largest relative half-width in the scenario's box.
     cap_halved : float

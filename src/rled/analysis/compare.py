@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from functools import partial
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rled.analysis.metrics import Metrics, metrics, summary_dict
@@ -14,8 +12,7 @@ from rled.core.errors import ParameterError, SimulationError
 from rled.sim.trajectory import Trajectory
 
 if TYPE_CHECKING:
-    from rled.analysis.montecarlo.runner import MonteCarloRun
-    from rled.io.scenario import Scenario
+    from rled.sim.scenario import Scenario
 
 
 #: What each law needs to run: the sensors, and what it must know of the plant (hats:
@@ -96,51 +93,6 @@ def compare(sc: Scenario, kinds: Sequence[str]) -> list[LawRun]:
         m = metrics(traj, sc.controller.q_desired)
         out.append(LawRun(kind=kind, trajectory=traj, metrics=m, error=None))
     return out
-
-
-def robustness(
-    sc: Scenario,
-    kinds: Sequence[str],
-    *,
-    samples: int,
-    seed: int,
-    out: Path,
-    workers: int = 1,
-    progress: Callable[[str, int, int], None] | None = None,
-) -> dict[str, MonteCarloRun]:
-    """How each law degrades over the scenario's box: a Monte Carlo of ``samples``
-    plants per law (:func:`rled.analysis.montecarlo.runner.montecarlo`), every law
-    designed for the nominal plant and run in continuous time, as :func:`compare` runs
-    it; the plants are the same for every law (one seed).  Each law's run goes to
-    ``out/<kind>/`` and is resumed there if it was cut short.
-
-    Parameters
-    ----------
-    sc : Scenario
-        The scenario and its ``[uncertainty]`` box.
-    kinds : sequence of str
-        Controller kinds.
-    samples : int
-        Plants per law.
-    seed : int
-        Seed of the draws.
-    out : Path
-        Folder of the per-law runs.
-    workers : int
-        Worker processes.
-    progress : callable, optional
-        ``progress(kind, done, total)``.
-    """
-    from rled.analysis.montecarlo.runner import montecarlo
-
-    runs = {}
-    for kind in kinds:
-        law = replace(sc, kind=kind, sample_time=None, sensors=None)  # continuous, as compare
-        runs[kind] = montecarlo(
-            law, samples=samples, seed=seed, out=out / kind, resume=True, workers=workers,
-            progress=None if progress is None else partial(progress, kind),
-        )  # fmt: skip
-    return runs
 
 
 def _until(sc: Scenario, kind: str, exc: SimulationError) -> Trajectory | None:

@@ -26,15 +26,15 @@ from scipy.optimize import differential_evolution
 
 from rled.analysis.certify.conditions import CONDITIONS, evaluate
 from rled.analysis.certify.remark2 import derive
-from rled.analysis.certify.uncertainty import MotorBox, Uncertainty
 from rled.analysis.gain_space import GainSpace, gaps
 from rled.control.proposition1 import Proposition1
 from rled.core.errors import ParameterError, RLEDError
 from rled.core.validation import FloatArray, positive_integer, scalar
 from rled.model.plant import Plant
+from rled.model.uncertainty import MotorBox, Uncertainty
 
 if TYPE_CHECKING:
-    from rled.io.scenario import Scenario
+    from rled.sim.scenario import Scenario
 
 #: A condition whose two sides are within this relative distance at the cap is binding.
 BINDING = 1e-3

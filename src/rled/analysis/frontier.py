@@ -2,7 +2,7 @@
 
 For each radius r of (30) and each half-width δ of a grid (ascending), given to the
 chosen parameter kinds (default ``motors``: K_a, R and L; or any of
-:data:`rled.analysis.certify.uncertainty.KINDS`, the others keeping the scenario's
+:data:`rled.model.uncertainty.KINDS`, the others keeping the scenario's
 widths), a point of the frontier holds
 
 * the ε cap of the certificate (:func:`rled.analysis.epsilon_cap.max_epsilon`);
@@ -30,16 +30,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rled.analysis.certify.uncertainty import KINDS, ROBOT_KINDS, nominal_values
 from rled.analysis.epsilon_cap import max_epsilon, scenario_umax
 from rled.analysis.metrics import metrics
-from rled.analysis.tune import TuneSettings, tune
+from rled.analysis.tune import TuneSettings, search_options, tune
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
 from rled.core.errors import ParameterError, RLEDError
 from rled.core.validation import positive_integer, scalar
+from rled.model.uncertainty import KINDS, ROBOT_KINDS, nominal_values
 
 if TYPE_CHECKING:
-    from rled.io.scenario import Scenario
+    from rled.sim.scenario import Scenario
 
 #: Generations of each point's tune (``rled tune``'s default).
 GENERATIONS = 300
@@ -175,7 +175,7 @@ def frontier(
         Relative half-widths, each in [0, 1).
     kinds : sequence of str
         The kinds δ applies to: ``motors`` (K_a, R, L), ``robot`` (masses, com,
-        inertias) or any of :data:`rled.analysis.certify.uncertainty.KINDS`.
+        inertias) or any of :data:`rled.model.uncertainty.KINDS`.
     radii : sequence of float, optional
         Radii r of (30) (default: ``design.radius``).
     umax : float, optional
@@ -210,7 +210,7 @@ def frontier(
             )  # fmt: skip
             settings = TuneSettings(
                 umax=limit, radius=r, seed=seed, generations=generations,
-                solver=sc.solver.path, bound_norm=sc.bound_norm,
+                solver=search_options(sc.solver), bound_norm=sc.bound_norm,
             )  # fmt: skip
             try:
                 c: Proposition1 = tune(

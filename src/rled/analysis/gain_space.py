@@ -9,10 +9,10 @@ import numpy as np
 
 from rled.analysis.certify.conditions import CONDITIONS, evaluate, gap
 from rled.analysis.certify.remark2 import Gains, derive
-from rled.analysis.certify.uncertainty import MotorBox
 from rled.control.proposition1 import Proposition1
 from rled.core.validation import FloatArray
 from rled.model.robots.protocol import RobotBounds
+from rled.model.uncertainty import MotorBox
 
 
 class GainSpace:

@@ -10,10 +10,12 @@ import numpy as np
 
 from rled.analysis.certify.check import reachable_parameters
 from rled.control.proposition1 import Proposition1
+from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
-from rled.sim import generated
-from rled.sim.packing import CompiledModel, laws_of
+from rled.sim.options import SolverOptions
+from rled.sim.packing import CompiledModel
+from rled.sim.plan import CompiledPath, Path, plan
 from rled.sim.reference import closed_loop
 
 
@@ -75,15 +77,16 @@ def loop_jacobian(
     any_size : bool
         Generate them for a loop of any size.
     """
-    laws = laws_of([controller])
-    if exact and laws is not None:
-        model = CompiledModel.pack([plant], laws)
-        module = generated.loop_module(
-            model.kernel, model.params, model.ints, model.width, any_size=any_size
-        )
-        if module is not None:
+    if exact:
+        options = SolverOptions(kernel="generated" if any_size else "auto")
+        try:
+            path: Path | None = plan([plant], [controller], options)
+        except ParameterError:  # the loop does not trace (a limit): no exact Jacobian
+            path = None
+        if isinstance(path, CompiledPath) and path.kernel == "generated":
             jac = np.empty((y.size, y.size))
-            module.jacobian(np.asarray(y, dtype=float), model.params[0], jac)
+            row = CompiledModel.pack([plant], [controller.compiled_law()]).params[0]
+            path.kernels.module.jacobian(np.asarray(y, dtype=float), row, jac)
             return jac
     f = closed_loop(plant, controller)
     jac = np.empty((y.size, y.size))

@@ -30,7 +30,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from rled.analysis.certify.uncertainty import MotorBox, Uncertainty
 from rled.analysis.gain_space import GainSpace, gaps
 from rled.analysis.linearize import decay_rate
 from rled.analysis.metrics import Metrics, metrics
@@ -39,12 +38,13 @@ from rled.core.errors import ParameterError, RLEDError, SimulationError
 from rled.core.validation import FloatArray, choice, integer, positive_integer, scalar
 from rled.model.plant import Plant
 from rled.model.robots.protocol import check_norm
+from rled.model.uncertainty import MotorBox, Uncertainty
 from rled.sim.api import simulate
-from rled.sim.options import SOLVERS, SolverOptions
+from rled.sim.options import SolverOptions
 
 if TYPE_CHECKING:
     from rled.analysis.certify.check import CheckReport
-    from rled.io.scenario import Scenario
+    from rled.sim.scenario import Scenario
 
 #: Where a population's certificate can be evaluated (:class:`TuneSettings`).
 CERTIFICATES = ("compiled", "numpy")
@@ -75,13 +75,11 @@ class TuneSettings:
         Local refinement steps (one simulation each at most).
     spread : float
         Each gain is searched within [g / spread, g · spread] of the scenario's value.
-    solver : {"compiled", "reference"}
-        Simulation path of the candidates' runs (:mod:`rled.sim.compiled` by default).
-    method : {None, "RODAS", "LSODA"}
-        The compiled path's integrator for them (``None``: its default).
-    kernel : {"auto", "generated", "generic"}
-        RODAS's kernels for them, and the linearisation's Jacobian: the generated
-        kernels' exact one, or central differences of the loop's right-hand side
+    solver : SolverOptions
+        How the candidates' runs are simulated (path, integrator, kernels, tolerances:
+        :data:`SEARCH_SOLVER` by default, the compiled path at rtol 1e-6); its
+        ``kernel`` also picks the linearisation's Jacobian: the generated kernels'
+        exact one, or central differences of the loop's right-hand side
         (:func:`rled.analysis.linearize.decay_rate`).
     bound_norm : {"paper", "frobenius"}
         Form of k_g and k_c in the conditions (:data:`rled.model.robots.protocol.BOUND_NORMS`).
@@ -99,9 +97,7 @@ class TuneSettings:
     simulate_best: int = 16
     refine_steps: int = 40
     spread: float = 30.0
-    solver: str = "compiled"
-    method: str | None = None
-    kernel: str = "auto"
+    solver: SolverOptions = SEARCH_SOLVER
     bound_norm: str = "paper"
     certificate: str = "compiled"
 
@@ -111,9 +107,11 @@ class TuneSettings:
         for key in ("generations", "population", "simulate_best", "refine_steps"):
             positive_integer("--generations" if key == "generations" else key, getattr(self, key))
         integer("--seed", self.seed, low=0)
-        choice("--solver", self.solver, SOLVERS)
+        if not isinstance(self.solver, SolverOptions):
+            raise ParameterError(
+                f"solver must be a SolverOptions; got {type(self.solver).__name__}"
+            )
         choice("certificate", self.certificate, CERTIFICATES)
-        replace(SEARCH_SOLVER, solver=self.solver, method=self.method, kernel=self.kernel)
         check_norm(self.bound_norm, "design.bounds")
         if scalar("spread", self.spread) <= 1.0:
             raise ParameterError(f"spread must be a number above 1; got {self.spread!r}")
@@ -172,7 +170,7 @@ def tune(
     )
     checked = [0]
     report = progress or (lambda stage, done, total: None)
-    exact, any_size = settings.kernel != "generic", settings.kernel == "generated"
+    exact, any_size = settings.solver.kernel != "generic", settings.solver.kernel == "generated"
     compiled = settings.certificate == "compiled"
 
     def violation(x: FloatArray) -> FloatArray:
@@ -226,9 +224,7 @@ def tune(
             "radius, less uncertainty, a larger --umax or more generations"
         )
     simulations = [0]
-    search_solver = replace(
-        SEARCH_SOLVER, solver=settings.solver, method=settings.method, kernel=settings.kernel
-    )
+    search_solver = settings.solver
 
     def score(x: FloatArray) -> tuple[float, Metrics] | None:
         c = space.controller(controller, x)
@@ -328,9 +324,23 @@ def tune_settings(
         radius=radius if radius is not None else sc.radius,
         seed=seed,
         generations=generations,
-        solver=sc.solver.path,
+        solver=search_options(sc.solver),
         bound_norm=sc.bound_norm,
     )
+
+
+def search_options(options: SolverOptions) -> SolverOptions:
+    """A scenario's solver options for a gain search's candidate runs: its path,
+    integrator, kernels, budget and divergence limit, at :data:`SEARCH_SOLVER`'s
+    tolerances (a search ranks candidates; the winner is re-simulated with the
+    scenario's own).
+
+    Parameters
+    ----------
+    options : SolverOptions
+        The scenario's (``simulation.*``).
+    """
+    return replace(options, rtol=SEARCH_SOLVER.rtol, atol=SEARCH_SOLVER.atol)
 
 
 def tune_scenario(

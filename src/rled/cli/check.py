@@ -10,11 +10,11 @@ from typing import Any
 import numpy as np
 
 from rled.analysis.certify.check import CheckReport, check_scenario, report_dict
-from rled.analysis.certify.uncertainty import Uncertainty
 from rled.cli.common import SEED, add_scenario, number
 from rled.control.proposition1 import GAIN_NAMES
 from rled.core.errors import ParameterError, RLEDWarning
 from rled.io.scenario import Scenario, load_scenario
+from rled.model.uncertainty import Uncertainty
 
 #: The derived matrices printed, in order.
 DERIVED = ("Psi", "F1", "F2", "F3", "F4", "Kv", "KP_low", "KD_low", "KP_prime", "KD")

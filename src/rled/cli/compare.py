@@ -14,7 +14,6 @@ from rled.analysis.compare import (
     comparison_dict,
     legend_labels,
     parse_kinds,
-    robustness,
 )
 from rled.cli.common import (
     MAX_PLANTS,
@@ -31,6 +30,7 @@ from rled.cli.common import (
 from rled.control.registry import KINDS
 from rled.core.validation import FloatArray
 from rled.io.files import claim, json_file, write_set
+from rled.io.montecarlo import robustness
 from rled.io.scenario import Scenario
 
 

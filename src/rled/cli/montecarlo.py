@@ -57,7 +57,7 @@ def command(args: argparse.Namespace) -> int:
     """Run (or resume), print the percentiles; exit 130 after Ctrl-C."""
     from tqdm import tqdm
 
-    from rled.analysis.montecarlo.runner import montecarlo
+    from rled.io.montecarlo import montecarlo
     from rled.io.plots import formats
 
     kinds = formats(args.format)

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import csv
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from rled.analysis.identify.log import Log
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, IntArray, parse_number
 
@@ -24,42 +24,6 @@ from rled.core.validation import FloatArray, IntArray, parse_number
 JITTER = 1e-3
 #: Largest log read [bytes]: an hour of a six-joint arm at 1 kHz is about 130 MiB of CSV.
 MAX_BYTES = 512 * 2**20
-
-
-@dataclass(frozen=True, kw_only=True)
-class Log:
-    """A uniformly sampled log.
-
-    Parameters
-    ----------
-    t : ndarray, shape (N,)
-        Time stamps [s].
-    q, u : ndarray, shape (N, n)
-        Link positions [rad] and applied voltages [V] (u_k held over [t_k, t_k+1)).
-    i : ndarray, shape (N, n), optional
-        Armature currents [A].
-    dq : ndarray, shape (N, n), optional
-        Link rates [rad/s].
-    source : str
-        The file, for messages.
-    """
-
-    t: FloatArray
-    q: FloatArray
-    u: FloatArray
-    i: FloatArray | None
-    dq: FloatArray | None
-    source: str
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return int(self.q.shape[1])
-
-    @property
-    def sample_time(self) -> float:
-        """T [s], the median step."""
-        return float(np.median(np.diff(self.t)))
 
 
 def joints(header: list[str]) -> int:

@@ -39,7 +39,7 @@ from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.options import SolverOptions, output_times
 from rled.sim.rodas import KernelSet, resolved_method
-from rled.sim.trajectory import Batch, SolverStats, Summaries, Trajectory
+from rled.sim.trajectory import Batch, Summaries, Trajectory
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -106,7 +106,7 @@ class Path:
                                          output_interval=output_interval))  # fmt: skip
             except SimulationError as exc:
                 runs.append(exc)
-        return stack(runs, output_times(duration, output_interval), n, self.kind)
+        return Batch.of(runs, output_times(duration, output_interval), n, self.kind)
 
     def summarise(
         self, x0: FloatArray, *, q_desired: FloatArray, band: float, duration: float,
@@ -303,7 +303,9 @@ class SampledPath(Path):
 
         return simulate_sampled(
             self.plants[s], cast(DiscreteController, self.controllers[s]), x0,
-            duration=duration, output_interval=output_interval, path=self, progress=progress,
+            duration=duration, output_interval=output_interval, options=self.options,
+            sensors=self.sensors, held=self.held, method=self.method, kernels=self.kernels,
+            progress=progress,
         )  # fmt: skip
 
     def warm(self, *, summaries: bool = False) -> float:
@@ -404,51 +406,3 @@ def _sampled(loops: dict[str, object], options: SolverOptions) -> SampledPath:
     )
     held = "whole" if whole else "compiled"
     return SampledPath(**loops, held=held, method=method, kernels=kernels)  # type: ignore[arg-type]
-
-
-def stack(runs: list[Trajectory | SimulationError], t: FloatArray, n: int, path: str) -> Batch:
-    """Runs of one grid ``t`` stacked into a :class:`Batch` (a failed run reads as zeros;
-    with every run failed there are no controller states and no work counts).
-
-    Parameters
-    ----------
-    runs : list of Trajectory or SimulationError
-        Each loop's run or the error that stopped it.
-    t : ndarray, shape (T,)
-        The output grid [s].
-    n : int
-        Joints.
-    path : str
-        The path's name, for the stats of a batch where every run failed.
-    """
-    errors = tuple(r if isinstance(r, SimulationError) else None for r in runs)
-    done = [r for r in runs if isinstance(r, Trajectory)]
-    ref = done[0] if done else None
-    if ref is not None:
-        t = ref.t
-
-    def stacked(get: Callable[[Trajectory], FloatArray]) -> FloatArray:
-        shape = get(ref).shape if ref is not None else (t.size, n)
-        return np.stack([get(r) if isinstance(r, Trajectory) else np.zeros(shape) for r in runs])
-
-    stats = (
-        ref.stats
-        if ref is not None
-        else SolverStats(
-            solver=path, integrator="", kernel="", held="", method="", rtol=0.0, atol=0.0, nfev=0
-        )
-    )
-    return Batch(
-        t=t,
-        q=stacked(lambda r: r.q),
-        dq=stacked(lambda r: r.dq),
-        current=stacked(lambda r: r.current),
-        voltage=stacked(lambda r: r.voltage),
-        controller_states={
-            k: stacked(lambda r, k=k: r.controller_states[k])  # type: ignore[misc]
-            for k in (ref.controller_states if ref is not None else {})
-        },
-        errors=errors,
-        stats=stats,
-        peaks=tuple(r.peaks if isinstance(r, Trajectory) else None for r in runs),
-    )

@@ -6,7 +6,7 @@ record of what was simulated, not a buffer to edit.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 
@@ -158,6 +158,65 @@ class Batch:
 
     def __post_init__(self) -> None:
         _freeze(self)
+
+    @classmethod
+    def of(
+        cls, runs: Sequence[Trajectory | SimulationError], t: FloatArray, n: int, path: str
+    ) -> Batch:
+        """Runs of one grid ``t`` stacked into a :class:`Batch` (a failed run reads as zeros;
+        with every run failed there are no controller states and no work counts).
+
+        Parameters
+        ----------
+        runs : list of Trajectory or SimulationError
+            Each loop's run or the error that stopped it.
+        t : ndarray, shape (T,)
+            The output grid [s].
+        n : int
+            Joints.
+        path : str
+            The path's name, for the stats of a batch where every run failed.
+        """
+        errors = tuple(r if isinstance(r, SimulationError) else None for r in runs)
+        done = [r for r in runs if isinstance(r, Trajectory)]
+        ref = done[0] if done else None
+        if ref is not None:
+            t = ref.t
+
+        def stacked(get: Callable[[Trajectory], FloatArray]) -> FloatArray:
+            shape = get(ref).shape if ref is not None else (t.size, n)
+            return np.stack(
+                [get(r) if isinstance(r, Trajectory) else np.zeros(shape) for r in runs]
+            )
+
+        stats = (
+            ref.stats
+            if ref is not None
+            else SolverStats(
+                solver=path,
+                integrator="",
+                kernel="",
+                held="",
+                method="",
+                rtol=0.0,
+                atol=0.0,
+                nfev=0,
+            )
+        )
+        return cls(
+            t=t,
+            q=stacked(lambda r: r.q),
+            dq=stacked(lambda r: r.dq),
+            current=stacked(lambda r: r.current),
+            voltage=stacked(lambda r: r.voltage),
+            controller_states={
+                k: stacked(lambda r, k=k: r.controller_states[k])  # type: ignore[misc]
+                for k in (ref.controller_states if ref is not None else {})
+            },
+            errors=errors,
+            stats=stats,
+            peaks=tuple(r.peaks if isinstance(r, Trajectory) else None for r in runs),
+        )
 
     @property
     def size(self) -> int:

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.integrate import ODEintWarning, odeint
@@ -35,13 +34,12 @@ from rled.core.errors import ParameterError
 from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray, scalar, vector
 from rled.model.plant import Plant
+from rled.model.sensors import Sensors
 from rled.sim.failures import Failure, failure
 from rled.sim.options import SolverOptions
 from rled.sim.peaks import Peaks, true_peaks, unresolved
+from rled.sim.rodas import KernelSet
 from rled.sim.trajectory import HeldMethod, SolverStats, Trajectory
-
-if TYPE_CHECKING:
-    from rled.sim.plan import SampledPath
 
 
 def simulate_sampled(
@@ -51,12 +49,15 @@ def simulate_sampled(
     *,
     duration: float,
     output_interval: float,
-    path: SampledPath,
+    options: SolverOptions,
+    sensors: Sensors | None,
+    held: str,
+    method: str,
+    kernels: KernelSet | None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
-    """Simulate the sampled loop from ``x0`` (regulator reset first), as ``path`` says
-    (:func:`rled.sim.plan.plan` resolved it: the held plant's integrator and kernels, or
-    the loop compiled whole)
+    """Simulate the sampled loop from ``x0`` (regulator reset first), as
+    :func:`rled.sim.plan.plan` resolved it (:class:`rled.sim.plan.SampledPath`)
 
     Parameters
     ----------
@@ -70,10 +71,17 @@ def simulate_sampled(
         Simulated time [s].
     output_interval : float
         Sampling of the returned trajectory [s]; a whole multiple of T.
-    path : SampledPath
-        How the plant runs between samples; its options (rtol and atol of each
-        interval's integration, budget, divergence limit) and sensors (encoder
-        quantization and noise; ideal when ``None``).
+    options : SolverOptions
+        rtol and atol of each interval's integration, budget, divergence limit.
+    sensors : Sensors or None
+        Encoder quantization and noise (ideal when ``None``).
+    held : {"whole", "compiled", "reference"}
+        Proposition 1's loop compiled whole, a Python loop over the compiled held plant,
+        or over the plant's Python right-hand side.
+    method : str
+        The held plant's integrator.
+    kernels : KernelSet or None
+        Its compiled kernels (``None`` on the reference path).
     progress : callable, optional
         Called as ``progress(done, total)`` in sample intervals, about 200 times a run.
 
@@ -84,7 +92,7 @@ def simulate_sampled(
         drivers' limits, ``controller_states`` the regulator's recorded states
         (``theta_hat``: θ̂_k for Proposition 1); ``stats.solver`` is "sampled".
     """
-    opts, sensors = path.options, path.sensors
+    opts = options
     n = plant.n
     if regulator.n != n:
         raise ParameterError(f"controller drives {regulator.n} joints but the plant has {n}")
@@ -104,19 +112,18 @@ def simulate_sampled(
     if sensors is not None:
         sensors.reset()
     u = np.zeros(n)
-    if path.held == "whole" and isinstance(regulator, SampledProposition1) and steps:
+    if held == "whole" and isinstance(regulator, SampledProposition1) and kernels and steps:
         from rled.sim.held import held_regulator_run
 
-        assert path.kernels is not None
-        found = held_regulator_run(plant, regulator, x, steps, stride, opts, sensors,
-                                   path.kernels, progress)  # fmt: skip
+        found = held_regulator_run(plant, regulator, x, steps, stride, opts, sensors, kernels,
+                                   progress)  # fmt: skip
         return _compiled_run(found, regulator.sample_time, stride, n, opts)
-    if path.kernels is not None:
+    if kernels is not None:
         from rled.sim.held import held_plant
 
-        advance, held = held_plant(plant, opts, path.method, path.kernels)
+        advance, ran = held_plant(plant, opts, method, kernels)
     else:
-        held = HeldMethod(integrator="LSODA", kernel="", held="reference", text="LSODA (odeint)")
+        ran = HeldMethod(integrator="LSODA", kernel="", held="reference", text="LSODA (odeint)")
         advance = _held_reference(plant, opts)
 
     keep = list(range(0, steps + 1, stride))
@@ -155,7 +162,7 @@ def simulate_sampled(
                 t=k * T,
                 path="sampled",
                 options=opts,
-                detail=f"{held.text}: {message}",
+                detail=f"{ran.text}: {message}",
             )
         nfev += evaluations
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > opts.divergence_limit:
@@ -173,10 +180,10 @@ def simulate_sampled(
         controller_states={k: np.array([r[k] for r in recorded]) for k in recorded[0]},
         stats=SolverStats(
             solver="sampled",
-            integrator=held.integrator,
-            kernel=held.kernel,
-            held=held.held,
-            method=f"{held.text}, ZOH at T = {T:g} s",
+            integrator=ran.integrator,
+            kernel=ran.kernel,
+            held=ran.held,
+            method=f"{ran.text}, ZOH at T = {T:g} s",
             rtol=opts.rtol,
             atol=opts.atol,
             nfev=nfev,

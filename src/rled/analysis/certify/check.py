@@ -32,12 +32,12 @@ import numpy as np
 
 from rled.analysis.certify.conditions import CONDITIONS, certified_radius, evaluate
 from rled.analysis.certify.remark2 import PIECES, Derived, Gains, derive, proof_voltage
-from rled.analysis.certify.uncertainty import MotorBox, Uncertainty
 from rled.control.proposition1 import Proposition1, psi
 from rled.core.interval import Interval
+from rled.model.uncertainty import MotorBox, Uncertainty
 
 if TYPE_CHECKING:
-    from rled.io.scenario import Scenario
+    from rled.sim.scenario import Scenario
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant, adapted_parameters

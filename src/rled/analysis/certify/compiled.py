@@ -27,10 +27,10 @@ from numba import types
 from numba.extending import intrinsic, overload, register_jitable
 
 from rled.analysis.certify import conditions, remark2
-from rled.analysis.certify.uncertainty import MotorBox
 from rled.core import interval as iv
 from rled.core.validation import FloatArray
 from rled.model.robots.protocol import RobotBounds
+from rled.model.uncertainty import MotorBox
 
 
 @overload(iv.select)

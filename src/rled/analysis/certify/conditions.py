@@ -16,11 +16,11 @@ from typing import Any
 import numpy as np
 
 from rled.analysis.certify.remark2 import Derived, Gains
-from rled.analysis.certify.uncertainty import MotorBox
 from rled.core import interval as iv
 from rled.core.interval import Interval
 from rled.core.validation import FloatArray
 from rled.model.robots.protocol import RobotBounds
+from rled.model.uncertainty import MotorBox
 
 #: (id, the condition in words), in the order they are reported.
 CONDITIONS: tuple[tuple[str, str], ...] = (

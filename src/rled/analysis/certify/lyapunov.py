@@ -21,11 +21,11 @@ from types import MappingProxyType
 import numpy as np
 
 from rled.analysis.certify.remark2 import Derived, Gains, derive, proof_voltage
-from rled.analysis.certify.uncertainty import MotorBox
 from rled.control.proposition1 import Proposition1
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.robots.protocol import RobotBounds
+from rled.model.uncertainty import MotorBox
 from rled.sim.trajectory import Trajectory
 
 

@@ -15,7 +15,7 @@ and Remark 2 inverts it (all matrices diagonal, so elementwise per joint):
     K'_P = K_m R⁻¹ K̲_P,  K_D = K_m R⁻¹ K̲_D                                 (21)
 
 Under uncertainty every quantity is an :class:`~rled.core.interval.Interval` enclosing its
-values over the :class:`~rled.analysis.certify.uncertainty.MotorBox`.  K_v, K̲_P and K̲_D are
+values over the :class:`~rled.model.uncertainty.MotorBox`.  K_v, K̲_P and K̲_D are
 affine in K_b, so its two end points are evaluated exactly; L/R (x below) enters
 rationally, so its range is cut into ``pieces`` sub-intervals, each bounded by
 interval arithmetic, and the hull taken (the enclosure tightens as ``pieces`` grows);
@@ -29,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from rled.analysis.certify.uncertainty import MotorBox
 from rled.control.proposition1 import Proposition1, psi
 from rled.core import interval as iv
 from rled.core.interval import Interval
 from rled.core.validation import FloatArray
+from rled.model.uncertainty import MotorBox
 
 #: Sub-intervals of each joint's L/R range (more: tighter, slower).
 PIECES = 16

@@ -43,13 +43,13 @@ import numpy as np
 from scipy.signal import savgol_filter
 from scipy.stats import t as student
 
+from rled.analysis.identify.log import Log
 from rled.analysis.identify.motor import MotorIdentification
 from rled.analysis.identify.residuals import andrews_bandwidth, hac_covariance, ljung_box
 from rled.core.dependence import dependence
 from rled.core.errors import ParameterError
 from rled.core.interval import Interval
 from rled.core.validation import FloatArray
-from rled.io.logs import Log
 from rled.model.plant import Plant, adapted_parameters
 
 #: Relative tolerance of the rank decision.

@@ -24,9 +24,9 @@ import numpy as np
 from rled.control.playback import Playback
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, positive_integer, scalar
-from rled.io.scenario import Scenario
 from rled.sim.api import simulate
 from rled.sim.options import check_output_size
+from rled.sim.scenario import Scenario
 from rled.sim.trajectory import Trajectory
 
 

@@ -40,10 +40,10 @@ from scipy.optimize import least_squares
 from scipy.signal import lfilter
 from scipy.stats import t as student
 
+from rled.analysis.identify.log import Log
 from rled.analysis.identify.residuals import andrews_bandwidth, hac_covariance, ljung_box
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray
-from rled.io.logs import Log
 
 #: What u does between logged samples: held (a zero-order hold, as ``rled experiment``'s
 #: tables are played and a digital loop at the logging rate applies them), or linear or

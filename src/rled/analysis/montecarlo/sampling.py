@@ -1,7 +1,7 @@
 """Sampling plants from the scenario's uncertainty box, from one seed.
 
 Every uncertain physical parameter is drawn uniformly and independently in its range
-(:func:`rled.analysis.certify.uncertainty.parameter_ranges`): K_a, R, L (and K_e when
+(:func:`rled.model.uncertainty.parameter_ranges`): K_a, R, L (and K_e when
 ``back_emf_constant`` is given, else K_e follows K_a, the power-conservation fact) and
 the rotor inertia of each joint, and the robot's box parameters (each link's mass,
 centre-of-mass distance and inertia).  All N draws come from one generator seeded with
@@ -17,12 +17,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from rled.analysis.certify.uncertainty import MOTOR_KINDS, parameter_ranges
 from rled.core.errors import ParameterError, RLEDWarning
 from rled.core.validation import FloatArray
-from rled.io.scenario import Scenario
 from rled.model.drives import Drives
 from rled.model.plant import Plant
+from rled.model.uncertainty import MOTOR_KINDS, parameter_ranges
+from rled.sim.scenario import Scenario
 
 
 @dataclass(frozen=True, kw_only=True)

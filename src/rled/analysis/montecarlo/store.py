@@ -1,24 +1,18 @@
-"""The files of a Monte Carlo run: rows appended whole, a resume that never mixes runs,
-the summary and the histograms."""
+"""A Monte Carlo's rows and what they summarise: the columns of ``samples.csv``, one row
+of a sample, the percentiles of the rows (the files themselves are
+:mod:`rled.io.montecarlo`'s)."""
 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
-from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rled.analysis.metrics import Metrics
 from rled.analysis.montecarlo.sampling import Parameter
-from rled.core.errors import ParameterError, RLEDError
 from rled.core.validation import FloatArray
-from rled.io.scenario import Scenario
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+from rled.sim.scenario import Scenario
 
 
 def header(sc: Scenario, params: Sequence[Parameter]) -> list[str]:
@@ -53,54 +47,6 @@ def row(index: int, values: FloatArray, m: Metrics | None, n: int) -> str:
     return ",".join(cells) + "\n"
 
 
-def append_rows(csv: Path, lines: str) -> None:
-    """Append whole rows, synced; on a fault (a full disk) cut the file back to where it
-    was, so no half row is ever left, and raise one line naming the file.
-
-    Parameters
-    ----------
-    csv : Path
-        ``samples.csv``.
-    lines : str
-        Complete rows, each ending in a newline.
-    """
-    size = csv.stat().st_size
-    try:
-        with open(csv, "a", encoding="utf-8") as f:
-            f.write(lines)
-            f.flush()
-            os.fsync(f.fileno())
-    except OSError as exc:
-        with open(csv, "r+b") as f:
-            f.truncate(size)
-        raise RLEDError(
-            f"{csv}: cannot append rows ({exc.strerror or exc}); every row before is kept, "
-            "rerun with --resume once there is room"
-        ) from None
-
-
-def finished_rows(csv: Path, cols: list[str]) -> int:
-    """Count the complete rows, dropping a row cut short by a crash (no newline)."""
-    raw = csv.read_bytes()
-    if not raw.endswith(b"\n"):
-        raw = raw[: raw.rfind(b"\n") + 1]
-        with open(csv, "wb") as f:
-            f.write(raw)
-            f.flush()
-            os.fsync(f.fileno())
-    lines = raw.decode().splitlines()
-    if not lines or lines[0] != ",".join(cols):
-        raise ParameterError(f"{csv} has another header; choose another --out")
-    return len(lines) - 1
-
-
-def load(csv: Path) -> tuple[list[str], FloatArray]:
-    with open(csv, encoding="utf-8") as f:
-        cols = f.readline().strip().split(",")
-    data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
-    return cols, data
-
-
 def summarise(cols: list[str], data: FloatArray, n: int) -> dict[str, object]:
     conv = data[:, cols.index("converged")] == 1
     out: dict[str, object] = {
@@ -127,35 +73,3 @@ def summarise(cols: list[str], data: FloatArray, n: int) -> dict[str, object]:
             )
         out[key] = per_joint
     return out
-
-
-def histograms(
-    cols: list[str], data: FloatArray, n: int, nominal: Metrics | None, title: str
-) -> Figure:
-    """The histograms figure of ``samples.csv`` (settling time, peak |u|, peak |i| of
-    each joint), the nominal plant's values and the percentiles marked.
-
-    Parameters
-    ----------
-    cols : list of str
-        The header.
-    data : ndarray, shape (N, len(cols))
-        The rows.
-    n : int
-        Joints.
-    nominal : Metrics or None
-        The nominal plant's run (``None``: it failed, nothing is marked).
-    title : str
-        What was sampled.
-    """
-    from rled.io.plots import histogram_figure
-
-    columns, marks = {}, {}
-    for j in range(n):
-        for key, unit in (("settling_time", "s"), ("peak_voltage", "V"), ("peak_current", "A")):
-            label = f"{key.replace('_', ' ')}, joint {j + 1} [{unit}]"
-            columns[label] = data[:, cols.index(f"{key}_{j + 1}")]
-            nom = np.full(n, np.nan) if nominal is None else getattr(nominal, key)
-            if np.isfinite(nom[j]):
-                marks[label] = float(nom[j])
-    return histogram_figure(columns, marks, title=title)

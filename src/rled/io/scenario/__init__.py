@@ -8,8 +8,8 @@ from rled.io.scenario.build import (
     load_scenario,
     parse_scenario,
 )
-from rled.io.scenario.scenario import Scenario
 from rled.io.scenario.write import scenario_toml
+from rled.sim.scenario import Scenario
 
 __all__ = [
     "DEFAULT_SCENARIO",

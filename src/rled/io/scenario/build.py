@@ -31,7 +31,7 @@ Keys (lists have one entry per joint unless stated)::
     [uncertainty] motors (0), robot (0); per kind, each a relative half-width, one per
                   joint, or [[lo, hi], ...] absolute intervals: torque_constant,
                   resistance, inductance, back_emf_constant, rotor_inertia, masses,
-                  com, inertias (rled.analysis.certify.uncertainty)
+                  com, inertias (rled.model.uncertainty)
     [design]      radius (1.0), bounds ("paper" or "frobenius": the form of k_g, k_c)
 """
 
@@ -48,13 +48,11 @@ from typing import Any
 
 import numpy as np
 
-from rled.analysis.certify.uncertainty import MOTOR_KINDS, Uncertainty
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
 from rled.control.registry import KINDS
 from rled.control.sampled import VELOCITY_SOURCES
 from rled.core.errors import ParameterError, ScenarioError
 from rled.core.validation import FloatArray, required, scalar, vector
-from rled.io.scenario.scenario import Scenario
 from rled.io.scenario.schema import KEYS, check_keys, present, suggest, table
 from rled.model.drives import Drives
 from rled.model.friction import Friction
@@ -62,7 +60,9 @@ from rled.model.plant import Plant
 from rled.model.robots.protocol import Robot, check_norm
 from rled.model.robots.registry import ROBOT_MODELS
 from rled.model.sensors import Sensors
+from rled.model.uncertainty import MOTOR_KINDS, Uncertainty
 from rled.sim.options import SolverOptions, check_output_size
+from rled.sim.scenario import Scenario
 
 #: The embedded scenario ``rled run`` uses when given none.
 DEFAULT_SCENARIO = "paper"

@@ -8,7 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
-from rled.io.scenario.scenario import Scenario
+from rled.sim.scenario import Scenario
 
 
 def scenario_toml(

@@ -13,7 +13,6 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from rled.analysis.certify.uncertainty import Uncertainty
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import Controller, DiscreteController, is_discrete
 from rled.control.registry import controller as registered_controller
@@ -21,6 +20,7 @@ from rled.control.sampled import SampledProposition1
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
+from rled.model.uncertainty import Uncertainty
 from rled.sim.api import simulate, simulate_many, summarise_many
 from rled.sim.options import SolverOptions
 from rled.sim.trajectory import Batch, Summaries, Trajectory
