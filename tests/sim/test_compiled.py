@@ -14,7 +14,7 @@ from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_p
 from rled.cli import main
 from rled.model.rigid_body import FourierDynamics
 from rled.model.robots.urdf import URDFRobot
-from rled.sim.compiled import packed
+from rled.sim.compiled import pack
 from rled.sim.options import SolverOptions
 
 DATA = Path(__file__).parent.parent / "data"
@@ -135,7 +135,7 @@ def test_evaluation_budget_and_wrong_controller(paper: rled.Scenario) -> None:
         )  # fmt: skip
     tarn = paper.regulator("tarn")
     with pytest.raises(rled.ParameterError, match="compiled_law"):
-        packed([paper.plant], [tarn], paper.initial_state)
+        pack([paper.plant], [tarn])
     # a compiled integrator or kernel set named for it cannot be honoured: one line
     for opts, named in (
         (SolverOptions(method="RODAS"), "simulation.method = 'RODAS'"),

@@ -130,29 +130,37 @@ def run_batch(
     )
 
 
-def packed(
-    plants: Sequence[Plant], controllers: Sequence[Controller], x0: FloatArray
-) -> tuple[CompiledModel, FloatArray]:
-    """The loops packed, and their initial states (S, w): x0 then the laws at rest.
+def pack(plants: Sequence[Plant], controllers: Sequence[Controller]) -> CompiledModel:
+    """The loops packed for the compiled kernels.
 
     Parameters
     ----------
     plants, controllers : sequence of Plant, Controller, length S
         The loops (every controller with a compiled form of one kernel, one n).
-    x0 : array_like, shape (3n,) or (S, 3n)
-        Initial plant states (i [A], q [rad], q̇ [rad/s]).
     """
     laws = laws_of(controllers)
     if laws is None:
         raise ParameterError("the compiled path needs controllers with compiled_law()")
-    model = CompiledModel.pack(plants, laws)
-    S, n = len(plants), model.n
+    return CompiledModel.pack(plants, laws)
+
+
+def initial_states(model: CompiledModel, x0: FloatArray) -> FloatArray:
+    """The loops' initial states (S, w): x0 then the laws at rest.
+
+    Parameters
+    ----------
+    model : CompiledModel
+        The S packed loops.
+    x0 : array_like, shape (3n,) or (S, 3n)
+        Initial plant states (i [A], q [rad], q̇ [rad/s]).
+    """
+    S, n = model.params.shape[0], model.n
     x0 = np.broadcast_to(np.asarray(x0, dtype=float), (S, 3 * n))
     if not np.all(np.isfinite(x0)):
         raise ParameterError(f"initial state must be finite (i, q, dq); got {x0.tolist()}")
     y0 = np.zeros((S, model.width))
     y0[:, : 3 * n] = x0
-    return model, y0
+    return y0
 
 
 def lsoda(

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import cast
 
 import numpy as np
@@ -38,6 +38,7 @@ from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.options import SolverOptions, output_times
+from rled.sim.packing import CompiledModel
 from rled.sim.rodas import KernelSet, resolved_method
 from rled.sim.trajectory import Batch, Summaries, Trajectory
 
@@ -178,12 +179,15 @@ class CompiledPath(Path):
 
     Parameters
     ----------
+    model : CompiledModel
+        The loops, packed.
     method : {"RODAS", "LSODA"}
         The integrator resolved for these loops.
     kernels : KernelSet
         The kernels it calls.
     """
 
+    model: CompiledModel
     method: str
     kernels: KernelSet
     kind = "compiled"
@@ -202,9 +206,9 @@ class CompiledPath(Path):
         return f"compiled path: RODAS in numba, {self.kernels.kind} kernels"
 
     def run(self, x0: FloatArray, *, duration: float, output_interval: float) -> Batch:
-        from rled.sim.compiled import packed, run_batch
+        from rled.sim.compiled import initial_states, run_batch
 
-        model, y0 = packed(self.plants, cast(Sequence[Controller], self.controllers), x0)
+        model, y0 = self.model, initial_states(self.model, x0)
         t_eval = output_times(duration, output_interval)
         names = cast(Controller, self.controllers[0]).named_states
         return run_batch(model, y0, t_eval, options=self.options, integrator=self.method,
@@ -230,6 +234,7 @@ class CompiledPath(Path):
         return CompiledPath(
             plants=self.plants[start:stop], controllers=self.controllers[start:stop],
             options=self.options, method=self.method, kernels=self.kernels,
+            model=replace(self.model, params=self.model.params[start:stop]),
         )  # fmt: skip
 
     def summarise(
@@ -239,10 +244,10 @@ class CompiledPath(Path):
         if self.method != "RODAS":
             return super().summarise(x0, q_desired=q_desired, band=band, duration=duration,
                                      output_interval=output_interval)  # fmt: skip
-        from rled.sim.compiled import packed
+        from rled.sim.compiled import initial_states
         from rled.sim.rodas import run_summaries
 
-        model, y0 = packed(self.plants, cast(Sequence[Controller], self.controllers), x0)
+        model, y0 = self.model, initial_states(self.model, x0)
         t_eval = output_times(duration, output_interval)
         return run_summaries(model.params, model.ints, y0, t_eval, self.options, self.kernels,
                              q_desired, band)  # fmt: skip
@@ -380,11 +385,11 @@ def plan(
                 "'reference'"
             )
         return ReferencePath(**loops)  # type: ignore[arg-type]
-    from rled.sim.compiled import packed
+    from rled.sim.compiled import pack
 
-    model, _ = packed(plants, cast(Sequence[Controller], controllers), np.zeros(3 * plants[0].n))
+    model = pack(plants, cast(Sequence[Controller], controllers))
     method, kernels = resolved_method(options, model)
-    return CompiledPath(**loops, method=method, kernels=kernels)  # type: ignore[arg-type]
+    return CompiledPath(**loops, model=model, method=method, kernels=kernels)  # type: ignore[arg-type]
 
 
 def _sampled(loops: dict[str, object], options: SolverOptions) -> SampledPath:
