@@ -19,7 +19,7 @@ TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-12)
 #: which amplifies every error, within the comparison's bound.
 CLOSE = rled.SolverOptions(rtol=1e-10, atol=1e-12)
 #: The laws with a compiled form; the others (their note in the issue) run on SciPy.
-COMPILED = ("proposition1", "pd_gravity", "pid", "pi2d", "pd", "cascade")
+COMPILED = ("proposition1", "pd_gravity", "pid", "pi2d", "adaptive_pd", "pd", "cascade")
 KW = {"duration": 2.0, "output_interval": 0.01}
 
 

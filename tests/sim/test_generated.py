@@ -70,7 +70,7 @@ def test_generated_kernels_are_the_generic_kernel_and_its_derivative(
     module = generated.loop_module(model.kernel, model.params, model.ints, model.width)
     assert module is not None
     n, w, p = model.n, model.width, model.params[0]
-    args = (p, model.ints, np.empty(kernels.work_size(n, int(model.ints[4]))), np.empty((n, n)))
+    args = (p, model.ints, np.empty(kernels.work_size(model.ints)), np.empty((n, n)))
     rhs, voltage = kernels.loop_kernels(model.kernel)  # the generic loop, run in Python
 
     def generic(y: np.ndarray) -> np.ndarray:

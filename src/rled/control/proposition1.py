@@ -251,7 +251,7 @@ def regulator_rate(
 
 def law_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    ghat: FloatArray, out: FloatArray,
+    model: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """:data:`KERNEL`'s voltage: eq. (8) with the gains of the block ``lp``
     (:meth:`Proposition1.compiled_law`)."""
@@ -264,7 +264,7 @@ def law_voltage(
 
 def law_rate(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
-    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+    lp: FloatArray, model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """:data:`KERNEL`'s state rate: (9) and θ̂'s integrand in (8), block as
     :func:`law_voltage`'s."""

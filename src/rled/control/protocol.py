@@ -38,12 +38,14 @@ class LawKernel:
     loops, arithmetic) that numba compiles into the closed loop and the kernel tracer
     (:mod:`rled.sim.trace`) can run on symbols.
 
-    ``voltage(q, dq, i, xc, lp, ghat, out)`` writes the commanded voltage u, shape (n,)
-    [V], and ``rate(q, dq, i, xc, u, lp, ghat, work, out)`` the rate of the law's state,
+    ``voltage(q, dq, i, xc, lp, model, out)`` writes the commanded voltage u, shape (n,)
+    [V], and ``rate(q, dq, i, xc, u, lp, model, work, out)`` the rate of the law's state,
     shape (n_states,), for link positions q, rates q̇ and armature currents i (n,), the
     law's state xc (n_states,), its parameter block ``lp`` (:attr:`CompiledLaw.block`),
-    ĝ(q) of its gravity model (n,; zeros for a law without one), the command u and
-    scratch ``work`` of shape (3n,).
+    the terms of its robot model it uses (:attr:`CompiledLaw.uses`) at (q, q̇), the
+    command u and scratch ``work`` of shape (3n,).  ``model`` holds, in order: ĝ(q) (n),
+    Y(q) (n × p, row-major; g = Y π), Ẏ = Σ_k ∂Y/∂q_k q̇_k (n × p), M̂(q) (n × n) and
+    Ĉ(q, q̇)q̇ (n); the terms a law does not use are zeros (p = 0 without the regressor).
 
     Parameters
     ----------
@@ -74,15 +76,26 @@ class CompiledLaw:
         The law's parameters, in the layout its kernel reads.
     n_states : int
         Size of the law's state x_c.
-    gravity_model : Robot, optional
-        The robot whose g(q) the law compensates (its nominal model): the compiled loop
-        evaluates ĝ(q) from it and passes it to the kernel.
+    model : Robot, optional
+        The law's model of the robot (its nominal one): the compiled loop evaluates the
+        terms of it the law uses and passes them to the kernel.
+    uses : tuple of str
+        Which: "gravity" (ĝ), "regressor" (Y and Ẏ), "dynamics" (M̂ and Ĉq̇, with ĝ).
     """
 
     kernel: LawKernel
     block: FloatArray
     n_states: int
-    gravity_model: Robot | None = None
+    model: Robot | None = None
+    uses: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        known = ("gravity", "regressor", "dynamics")
+        if any(u not in known for u in self.uses) or (self.model is None) != (not self.uses):
+            raise RLEDError(
+                f"a compiled law's model terms must be some of {known}, with a model; got "
+                f"{self.uses!r} with {'no ' if self.model is None else ''}model"
+            )
 
 
 @runtime_checkable

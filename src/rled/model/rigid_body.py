@@ -154,6 +154,45 @@ class FourierDynamics:
         )  # fmt: skip
         return mass, coriolis, gravity
 
+    def regressor_terms(self, robot: Robot) -> tuple[FloatArray, FloatArray]:
+        """The gravity regressor Y(q) of ``robot`` (g = Y π, n × p) on this structure's
+        terms of g: cosine and sine coefficients of each column, shape (p, G), so that
+        Y_ij(q) = Σ_t [row t = i] (a_jt cos f_t·q + b_jt sin f_t·q).
+
+        Parameters
+        ----------
+        robot : Robot
+            One of the robots of this structure (same n).
+
+        Raises
+        ------
+        RLEDError
+            A column of Y has a term outside the structure's terms of g (it cannot be
+            evaluated from this structure's table).
+        """
+        n, p = self.n, robot.gravity_parameters.size
+        a, b = np.zeros((p, self.g_term.size)), np.zeros((p, self.g_term.size))
+        for j in range(p):
+
+            def column(q: FloatArray, j: int = j) -> FloatArray:
+                return np.asarray(robot.gravity_regressor(q))[:, j]
+
+            coef, freqs = trig_coefficients(column, n, 1, f"{robot}: column {j + 1} of Y(q)")
+            flat, grid = coef.reshape(-1, n), freqs.reshape(-1, n)
+            scale = max(1.0, float(np.abs(flat).max()))
+            placed = np.zeros(flat.shape, dtype=bool)
+            for t, (k, i) in enumerate(zip(self.g_term, self.g_row, strict=True)):
+                f = self.freqs[k]
+                for sign in (1, -1):
+                    hits = np.flatnonzero(np.all(grid == sign * f, axis=1))
+                    placed[hits, i] = True
+                (at,) = np.flatnonzero(np.all(grid == f, axis=1))
+                factor = 1.0 if not np.any(f) else 2.0
+                a[j, t], b[j, t] = factor * flat[at, i].real, -factor * flat[at, i].imag
+            if np.abs(flat[~placed]).max(initial=0.0) > 1e-12 * scale:
+                raise RLEDError(f"column {j + 1} of {robot}'s Y(q) has a term that its g(q) lacks")
+        return a, b
+
     @classmethod
     def of(cls, robots: Sequence[Robot]) -> FourierDynamics:
         """The shared structure of ``robots`` (same n) from their ``fourier_coefficients``

@@ -110,8 +110,8 @@ def traced_loop(
     p = graph.inputs("p", n_params)
     for k, v in bound.items():
         p[k] = v
-    n, nf = int(ints[0]), int(ints[4])
-    work = np.zeros(kernels.work_size(n, nf), dtype=object)
+    n = int(ints[0])
+    work = np.zeros(kernels.work_size(ints), dtype=object)
     mass = np.zeros((n, n), dtype=object)
     out = np.zeros(width, dtype=object)
     rhs, _ = kernels.loop_kernels(law)

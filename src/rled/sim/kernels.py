@@ -59,28 +59,40 @@ PLANT_ROWS = (
 (_R, _L, _KB, _KM, _JR, _FV, _FC, _RATIO, _ILIM, _VLIM) = range(len(PLANT_ROWS))
 _NR = len(PLANT_ROWS)
 #: The integer structure's header: joints n, law states, rigid-body terms K (of M) and G
-#: (of g), frequencies F, 1 where the law has a gravity model, the law block's length.
-HEADER = ("n", "n_states", "mass_terms", "gravity_terms", "frequencies", "gravity_model",
-          "block")  # fmt: skip
+#: (of g), frequencies F, the model terms the law uses (a bit mask of
+#: :data:`MODEL_TERMS`), the law block's length, and the columns p of its regressor.
+HEADER = ("n", "n_states", "mass_terms", "gravity_terms", "frequencies", "model_terms",
+          "block", "regressor_columns")  # fmt: skip
 _H = len(HEADER)
-
-
-def work_size(n: int, nf: int) -> int:
-    """Scratch of one loop evaluation: u, applied u, three n-blocks of the plant, ĝ, the
-    law's 3n, and the rigid-body table (3F + 6n)."""
-    return 16 * n + 3 * nf
+#: The terms of its robot model a law can use, by bit: ĝ(q), Y(q) and Ẏ, M̂(q) and Ĉq̇.
+MODEL_TERMS = ("gravity", "regressor", "dynamics")
+_GRAVITY, _REGRESSOR, _DYNAMICS = 1, 2, 4
 
 
 @register_jitable(inline="always", error_model="numpy")
-def _row_blocks(
-    p: FloatArray, ints: IntArray
-) -> tuple[FloatArray, float, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
-           FloatArray, FloatArray]:  # fmt: skip
+def work_size(ints: IntArray) -> int:
+    """Scratch of one loop evaluation: u, applied u, three n-blocks of the plant, the
+    law's model terms (:func:`model_size`), the law's 3n, and two rigid-body tables (the
+    plant's, the law's model's; 3F + 6n each)."""
+    n, nf, p = int(ints[0]), int(ints[4]), int(ints[7])
+    return 9 * n + model_size(n, p) + 2 * (3 * nf + 6 * n)
+
+
+@register_jitable(inline="always", error_model="numpy")
+def model_size(n: int, p: int) -> int:
+    """Length of the model terms a law kernel gets: ĝ (n), Y (n × p, row-major), Ẏ
+    (n × p), M̂ (n × n), Ĉ(q, q̇)q̇ (n)."""
+    return 2 * n + 2 * n * p + n * n
+
+
+@register_jitable(inline="always", error_model="numpy")
+def _row_blocks(p: FloatArray, ints: IntArray) -> tuple[Any, ...]:
     """The blocks of one parameter row (the layout :meth:`rled.sim.packing.CompiledModel.
     pack` writes): per-joint plant rows (:data:`PLANT_ROWS`, n), friction width, the
-    rigid-body coefficients m_a, m_b (K,) and g_a, g_b (G,), the law's block, then the
-    law's gravity model ĝ_a, ĝ_b (G each, or empty)."""
-    n, nk, ng, grav, b = ints[0], ints[2], ints[3], ints[5], ints[6]
+    rigid-body coefficients m_a, m_b (K,) and g_a, g_b (G,), the law's block, then its
+    model's coefficients: ĝ_a, ĝ_b (G each, if it uses any model term), m̂_a, m̂_b (K
+    each, for the dynamics), Y's a, b (p G each, for the regressor); absent ones empty."""
+    n, nk, ng, flags, b, cols = ints[0], ints[2], ints[3], ints[5], ints[6], ints[7]
     vec = p[: _NR * n].reshape((_NR, n))
     o = _NR * n
     width = p[o]
@@ -91,8 +103,15 @@ def _row_blocks(
     o += 2 * ng
     lp = p[o : o + b]
     o += b
-    gg = ng * grav
-    return vec, width, m_a, m_b, g_a, g_b, lp, p[o : o + gg], p[o + gg : o + 2 * gg]
+    gg = ng if flags != 0 else 0
+    gh_a, gh_b = p[o : o + gg], p[o + gg : o + 2 * gg]
+    o += 2 * gg
+    kk = nk if flags & _DYNAMICS else 0
+    mh_a, mh_b = p[o : o + kk], p[o + kk : o + 2 * kk]
+    o += 2 * kk
+    yy = cols * ng if flags & _REGRESSOR else 0
+    return (vec, width, m_a, m_b, g_a, g_b, lp, gh_a, gh_b, mh_a, mh_b, p[o : o + yy],
+            p[o + yy : o + 2 * yy])  # fmt: skip
 
 
 @register_jitable(inline="always", error_model="numpy")
@@ -111,11 +130,46 @@ def _structure(
     return freqs, m_term, m_row, m_col, ints[o : o + ng], ints[o + ng : o + 2 * ng]
 
 
+@register_jitable(inline="always", error_model="numpy")
+def _model_terms(
+    q: FloatArray, dq: FloatArray, p: FloatArray, ints: IntArray, table: FloatArray,
+    table2: FloatArray, model: FloatArray,
+) -> None:  # fmt: skip
+    """The law's model terms (:func:`model_size`) at (q, q̇) into ``model``: ĝ from the
+    plant's trigonometric ``table`` at q (:func:`rled.model.rigid_body.trig_table`), Y and
+    its exact rate Ẏ = Σ_k ∂Y/∂q_k q̇_k from the same table, M̂ and Ĉq̇ by the
+    rigid-body kernel on the model's coefficients (``table2`` its scratch)."""
+    n, ng, nf, flags, cols = ints[0], ints[3], ints[4], ints[5], ints[7]
+    _, _, _, _, _, _, _, gh_a, gh_b, mh_a, mh_b, ya, yb = _row_blocks(p, ints)
+    freqs, m_term, m_row, m_col, g_term, g_row = _structure(ints)
+    for k in range(model.shape[0]):
+        model[k] = 0.0
+    if flags & _GRAVITY:
+        gravity_sum(g_term, g_row, gh_a, gh_b, table, nf, model[:n])
+    if flags & _REGRESSOR:
+        y_of, dy_of = n, n + n * cols
+        for c in range(cols):
+            for t in range(ng):
+                k, r = g_term[t], g_row[t]
+                a, b = ya[c * ng + t], yb[c * ng + t]
+                model[y_of + r * cols + c] += a * table[k] + b * table[nf + k]
+                model[dy_of + r * cols + c] += (b * table[k] - a * table[nf + k]) * table[
+                    2 * nf + k
+                ]
+    if flags & _DYNAMICS:
+        o = n + 2 * n * cols
+        rigid_body_terms(
+            q, dq, freqs, m_term, m_row, m_col, mh_a, mh_b, g_term, g_row, gh_a, gh_b, table2,
+            model[o : o + n * n].reshape((n, n)), model[o + n * n : o + n * n + n], model[:n],
+        )  # fmt: skip
+
+
 def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
     """The closed loop of ``law`` in :func:`rled.sim.rosenbrock.make_integrator`'s form:
     ``rhs(y, args, out)``, ẏ of y = (i, q, q̇, x_c) for ``args = (p, ints, work, mass)``
     (work of :func:`work_size`, mass (n, n)), and ``voltage(y, args, out)``, the applied
-    voltage (n,) (``args`` starting with p, ints); both jitable, named after the law."""
+    voltage (n,) (``args`` starting with p, ints); both jitable, named after the law.
+    The law's kernels get its model terms (:func:`model_size`) in place of the model."""
     if id(law) in _LOOPS:
         return _LOOPS[id(law)]
     register(*law.helpers, law.voltage, law.rate)
@@ -124,42 +178,45 @@ def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
     @register_jitable(error_model="numpy")
     def rhs(y: FloatArray, args: Any, out: FloatArray) -> None:
         p, ints, work, mass = args
-        n, grav = ints[0], ints[5]
+        n, flags, cols = ints[0], ints[5], ints[7]
         freqs, m_term, m_row, m_col, g_term, g_row = _structure(ints)
-        vec, width, m_a, m_b, g_a, g_b, lp, gh_a, gh_b = _row_blocks(p, ints)
+        vec, width, m_a, m_b, g_a, g_b, lp, _, _, _, _, _, _ = _row_blocks(p, ints)
         i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
         u, ua, tmp = work[:n], work[n : 2 * n], work[2 * n : 3 * n]
         h, g, f = work[3 * n : 4 * n], work[4 * n : 5 * n], work[5 * n : 6 * n]
-        ghat, scratch, table = work[6 * n : 7 * n], work[7 * n : 10 * n], work[10 * n :]
+        o = 6 * n + model_size(n, cols)
+        model, scratch = work[6 * n : o], work[o : o + 3 * n]
+        half = 3 * freqs.shape[0] + 6 * n
+        table, table2 = work[o + 3 * n : o + 3 * n + half], work[o + 3 * n + half :]
         rigid_body_terms(
             q, dq, freqs, m_term, m_row, m_col, m_a, m_b, g_term, g_row, g_a, g_b, table,
             mass, h, g,
         )  # fmt: skip
-        ghat[:] = 0.0
-        if grav != 0:
-            gravity_sum(g_term, g_row, gh_a, gh_b, table, freqs.shape[0], ghat)
-        law_voltage(q, dq, i, xc, lp, ghat, u)
+        if flags != 0:
+            _model_terms(q, dq, p, ints, table, table2, model)
+        law_voltage(q, dq, i, xc, lp, model, u)
         drive_voltage(u, i, dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], ua)
         armature_rate(ua, i, dq, vec[_R], vec[_KB], vec[_L], out[:n])
         friction_torque(dq, vec[_FV], vec[_FC], width, vec[_RATIO], f)
         for j in range(n):
             out[n + j] = dq[j]
         link_acceleration(vec[_KM], i, h, g, f, vec[_JR], mass, tmp, out[2 * n : 3 * n])
-        law_rate(q, dq, i, xc, u, lp, ghat, scratch, out[3 * n :])
+        law_rate(q, dq, i, xc, u, lp, model, scratch, out[3 * n :])
 
     @register_jitable(error_model="numpy")
     def voltage(y: FloatArray, args: Any, out: FloatArray) -> None:
         p, ints = args[0], args[1]
-        n, grav = ints[0], ints[5]
-        vec, _, _, _, _, _, lp, gh_a, gh_b = _row_blocks(p, ints)
+        n, flags, cols = ints[0], ints[5], ints[7]
+        vec, _, _, _, _, _, lp, _, _, _, _, _, _ = _row_blocks(p, ints)
         i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
-        ghat, u = np.zeros(n), np.empty(n)
-        if grav != 0:
-            freqs, _, _, _, g_term, g_row = _structure(ints)
-            table = np.empty(3 * freqs.shape[0] + 6 * n)
+        model, u = np.zeros(model_size(n, cols)), np.empty(n)
+        if flags != 0:
+            freqs = _structure(ints)[0]
+            half = 3 * freqs.shape[0] + 6 * n
+            table, table2 = np.empty(half), np.empty(half)
             trig_table(q, dq, freqs, table)
-            gravity_sum(g_term, g_row, gh_a, gh_b, table, freqs.shape[0], ghat)
-        law_voltage(q, dq, i, xc, lp, ghat, u)
+            _model_terms(q, dq, p, ints, table, table2, model)
+        law_voltage(q, dq, i, xc, lp, model, u)
         drive_voltage(u, i, dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], out)
 
     _LOOPS[id(law)] = (specialised(rhs, law.voltage), specialised(voltage, law.voltage))
@@ -171,7 +228,7 @@ _LOOPS: dict[int, tuple[Any, Any]] = {}
 
 def _held_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    ghat: FloatArray, out: FloatArray,
+    model: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """The held command: u = x_c, the voltage a zero-order hold set for the interval."""
     for j in range(q.shape[0]):
@@ -180,7 +237,7 @@ def _held_voltage(
 
 def _held_rate(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
-    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+    lp: FloatArray, model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """The held command does not move within an interval."""
     for j in range(xc.shape[0]):
@@ -209,7 +266,7 @@ def batch_of(rhs: Any) -> tuple[Any, Any]:
         y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
         limits: FloatArray, out: FloatArray,
     ) -> FloatArray:  # fmt: skip
-        n, nf = ints[0], ints[4]
+        n = ints[0]
         S = P.shape[0]
         w = y.shape[0] // S
         limits[2] += 1.0
@@ -217,7 +274,7 @@ def batch_of(rhs: Any) -> tuple[Any, Any]:
             for s in range(S):
                 if status[s, 0] == 0.0:
                     status[s, 0], status[s, 1] = 2.0, t
-        work = np.empty(16 * n + 3 * nf)
+        work = np.empty(work_size(ints))
         mass = np.empty((n, n))
         for s in range(S):
             ys, outs = y[s * w : (s + 1) * w], out[s * w : (s + 1) * w]
@@ -238,12 +295,12 @@ def batch_of(rhs: Any) -> tuple[Any, Any]:
         y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
         limits: FloatArray, out: FloatArray,
     ) -> FloatArray:  # fmt: skip
-        n, nf = ints[0], ints[4]
+        n = ints[0]
         S = P.shape[0]
         w = y.shape[0] // S
         limits[2] += w + 1.0
         jac = np.zeros((2 * w - 1, y.shape[0]))
-        work = np.empty(16 * n + 3 * nf)
+        work = np.empty(work_size(ints))
         mass = np.empty((n, n))
         f0, f1, yp = np.empty(w), np.empty(w), np.empty(w)
         for s in range(S):
@@ -353,8 +410,8 @@ def loop_of(integrate: Any) -> Any:
         atol: float, h0: float, max_evaluations: float, divergence_limit: float,
         out: FloatArray, record: FloatArray, stats: IntArray,
     ) -> tuple[int, float]:  # fmt: skip
-        n, nf = ints[0], ints[4]
-        args = (p, ints, np.empty(16 * n + 3 * nf), np.empty((n, n)))
+        n = ints[0]
+        args = (p, ints, np.empty(work_size(ints)), np.empty((n, n)))
         return integrate(  # type: ignore[no-any-return]
             args, y0, times, rtol, atol, h0, False, max_evaluations, divergence_limit, out,
             record, stats,

@@ -3,8 +3,9 @@
 A row holds the plant's per-joint rows (:data:`rled.sim.kernels.PLANT_ROWS`: drives,
 friction, driver limits), the friction width, the robot's rigid-body coefficients
 (:class:`rled.model.rigid_body.FourierDynamics`), the law's block
-(:attr:`rled.control.protocol.CompiledLaw.block`) and, for a law with a gravity model,
-that model's coefficients of g(q) on the same term structure; the integer structure
+(:attr:`rled.control.protocol.CompiledLaw.block`) and, for a law with a robot model,
+that model's coefficients of the terms it uses on the same term structure (g, M, and
+each column of the regressor Y); the integer structure
 shared by the loops of a batch goes apart (:data:`rled.sim.kernels.HEADER`).
 """
 
@@ -70,23 +71,34 @@ class CompiledModel:
         """
         first = laws[0]
         n = plants[0].n
-        shape = (first.kernel, first.block.size, first.n_states, first.gravity_model is None)
+
+        def shape(law: CompiledLaw) -> tuple[Any, ...]:
+            return law.kernel, law.block.size, law.n_states, law.uses
+
         for p, law in zip(plants, laws, strict=True):
-            found = (law.kernel, law.block.size, law.n_states, law.gravity_model is None)
-            if p.n != n or found != shape:
+            if p.n != n or shape(law) != shape(first):
                 raise ParameterError(
-                    "a compiled batch needs one law kernel, block size, state size and n; "
-                    f"got {law.kernel.name} (block {law.block.size}, {law.n_states} states, "
-                    f"n = {p.n}) against {first.kernel.name} (block {first.block.size}, "
-                    f"{first.n_states} states, n = {n})"
+                    "a compiled batch needs one law kernel, block size, state size, model "
+                    f"terms and n; got {law.kernel.name} (block {law.block.size}, "
+                    f"{law.n_states} states, {law.uses}, n = {p.n}) against "
+                    f"{first.kernel.name} (block {first.block.size}, {first.n_states} "
+                    f"states, {first.uses}, n = {n})"
                 )
-        models = [law.gravity_model for law in laws if law.gravity_model is not None]
+        models = [law.model for law in laws if law.model is not None]
         robots = list({id(r): r for r in [p.robot for p in plants] + models}.values())
         row_of = {id(r): k for k, r in enumerate(robots)}
         fd = FourierDynamics.of(robots)
         nk, ng = fd.m_term.size, fd.g_term.size
-        gravity = int(first.gravity_model is not None)
-        header = [n, first.n_states, nk, ng, fd.freqs.shape[0], gravity, first.block.size]
+        flags = sum(1 << kernels.MODEL_TERMS.index(u) for u in first.uses)
+        if "dynamics" in first.uses:
+            flags |= 1  # the rigid-body kernel returns ĝ with M̂ and Ĉq̇
+        regressors = {
+            id(law.model): fd.regressor_terms(law.model)
+            for law in laws
+            if law.model is not None and "regressor" in law.uses
+        }
+        cols = next(iter(regressors.values()))[0].shape[0] if regressors else 0
+        header = [n, first.n_states, nk, ng, fd.freqs.shape[0], flags, first.block.size, cols]
         ints = np.concatenate(
             (
                 np.array(header, dtype=np.int64),
@@ -98,9 +110,14 @@ class CompiledModel:
             plant_rows = _plant_rows(p)
             k = row_of[id(p.robot)]
             model: list[Any] = []
-            if law.gravity_model is not None:
-                km = row_of[id(law.gravity_model)]
+            if law.model is not None:
+                km = row_of[id(law.model)]
                 model = [fd.g_a[km], fd.g_b[km]]
+                if "dynamics" in law.uses:
+                    model += [fd.m_a[km], fd.m_b[km]]
+                if "regressor" in law.uses:
+                    ya, yb = regressors[id(law.model)]
+                    model += [ya.ravel(), yb.ravel()]
             rows.append(
                 np.concatenate(
                     (

@@ -7,21 +7,79 @@ original paper could not be consulted; the form follows the paper's Sections 1 a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
 
-from rled.control.baselines.torque import StaticMotorModel, TorqueGains, TorqueLaw
+from rled.control.baselines.pd import pd_torque
+from rled.control.baselines.torque import (
+    CompiledTorqueLaw,
+    StaticMotorModel,
+    TorqueGains,
+    static_voltage,
+)
 from rled.control.proposition1 import Proposition1
+from rled.control.protocol import LawKernel
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.robots.protocol import Robot
 
 
+def adaptive_pd_torque(
+    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, model: FloatArray,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of τ = −K_p q̃ − K_d q̇ + Y(q) π̂ [N m] (block: R̂, K̂_m, K̂_b, q_d, K_p,
+    K_d, ε, Γ_τ; xc = π̂; Y row-major after ĝ in ``model``)."""
+    pd_torque(q, dq, xc, lp, model, out)
+    n, p = q.shape[0], xc.shape[0]
+    for j in range(n):
+        for c in range(p):
+            out[j] += model[n + j * p + c] * xc[c]
+
+
+def adaptive_pd_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    model: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of the adaptive PD's command through the static motor model [V]."""
+    adaptive_pd_torque(q, dq, xc, lp, model, out)
+    static_voltage(out, dq, lp, out)
+
+
+def adaptive_pd_rate(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
+    lp: FloatArray, model: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of π̂̇ = Γ_τ Yᵀ(q)[−q̇ − ε q̃ / (1 + ‖q̃‖)]."""
+    n, p = q.shape[0], xc.shape[0]
+    norm = 0.0
+    for j in range(n):
+        e = q[j] - lp[3 * n + j]
+        norm += e * e
+    scale = lp[6 * n] / (1.0 + math.sqrt(norm))
+    for j in range(n):
+        work[j] = -dq[j] - scale * (q[j] - lp[3 * n + j])
+    for c in range(p):
+        s = 0.0
+        for j in range(n):
+            s += model[n + j * p + c] * work[j]
+        out[c] = lp[6 * n + 1 + c] * s
+
+
+#: The adaptive PD's compiled kernels (they read Y(q) of the nominal robot).
+KERNEL = LawKernel(
+    voltage=adaptive_pd_voltage, rate=adaptive_pd_rate,
+    name="rled.control.baselines.adaptive_pd:KERNEL",
+    helpers=(pd_torque, adaptive_pd_torque, static_voltage),
+)  # fmt: skip
+
+
 @dataclass(frozen=True, kw_only=True)
-class AdaptivePD(TorqueLaw):
+class AdaptivePD(CompiledTorqueLaw):
     """Kelly's adaptive PD (the paper's [7]) behind the static motor model.
 
     Parameters
@@ -47,21 +105,23 @@ class AdaptivePD(TorqueLaw):
     q_desired: FloatArray
     robot: Robot
     motor: StaticMotorModel
+    kernel = KERNEL
+    _torque_kernel = staticmethod(adaptive_pd_torque)
+    uses = ("regressor",)
 
     @property
     def n_states(self) -> int:
         """π̂, one per gravity parameter."""
         return int(self.Gamma.size)
 
-    def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        # π̂̇ = Γ_τ Yᵀ(q)[−q̇ − ε q̃ / (1 + ‖q̃‖)].
-        q_err = q - self.q_desired
-        drive = -dq - self.epsilon * q_err / (1.0 + np.linalg.norm(q_err))
-        return self.Gamma * (self.robot.gravity_regressor(q).T @ drive)
+    @property
+    def model(self) -> Robot:
+        """The nominal robot: Y(q)."""
+        return self.robot
 
-    def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        # τ = −K_p q̃ − K_d q̇ + Y(q) π̂ [N m].
-        return -self.Kp * (q - self.q_desired) - self.Kd * dq + self.robot.gravity_regressor(q) @ xc
+    def gains(self) -> tuple[FloatArray, ...]:
+        # K_p, K_d, then ε and Γ_τ after the motor rows and q_d
+        return self.Kp, self.Kd, np.array([self.epsilon]), self.Gamma
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
         # ``pi_hat`` (..., p) [N m].

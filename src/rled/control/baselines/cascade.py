@@ -42,24 +42,24 @@ BANDWIDTH_RATIO = 10.0
 
 
 def current_reference(
-    q: FloatArray, dq: FloatArray, lp: FloatArray, ghat: FloatArray, out: FloatArray
+    q: FloatArray, dq: FloatArray, lp: FloatArray, model: FloatArray, out: FloatArray
 ) -> None:
     """Kernel of i* = K̂_m⁻¹ (−K_p q̃ − K_d q̇ + ĝ(q)) [A] (block: R̂, K̂_m, K̂_b, q_d,
     K_p, K_d, L̂, α)."""
     n = q.shape[0]
     for j in range(n):
-        tau = -lp[4 * n + j] * (q[j] - lp[3 * n + j]) - lp[5 * n + j] * dq[j] + ghat[j]
+        tau = -lp[4 * n + j] * (q[j] - lp[3 * n + j]) - lp[5 * n + j] * dq[j] + model[j]
         out[j] = tau / lp[n + j]
 
 
 def cascade_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    ghat: FloatArray, out: FloatArray,
+    model: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of u = α L̂ (i* − i) + α R̂ ∫(i* − i) dt + K̂_b q̇ [V]: eq. (1) inverted with
     the PI loop's current α ∫e and rate α e (:func:`rled.model.plant.armature_voltage`)."""
     n = q.shape[0]
-    current_reference(q, dq, lp, ghat, out)
+    current_reference(q, dq, lp, model, out)
     for j in range(n):
         a = lp[7 * n + j]
         out[j] = lp[6 * n + j] * (a * (out[j] - i[j])) + lp[j] * (a * xc[j]) + lp[2 * n + j] * dq[j]
@@ -67,10 +67,10 @@ def cascade_voltage(
 
 def cascade_rate(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
-    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+    lp: FloatArray, model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of d/dt ∫(i* − i) dt = i* − i."""
-    current_reference(q, dq, lp, ghat, out)
+    current_reference(q, dq, lp, model, out)
     for j in range(q.shape[0]):
         out[j] -= i[j]
 
@@ -126,8 +126,8 @@ class Cascade(CurrentLaw):
 
     def compiled_law(self) -> CompiledLaw:
         """The law's kernel (:data:`KERNEL`), block and gravity model."""
-        return CompiledLaw(kernel=KERNEL, block=self.block, n_states=self.n,
-                           gravity_model=self.robot)  # fmt: skip
+        return CompiledLaw(kernel=KERNEL, block=self.block, n_states=self.n, model=self.robot,
+                           uses=("gravity",))  # fmt: skip
 
     def current_reference(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """i* = K̂_m⁻¹ (−K_p q̃ − K_d q̇ + ĝ(q)) [A].

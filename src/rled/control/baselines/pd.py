@@ -19,7 +19,7 @@ from rled.model.plant import Plant
 
 
 def pd_torque(
-    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, ghat: FloatArray,
+    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, model: FloatArray,
     out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of τ = −K_p q̃ − K_d q̇ [N m] (block: R̂, K̂_m, K̂_b, q_d, K_p, K_d)."""
@@ -30,10 +30,10 @@ def pd_torque(
 
 def pd_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    ghat: FloatArray, out: FloatArray,
+    model: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of plain PD's command through the static motor model [V]."""
-    pd_torque(q, dq, xc, lp, ghat, out)
+    pd_torque(q, dq, xc, lp, model, out)
     static_voltage(out, dq, lp, out)
 
 

@@ -24,21 +24,21 @@ from rled.model.robots.protocol import Robot
 
 
 def pd_gravity_torque(
-    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, ghat: FloatArray,
+    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, model: FloatArray,
     out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of τ = −K_p q̃ − K_d q̇ + ĝ(q) [N m] (block as plain PD's)."""
-    pd_torque(q, dq, xc, lp, ghat, out)
+    pd_torque(q, dq, xc, lp, model, out)
     for j in range(q.shape[0]):
-        out[j] += ghat[j]
+        out[j] += model[j]
 
 
 def pd_gravity_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    ghat: FloatArray, out: FloatArray,
+    model: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of PD + ĝ's command through the static motor model [V]."""
-    pd_gravity_torque(q, dq, xc, lp, ghat, out)
+    pd_gravity_torque(q, dq, xc, lp, model, out)
     static_voltage(out, dq, lp, out)
 
 
@@ -79,8 +79,10 @@ class PDGravity(CompiledTorqueLaw):
         # K_p, K_d after the motor rows and q_d
         return self.Kp, self.Kd
 
+    uses = ("gravity",)
+
     @property
-    def gravity_model(self) -> Robot:
+    def model(self) -> Robot:
         """The nominal robot: ĝ(q)."""
         return self.robot
 

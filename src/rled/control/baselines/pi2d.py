@@ -25,7 +25,7 @@ from rled.model.plant import Plant
 
 
 def pi2d_torque(
-    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, ghat: FloatArray,
+    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, model: FloatArray,
     out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of τ = −K_p q̃ − K_d ϑ − K_i ∫(q̃ − ϑ) [N m] (block: R̂, K̂_m, K̂_b, q_d,
@@ -38,16 +38,16 @@ def pi2d_torque(
 
 def pi2d_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    ghat: FloatArray, out: FloatArray,
+    model: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of PI²D's command through the static motor model [V]."""
-    pi2d_torque(q, dq, xc, lp, ghat, out)
+    pi2d_torque(q, dq, xc, lp, model, out)
     static_voltage(out, dq, lp, out)
 
 
 def pi2d_rate(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
-    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+    lp: FloatArray, model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of (ϑ̇ = −A ϑ + B q̇, d/dt ∫(q̃ − ϑ) = q̃ − ϑ)."""
     n = q.shape[0]

@@ -24,12 +24,12 @@ from rled.model.plant import Plant
 
 
 def pid_torque(
-    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, ghat: FloatArray,
+    q: FloatArray, dq: FloatArray, xc: FloatArray, lp: FloatArray, model: FloatArray,
     out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of τ = −K_p q̃ − K_d q̇ − K_i ∫q̃ [N m] (block: R̂, K̂_m, K̂_b, q_d, K_p, K_d,
     K_i; xc = ∫q̃)."""
-    pd_torque(q, dq, xc, lp, ghat, out)
+    pd_torque(q, dq, xc, lp, model, out)
     n = q.shape[0]
     for j in range(n):
         out[j] -= lp[6 * n + j] * xc[j]
@@ -37,16 +37,16 @@ def pid_torque(
 
 def pid_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    ghat: FloatArray, out: FloatArray,
+    model: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of PID's command through the static motor model [V]."""
-    pid_torque(q, dq, xc, lp, ghat, out)
+    pid_torque(q, dq, xc, lp, model, out)
     static_voltage(out, dq, lp, out)
 
 
 def pid_rate(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
-    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+    lp: FloatArray, model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of d/dt ∫q̃ = q̃."""
     n = q.shape[0]

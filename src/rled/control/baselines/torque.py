@@ -213,7 +213,7 @@ class CompiledTorqueLaw(TorqueLaw):
     """Mixin of a torque-level law with a compiled form.
 
     A subclass also has its compiled kernels (``kernel``, and ``_torque_kernel(q, dq, xc,
-    lp, ghat, out)``, τ [N m] from the block ``lp``) and the gains that follow R̂, K̂_m,
+    lp, model, out)``, τ [N m] from the block ``lp``) and the gains that follow R̂, K̂_m,
     K̂_b and q_d in its block (``gains``); this supplies its compiled form, and τ and the
     state's rate by those kernels (one definition for both paths).
     """
@@ -225,9 +225,13 @@ class CompiledTorqueLaw(TorqueLaw):
         """The block's rows after R̂, K̂_m, K̂_b and q_d, n each; defined by each law."""
         raise NotImplementedError
 
+    #: The model terms the law's kernels read (:attr:`~rled.control.protocol.CompiledLaw.
+    #: uses`; none by default).
+    uses: ClassVar[tuple[str, ...]] = ()
+
     @property
-    def gravity_model(self) -> Robot | None:
-        """The robot whose g(q) the law compensates (none by default)."""
+    def model(self) -> Robot | None:
+        """The law's model of the robot (none by default)."""
         return None
 
     @cached_property
@@ -239,25 +243,32 @@ class CompiledTorqueLaw(TorqueLaw):
     def compiled_law(self) -> CompiledLaw:
         """The law's kernel and block (:class:`~rled.control.protocol.CompiledLaw`)."""
         return CompiledLaw(
-            kernel=self.kernel, block=self.block, n_states=self.n_states,
-            gravity_model=self.gravity_model,
+            kernel=self.kernel, block=self.block, n_states=self.n_states, model=self.model,
+            uses=self.uses,
         )  # fmt: skip
 
-    def _ghat(self, q: FloatArray) -> FloatArray:
-        """ĝ(q) of the gravity model [N m] (zeros without one)."""
-        model = self.gravity_model
-        return np.zeros(self.n) if model is None else np.asarray(model.gravity(q), dtype=float)
+    def _model(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """The model terms the kernels read (:class:`~rled.control.protocol.LawKernel`),
+        by the model's own Python methods: ĝ(q) (zeros without a model), then Y(q) where
+        the law uses the regressor."""
+        robot = self.model
+        if robot is None:
+            return np.zeros(self.n)
+        parts = [np.asarray(robot.gravity(q), dtype=float)]
+        if "regressor" in self.uses:
+            parts.append(np.ravel(robot.gravity_regressor(q)))
+        return np.concatenate(parts)
 
     def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
         out = np.empty(self.n)
-        type(self)._torque_kernel(q, dq, xc, self.block, self._ghat(q), out)
+        type(self)._torque_kernel(q, dq, xc, self.block, self._model(q, dq), out)
         return out
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
         out = np.empty(self.n_states)
         if self.n_states:
             zero = np.zeros(self.n)
-            self.kernel.rate(q, dq, zero, xc, zero, self.block, self._ghat(q),
+            self.kernel.rate(q, dq, zero, xc, zero, self.block, self._model(q, dq),
                              np.empty(3 * self.n), out)  # fmt: skip
         return out
 
@@ -273,6 +284,6 @@ def static_voltage(tau: FloatArray, dq: FloatArray, lp: FloatArray, out: FloatAr
 
 def no_rate(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
-    lp: FloatArray, ghat: FloatArray, work: FloatArray, out: FloatArray,
+    lp: FloatArray, model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """The state rate of a static law: it has no state."""
