@@ -56,12 +56,16 @@ class LawKernel:
         it from there).
     helpers : tuple of callable
         Loop-form functions the two call (compiled with them).
+    uses : tuple of str
+        The model terms the two may read (:attr:`CompiledLaw.uses`); a kernel that
+        reads none is compiled without them.
     """
 
     voltage: Callable[..., None]
     rate: Callable[..., None]
     name: str
     helpers: tuple[Callable[..., None], ...] = ()
+    uses: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -91,10 +95,12 @@ class CompiledLaw:
 
     def __post_init__(self) -> None:
         known = ("gravity", "regressor", "dynamics")
-        if any(u not in known for u in self.uses) or (self.model is None) != (not self.uses):
+        if (any(u not in self.kernel.uses for u in self.uses)
+                or (self.model is None) != (not self.uses)):  # fmt: skip
             raise RLEDError(
-                f"a compiled law's model terms must be some of {known}, with a model; got "
-                f"{self.uses!r} with {'no ' if self.model is None else ''}model"
+                f"a compiled law's model terms must be some of its kernel's "
+                f"{self.kernel.uses} (of {known}), with a model; got {self.uses!r} with "
+                f"{'no ' if self.model is None else ''}model"
             )
 
 

@@ -103,13 +103,14 @@ def _row_blocks(p: FloatArray, ints: IntArray) -> tuple[Any, ...]:
     o += 2 * ng
     lp = p[o : o + b]
     o += b
-    gg = ng if flags != 0 else 0
+    # sizes without branches (numba's IR inlining of a branch warns): 0 where unused
+    gg = ng * min(flags, 1)
     gh_a, gh_b = p[o : o + gg], p[o + gg : o + 2 * gg]
     o += 2 * gg
-    kk = nk if flags & _DYNAMICS else 0
+    kk = nk * ((flags >> 2) & 1)
     mh_a, mh_b = p[o : o + kk], p[o + kk : o + 2 * kk]
     o += 2 * kk
-    yy = cols * ng if flags & _REGRESSOR else 0
+    yy = cols * ng * ((flags >> 1) & 1)
     return (vec, width, m_a, m_b, g_a, g_b, lp, gh_a, gh_b, mh_a, mh_b, p[o : o + yy],
             p[o + yy : o + 2 * yy])  # fmt: skip
 
@@ -130,7 +131,7 @@ def _structure(
     return freqs, m_term, m_row, m_col, ints[o : o + ng], ints[o + ng : o + 2 * ng]
 
 
-@register_jitable(inline="always", error_model="numpy")
+@register_jitable(error_model="numpy")
 def _model_terms(
     q: FloatArray, dq: FloatArray, p: FloatArray, ints: IntArray, table: FloatArray,
     table2: FloatArray, model: FloatArray,
@@ -174,6 +175,7 @@ def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
         return _LOOPS[id(law)]
     register(*law.helpers, law.voltage, law.rate)
     law_voltage, law_rate = law.voltage, law.rate
+    modelled = bool(law.uses)  # a constant: a law with no model terms compiles none
 
     @register_jitable(error_model="numpy")
     def rhs(y: FloatArray, args: Any, out: FloatArray) -> None:
@@ -192,7 +194,7 @@ def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
             q, dq, freqs, m_term, m_row, m_col, m_a, m_b, g_term, g_row, g_a, g_b, table,
             mass, h, g,
         )  # fmt: skip
-        if flags != 0:
+        if modelled and flags != 0:
             _model_terms(q, dq, p, ints, table, table2, model)
         law_voltage(q, dq, i, xc, lp, model, u)
         drive_voltage(u, i, dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], ua)
@@ -210,7 +212,7 @@ def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
         vec, _, _, _, _, _, lp, _, _, _, _, _, _ = _row_blocks(p, ints)
         i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
         model, u = np.zeros(model_size(n, cols)), np.empty(n)
-        if flags != 0:
+        if modelled and flags != 0:
             freqs = _structure(ints)[0]
             half = 3 * freqs.shape[0] + 6 * n
             table, table2 = np.empty(half), np.empty(half)

@@ -74,7 +74,7 @@ def adaptive_pd_rate(
 KERNEL = LawKernel(
     voltage=adaptive_pd_voltage, rate=adaptive_pd_rate,
     name="rled.control.baselines.adaptive_pd:KERNEL",
-    helpers=(pd_torque, adaptive_pd_torque, static_voltage),
+    helpers=(pd_torque, adaptive_pd_torque, static_voltage), uses=("regressor",),
 )  # fmt: skip
 
 

@@ -81,6 +81,7 @@ KERNEL = LawKernel(
     rate=cascade_rate,
     name="rled.control.baselines.cascade:KERNEL",
     helpers=(current_reference,),
+    uses=("gravity",),
 )
 
 

@@ -48,6 +48,7 @@ KERNEL = LawKernel(
     rate=no_rate,
     name="rled.control.baselines.pd_gravity:KERNEL",
     helpers=(pd_torque, pd_gravity_torque, static_voltage),
+    uses=("gravity",),
 )
 
 
