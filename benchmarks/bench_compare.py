@@ -10,7 +10,7 @@ would take hours); the projected time of ``compare --samples N`` is N per law ov
 rate.  Kernels are compiled (or loaded from the cache) before the clock starts, as the
 CLI reports them apart.
 
-    python benchmarks/bench_compare.py [--samples 1000] [--reference-samples 20]
+    python benchmarks/bench_compare.py [--samples 1000] [--reference-samples 20] [--laws ...]
 """
 
 from __future__ import annotations
@@ -40,12 +40,13 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--samples", type=int, default=1000)
     parser.add_argument("--reference-samples", type=int, default=20)
+    parser.add_argument("--laws", nargs="+", choices=KINDS, default=list(KINDS))
     args = parser.parse_args()
     print(machine())
     base = rled.load_scenario("paper")
     total_now = total_before = 0.0
     print(f"{'law':<14} {'path':<9} {'runs/s':>8} {'reference runs/s':>17} {'speed-up':>9}")
-    for kind in KINDS:
+    for kind in args.laws:
         sc = replace(base, kind=kind, sample_time=None, sensors=None)
         ref = replace(sc, solver=replace(sc.solver, solver="reference"))
         path = plan([sc.plant], [sc.law()], sc.solver)
@@ -58,7 +59,7 @@ def main() -> None:
         total_before += args.samples / before
         print(f"{kind:<14} {path.kind:<9} {now:>8.1f} {before:>17.2f} {now / before:>8.1f}x")
     print(
-        f"compare --samples {args.samples}, all {len(KINDS)} laws: {total_now:.0f} s now, "
+        f"compare --samples {args.samples}, {len(args.laws)} laws: {total_now:.0f} s now, "
         f"{total_before:.0f} s on the reference path ({total_before / total_now:.1f}x)"
     )
 

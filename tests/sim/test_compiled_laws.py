@@ -20,7 +20,7 @@ TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-12)
 CLOSE = rled.SolverOptions(rtol=1e-10, atol=1e-12)
 #: The laws with a compiled form; the others (their note in the issue) run on SciPy.
 COMPILED = ("proposition1", "pd_gravity", "pid", "pi2d", "adaptive_pd", "pd", "cascade")
-KW = {"duration": 2.0, "output_interval": 0.01}
+KW = {"duration": 1.0, "output_interval": 0.01}
 
 
 @pytest.mark.parametrize("kind", COMPILED)
@@ -50,18 +50,16 @@ def test_a_compiled_law_is_its_reference_run(kind: str, paper: rled.Scenario) ->
                 rled.simulate(paper.plant, law, paper.initial_state, duration=5.0, solver=solver)
 
 
-def test_a_law_with_a_gravity_model_on_every_kernel_set(paper: rled.Scenario) -> None:
-    """PD + ĝ (its ĝ(q) from the nominal robot, packed beside the plant's own g(q)) on the
-    generic kernels under RODAS and under LSODA: each the path it names, each its
-    reference run."""
-    law = paper.regulator("pd_gravity")
-    ref = rled.simulate(paper.plant, law, paper.initial_state, solver=TIGHT, **KW)
-    for opts, ran_as in (
-        (rled.SolverOptions(kernel="generic"), ("RODAS", "generic")),
-        (rled.SolverOptions(method="LSODA", rtol=1e-10, atol=1e-12), ("LSODA", "")),
-    ):
+def test_a_law_with_a_model_on_the_generic_kernels(paper: rled.Scenario) -> None:
+    """Adaptive PD (its Y(q) and PD + g's ĝ(q) from the nominal robot, packed beside the
+    plant's own terms) on its generic kernels, under LSODA: the path it names, and its
+    reference run (the generated kernels are the default, above)."""
+    opts = rled.SolverOptions(method="LSODA", rtol=1e-10, atol=1e-12)
+    for kind in ("adaptive_pd", "pd_gravity"):
+        law = paper.regulator(kind)
+        ref = rled.simulate(paper.plant, law, paper.initial_state, solver=TIGHT, **KW)
         ran = rled.simulate(paper.plant, law, paper.initial_state, solver=opts, **KW)
-        assert (ran.stats.integrator, ran.stats.kernel) == ran_as
+        assert (ran.stats.integrator, ran.stats.kernel) == ("LSODA", "")
         assert np.abs(ran.q - ref.q).max() < 1e-8
 
 

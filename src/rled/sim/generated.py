@@ -44,7 +44,7 @@ from rled.core import linalg
 from rled.core.errors import RLEDWarning
 from rled.core.validation import FloatArray, IntArray
 from rled.model import friction, plant, rigid_body
-from rled.sim import kernels, metrics_kernel, rosenbrock, sampled_kernel, trace
+from rled.sim import entries, kernels, metrics_kernel, rosenbrock, sampled_kernel, trace
 
 #: Largest trace (nodes of f, ∂f/∂y and the voltage) generated unless asked for
 #: (``simulation.kernel = "generated"``).  Beyond it the Jacobian's straight-line code
@@ -214,8 +214,8 @@ def _head(law: LawKernel, what: str) -> list[str]:
         f'"""{what} of {law.name}, made by rled.sim.generated; do not edit."""',
         f"# built on {_fingerprint(law)}",
         "import math", "import numba", "import numpy as np",
-        "from rled.sim.kernels import batch_of, loop_kernels, loop_of, loops_of, peaks_of",
-        "from rled.sim.kernels import summaries_of",
+        "from rled.sim.entries import batch_of, loop_of, loops_of, peaks_of, summaries_of",
+        "from rled.sim.kernels import loop_kernels",
         "from rled.sim.rosenbrock import make_integrator",
         "from rled.sim.sampled_kernel import sampled_of",
     ]  # fmt: skip
@@ -259,7 +259,7 @@ def generic_source(law: LawKernel) -> str:
     """The generic kernel module of ``law``: its loop (:func:`rled.sim.kernels.
     loop_kernels`) under RODAS with a forward-difference Jacobian (the entry points of
     :func:`_entries`), and ``lsoda_rhs``, ``lsoda_jacobian`` for LSODA
-    (:func:`rled.sim.kernels.batch_of`).
+    (:func:`rled.sim.entries.batch_of`).
 
     Parameters
     ----------
@@ -289,7 +289,7 @@ def _fingerprint(law: LawKernel) -> str:
     holds the function, not what it calls)."""
     key = id(law)
     if key not in _FINGERPRINTS:
-        sources = (kernels, rosenbrock, metrics_kernel, sampled_kernel, control_sampled,
+        sources = (kernels, entries, rosenbrock, metrics_kernel, sampled_kernel, control_sampled,
                    rigid_body, plant, friction, linalg, *_law_modules(law))  # fmt: skip
         text = b"".join(Path(m.__file__ or "").read_bytes() for m in sources)
         _FINGERPRINTS[key] = hashlib.sha256(text).hexdigest()[:16]

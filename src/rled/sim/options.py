@@ -35,8 +35,8 @@ class SolverOptions:
     solver : {"compiled", "reference"}, optional
         The compiled path (:mod:`rled.sim.compiled`: numba kernels under RODAS or
         LSODA) or the plain SciPy one (:mod:`rled.sim.reference`, the cross-check).  A
-        controller without a compiled form (no ``compiled_law()``: adaptive PD,
-        Tarn's law, backstepping, the Lyapunov wrapper) runs on the reference path
+        controller without a compiled form (no ``compiled_law()``: Tarn's law,
+        backstepping, the Lyapunov wrapper) runs on the reference path
         either way, and the trajectory's ``stats.solver`` says which path ran.
         Default: "compiled", or "reference" when ``method`` is one of the reference path's only.
     method : {"RODAS", "LSODA", "Radau", "BDF"}, optional

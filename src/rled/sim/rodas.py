@@ -7,7 +7,7 @@ numba, on the loop's generated kernels and their exact Jacobian
 Jacobian (:func:`rled.sim.generated.generic_module`), as ``options.kernel`` asks: a
 :class:`KernelSet`.  The peaks of |u|
 and |i| are tracked on its accepted steps and their dense output
-(:func:`rled.sim.kernels.peaks_of`), with no second integration.
+(:func:`rled.sim.entries.peaks_of`), with no second integration.
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def run_rodas(
     options: SolverOptions, kernels: KernelSet,
 ) -> Batch:  # fmt: skip
     """S packed closed loops on RODAS (the ``batch`` entry of ``kernels``, made by
-    :func:`rled.sim.kernels.loops_of`).
+    :func:`rled.sim.entries.loops_of`).
 
     Parameters
     ----------
@@ -114,7 +114,7 @@ def run_summaries(
     options: SolverOptions, kernels: KernelSet, q_desired: FloatArray, band: float,
 ) -> Summaries:  # fmt: skip
     """:func:`run_rodas`, each loop reduced to its set-point metrics on its samples as
-    soon as it is integrated (:func:`rled.sim.kernels.summaries_of`), keeping no
+    soon as it is integrated (:func:`rled.sim.entries.summaries_of`), keeping no
     trajectory.
 
     Parameters

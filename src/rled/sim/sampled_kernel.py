@@ -6,8 +6,8 @@ beforehand from the sensors' own seeded generator, :meth:`rled.model.sensors.Sen
 noise_table`, then quantized), :func:`rled.control.sampled.tustin_step` gives u_k (the
 same function :class:`~rled.control.sampled.SampledProposition1` runs in Python), and
 the plant is integrated over [t_k, t_{k+1}] with u_k held, by the held loop's RODAS
-(:func:`rled.sim.kernels.loop_of`); the peaks of |u| and |i| come from its observer on
-every interval (:func:`rled.sim.kernels.peaks_of`).  :mod:`rled.sim.zoh` is the loop in
+(:func:`rled.sim.entries.loop_of`); the peaks of |u| and |i| come from its observer on
+every interval (:func:`rled.sim.entries.peaks_of`).  :mod:`rled.sim.zoh` is the loop in
 Python, the cross-check.
 """
 
@@ -21,7 +21,7 @@ from numba.extending import register_jitable
 
 from rled.control import sampled
 from rled.core.validation import FloatArray, IntArray
-from rled.sim.kernels import loop_of
+from rled.sim.entries import loop_of
 from rled.sim.rosenbrock import specialised
 
 sampled.compiled_step()  # registers the Tustin recursion for the compiled loop below
@@ -45,7 +45,7 @@ def sampled_of(integrate: Any, voltage: Any) -> Any:
     carried from call to call; every ``stride``-th sample goes into out_x (K, 3n),
     out_u (K, n, the applied voltage) and out_theta (K, m); the regulator's constants
     as ``tustin_step``'s; ``resolution`` (n,) the encoder's (0: none); the noises
-    (steps + 1, n) [rad], [rad/s]; ``peaks`` (4n,) as :data:`rled.sim.kernels.PEAK_FIELDS`
+    (steps + 1, n) [rad], [rad/s]; ``peaks`` (4n,) as :data:`rled.sim.entries.PEAK_FIELDS`
     (start at −1) and ``nfev`` (1,) the evaluations so far, both carried.  Returns the
     status and the sample it stopped at.
     """

@@ -1,0 +1,258 @@
+"""The compiled entry points' factories, over a loop's kernels
+(:func:`rled.sim.kernels.loop_kernels`) and an integrator
+(:func:`rled.sim.rosenbrock.make_integrator`): the stacked loops and their banded
+Jacobian for LSODA, the true-peak observer, one loop, a batch, and a batch reduced to
+its metrics.  Each factory binds the functions it is given (numba caches a caller of
+bound functions, not of functions passed as values) and names its closures after them
+(:func:`rled.sim.rosenbrock.specialised`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba.extending import register_jitable
+
+from rled.core.validation import FloatArray, IntArray
+from rled.sim.kernels import work_size
+from rled.sim.metrics_kernel import run_metrics
+from rled.sim.rosenbrock import dense_value, specialised
+
+
+def batch_of(rhs: Any) -> tuple[Any, Any]:
+    """ẏ of S stacked loops and its banded Jacobian, for LSODA (``odeint``'s argument
+    order), from ``rhs`` of :func:`loop_kernels`; jitable.
+
+    ``batch_rhs(y, t, P, ints, status, limits, out)``: frozen loops stay put;
+    ``status[s] = (kind, t)``: 0 running, 1 diverged, 2 budget used up; ``limits`` =
+    (divergence limit, evaluation budget, evaluations so far).
+    ``batch_jacobian`` (same arguments): ∂ẏ/∂y by forward differences, one loop's block
+    at a time, in LSODA's banded storage ``jac[i − j + w − 1, j] = ∂f_i/∂y_j`` (block
+    diagonal, so half-bandwidth w − 1): one call replaces the 2w − 1 calls LSODA would
+    make to difference the band itself.
+    """
+
+    @register_jitable(error_model="numpy")
+    def batch_rhs(
+        y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
+        limits: FloatArray, out: FloatArray,
+    ) -> FloatArray:  # fmt: skip
+        n = ints[0]
+        S = P.shape[0]
+        w = y.shape[0] // S
+        limits[2] += 1.0
+        if limits[2] > limits[1]:
+            for s in range(S):
+                if status[s, 0] == 0.0:
+                    status[s, 0], status[s, 1] = 2.0, t
+        work = np.empty(work_size(ints))
+        mass = np.empty((n, n))
+        for s in range(S):
+            ys, outs = y[s * w : (s + 1) * w], out[s * w : (s + 1) * w]
+            if status[s, 0] == 0.0:
+                big = 0.0
+                for k in range(w):
+                    big = max(big, abs(ys[k]))
+                if not big <= limits[0]:  # also catches NaN
+                    status[s, 0], status[s, 1] = 1.0, t
+            if status[s, 0] != 0.0:
+                outs[:] = 0.0
+                continue
+            rhs(ys, (P[s], ints, work, mass), outs)
+        return out
+
+    @register_jitable(error_model="numpy")
+    def batch_jacobian(
+        y: FloatArray, t: float, P: FloatArray, ints: IntArray, status: FloatArray,
+        limits: FloatArray, out: FloatArray,
+    ) -> FloatArray:  # fmt: skip
+        n = ints[0]
+        S = P.shape[0]
+        w = y.shape[0] // S
+        limits[2] += w + 1.0
+        jac = np.zeros((2 * w - 1, y.shape[0]))
+        work = np.empty(work_size(ints))
+        mass = np.empty((n, n))
+        f0, f1, yp = np.empty(w), np.empty(w), np.empty(w)
+        for s in range(S):
+            if status[s, 0] != 0.0:
+                continue
+            ys = y[s * w : (s + 1) * w]
+            args = (P[s], ints, work, mass)
+            rhs(ys, args, f0)
+            yp[:] = ys
+            for k in range(w):
+                h = 1.4901161193847656e-08 * max(abs(ys[k]), 1.0)  # √(machine ε) scaled
+                yp[k] = ys[k] + h
+                rhs(yp, args, f1)
+                yp[k] = ys[k]
+                for i in range(w):
+                    jac[w - 1 + i - k, s * w + k] = (f1[i] - f0[i]) / h
+        return jac
+
+    return specialised(batch_rhs, rhs), specialised(batch_jacobian, rhs)
+
+
+# --- The closed loop under RODAS (rled.sim.rosenbrock), one loop per thread -----------
+
+#: Layout of a loop's peak record, each (n,): max |u_j| [V], its time, max |i_j| [A], its
+#: time.
+PEAK_FIELDS = ("voltage", "voltage_time", "current", "current_time")
+#: Points of an accepted step where the peaks are sampled (its end included); a sample
+#: inside the step that beats the record is refined by golden-section search on the
+#: dense output.
+PEAK_SAMPLES = 8
+#: Golden-section iterations: the bracket of two samples shrinks to 0.618^40 ≈ 5e-9 of it.
+GOLDEN_ITERATIONS = 40
+
+
+def peaks_of(voltage: Any) -> Any:
+    """A step observer for :func:`rled.sim.rosenbrock.make_integrator` that tracks max |u_j|
+    and max |i_j| of the simulated signal in ``record`` (:data:`PEAK_FIELDS`, shape (4n,)):
+    at the start (h = 0), then on each accepted step's dense output at
+    :data:`PEAK_SAMPLES` points, refined by golden-section search where a sample inside
+    the step beats the record.  ``voltage(y, args, out)`` gives the applied voltage."""
+
+    @register_jitable(error_model="numpy")
+    def signal(cont: FloatArray, theta: float, args: Any, y: FloatArray, ua: FloatArray,
+               which: int, j: int) -> float:  # fmt: skip
+        """|u_j| (which = 0) or |i_j| (which = 1) of the dense output at θ."""
+        dense_value(cont, theta, y)
+        if which == 1:
+            return float(abs(y[j]))
+        voltage(y, args, ua)
+        return float(abs(ua[j]))
+
+    @register_jitable(error_model="numpy")
+    def observe(t0: float, h: float, cont: FloatArray, args: Any, record: FloatArray) -> None:
+        n = record.shape[0] // 4
+        y, ua = np.empty(cont.shape[1]), np.empty(n)
+        rec = record.reshape((4, n))
+        best, at = np.full((2, n), -1.0), np.zeros((2, n), dtype=np.int64)
+        samples = 1 if h == 0.0 else PEAK_SAMPLES
+        for k in range(1, samples + 1):
+            dense_value(cont, k / samples, y)
+            voltage(y, args, ua)
+            for j in range(n):
+                for which, v in ((0, abs(ua[j])), (1, abs(y[j]))):
+                    if v > best[which, j]:
+                        best[which, j], at[which, j] = v, k
+        golden = 0.6180339887498949
+        for which in range(2):
+            for j in range(n):
+                b, theta = best[which, j], at[which, j] / samples
+                if h == 0.0:
+                    rec[2 * which, j], rec[2 * which + 1, j] = b, t0
+                    continue
+                k = at[which, j]
+                if k < PEAK_SAMPLES and b > rec[2 * which, j]:
+                    lo, hi = (k - 1) / PEAK_SAMPLES, (k + 1) / PEAK_SAMPLES
+                    a1, b1 = hi - golden * (hi - lo), lo + golden * (hi - lo)
+                    fa = signal(cont, a1, args, y, ua, which, j)
+                    fb = signal(cont, b1, args, y, ua, which, j)
+                    for _ in range(GOLDEN_ITERATIONS):
+                        if fa >= fb:
+                            hi, b1, fb = b1, a1, fa
+                            a1 = hi - golden * (hi - lo)
+                            fa = signal(cont, a1, args, y, ua, which, j)
+                        else:
+                            lo, a1, fa = a1, b1, fb
+                            b1 = lo + golden * (hi - lo)
+                            fb = signal(cont, b1, args, y, ua, which, j)
+                    if max(fa, fb) > b:
+                        b, theta = (fa, a1) if fa >= fb else (fb, b1)
+                if b > rec[2 * which, j]:
+                    rec[2 * which, j] = b
+                    rec[2 * which + 1, j] = t0 + theta * h
+
+    specialised(signal, voltage)
+    return specialised(observe, voltage)
+
+
+def loop_of(integrate: Any) -> Any:
+    """One closed loop (parameter row ``p``) on ``integrate`` (a
+    :func:`rled.sim.rosenbrock.make_integrator` result) from y0 over ``times``, first step
+    h0 [s]: states into ``out`` (T, w), peaks into ``record`` (4n,), counts into
+    ``stats`` (5,); returns the integrator's status code and the time reached.  Jitable."""
+
+    @register_jitable(error_model="numpy")
+    def loop(
+        p: FloatArray, ints: IntArray, y0: FloatArray, times: FloatArray, rtol: float,
+        atol: float, h0: float, max_evaluations: float, divergence_limit: float,
+        out: FloatArray, record: FloatArray, stats: IntArray,
+    ) -> tuple[int, float]:  # fmt: skip
+        n = ints[0]
+        args = (p, ints, np.empty(work_size(ints)), np.empty((n, n)))
+        return integrate(  # type: ignore[no-any-return]
+            args, y0, times, rtol, atol, h0, False, max_evaluations, divergence_limit, out,
+            record, stats,
+        )  # fmt: skip
+
+    return specialised(loop, integrate)
+
+
+def loops_of(integrate: Any) -> Any:
+    """S closed loops, each on its own steps of ``integrate`` (:func:`loop_of`), one after
+    the other; jitable.
+
+    Not ``prange``: numba's thread pools do not survive the fork of the Monte Carlo's
+    worker processes (measured: the pool's workers die), and those processes already
+    use the cores.  Arguments: parameter rows P (S, p), ints, initial states Y0 (S, w),
+    output times, rtol, atol, max_evaluations, divergence_limit, then ``out`` (S, T, w)
+    receiving the states, ``records`` (S, 4n) the peaks, ``status`` (S, 2) each loop's
+    integrator code and time reached, ``stats`` (S, 5) its counts.
+    """
+    loop = loop_of(integrate)
+
+    @register_jitable(error_model="numpy")
+    def loops(
+        P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
+        atol: float, max_evaluations: float, divergence_limit: float, out: FloatArray,
+        records: FloatArray, status: FloatArray, stats: IntArray,
+    ) -> None:  # fmt: skip
+        for s in range(P.shape[0]):
+            code, t = loop(
+                P[s], ints, Y0[s], times, rtol, atol, 1e-6, max_evaluations,
+                divergence_limit, out[s], records[s], stats[s],
+            )  # fmt: skip
+            status[s, 0], status[s, 1] = code, t
+
+    return specialised(loops, integrate)
+
+
+def summaries_of(integrate: Any, voltage: Any) -> Any:
+    """S closed loops, each on its own steps of ``integrate`` (:func:`loop_of`), each
+    reduced to its set-point metrics (:func:`rled.sim.metrics_kernel.run_metrics`)
+    on its samples as soon as it is integrated, so no trajectory is kept; ``voltage`` as
+    :func:`peaks_of`'s.  Jitable.
+
+    Arguments as :func:`loops_of`'s, but for ``out``: ``q_desired`` (n,) [rad] and
+    ``band`` (the relative settling band), then ``results`` (S, 6, n) receiving the
+    metrics (:data:`rled.sim.metrics_kernel.FIELDS`).
+    """
+    loop = loop_of(integrate)
+
+    @register_jitable(error_model="numpy")
+    def summaries(
+        P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
+        atol: float, max_evaluations: float, divergence_limit: float, q_desired: FloatArray,
+        band: float, results: FloatArray, records: FloatArray, status: FloatArray,
+        stats: IntArray,
+    ) -> None:  # fmt: skip
+        n = ints[0]
+        states, u = np.empty((times.shape[0], Y0.shape[1])), np.empty((times.shape[0], n))
+        for s in range(P.shape[0]):
+            code, t = loop(
+                P[s], ints, Y0[s], times, rtol, atol, 1e-6, max_evaluations,
+                divergence_limit, states, records[s], stats[s],
+            )  # fmt: skip
+            status[s, 0], status[s, 1] = code, t
+            args = (P[s], ints)
+            for k in range(times.shape[0]):
+                voltage(states[k], args, u[k])
+            run_metrics(
+                times, states[:, n : 2 * n], states[:, :n], u, q_desired, band, results[s]
+            )  # fmt: skip
+
+    return specialised(summaries, integrate)
