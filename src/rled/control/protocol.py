@@ -43,9 +43,9 @@ class LawKernel:
     shape (n_states,), for link positions q, rates q̇ and armature currents i (n,), the
     law's state xc (n_states,), its parameter block ``lp`` (:attr:`CompiledLaw.block`),
     the terms of its robot model it uses (:attr:`CompiledLaw.uses`) at (q, q̇), the
-    command u and scratch ``work`` of shape (3n,).  ``model`` holds, in order: ĝ(q) (n),
-    Y(q) (n × p, row-major; g = Y π), Ẏ = Σ_k ∂Y/∂q_k q̇_k (n × p), M̂(q) (n × n) and
-    Ĉ(q, q̇)q̇ (n); the terms a law does not use are zeros (p = 0 without the regressor).
+    command u and scratch ``work`` of shape (3n,).  ``model`` holds, in order: ĝ(q) (n)
+    and Y(q) (n × p, row-major; g = Y π); a term a law does not use is zeros (p = 0
+    without the regressor).
 
     Parameters
     ----------
@@ -84,7 +84,7 @@ class CompiledLaw:
         The law's model of the robot (its nominal one): the compiled loop evaluates the
         terms of it the law uses and passes them to the kernel.
     uses : tuple of str
-        Which: "gravity" (ĝ), "regressor" (Y and Ẏ), "dynamics" (M̂ and Ĉq̇, with ĝ).
+        Which: "gravity" (ĝ), "regressor" (Y).
     """
 
     kernel: LawKernel
@@ -94,7 +94,7 @@ class CompiledLaw:
     uses: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        known = ("gravity", "regressor", "dynamics")
+        known = ("gravity", "regressor")
         if (any(u not in self.kernel.uses for u in self.uses)
                 or (self.model is None) != (not self.uses)):  # fmt: skip
             raise RLEDError(

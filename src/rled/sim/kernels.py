@@ -63,25 +63,24 @@ _NR = len(PLANT_ROWS)
 HEADER = ("n", "n_states", "mass_terms", "gravity_terms", "frequencies", "model_terms",
           "block", "regressor_columns")  # fmt: skip
 _H = len(HEADER)
-#: The terms of its robot model a law can use, by bit: ĝ(q), Y(q) and Ẏ, M̂(q) and Ĉq̇.
-MODEL_TERMS = ("gravity", "regressor", "dynamics")
-_GRAVITY, _REGRESSOR, _DYNAMICS = 1, 2, 4
+#: The terms of its robot model a law can use, by bit: ĝ(q) and Y(q).
+MODEL_TERMS = ("gravity", "regressor")
+_GRAVITY, _REGRESSOR = 1, 2
 
 
 @register_jitable(inline="always", error_model="numpy")
 def work_size(ints: IntArray) -> int:
     """Scratch of one loop evaluation: u, applied u, three n-blocks of the plant, the
-    law's model terms (:func:`model_size`), the law's 3n, and two rigid-body tables (the
-    plant's, the law's model's; 3F + 6n each)."""
+    law's model terms (:func:`model_size`), the law's 3n, and the rigid-body table
+    (3F + 6n)."""
     n, nf, p = int(ints[0]), int(ints[4]), int(ints[7])
-    return 9 * n + model_size(n, p) + 2 * (3 * nf + 6 * n)
+    return 9 * n + model_size(n, p) + 3 * nf + 6 * n
 
 
 @register_jitable(inline="always", error_model="numpy")
 def model_size(n: int, p: int) -> int:
-    """Length of the model terms a law kernel gets: ĝ (n), Y (n × p, row-major), Ẏ
-    (n × p), M̂ (n × n), Ĉ(q, q̇)q̇ (n)."""
-    return 2 * n + 2 * n * p + n * n
+    """Length of the model terms a law kernel gets: ĝ (n), Y (n × p, row-major)."""
+    return n + n * p
 
 
 @register_jitable(inline="always", error_model="numpy")
@@ -89,8 +88,8 @@ def _row_blocks(p: FloatArray, ints: IntArray) -> tuple[Any, ...]:
     """The blocks of one parameter row (the layout :meth:`rled.sim.packing.CompiledModel.
     pack` writes): per-joint plant rows (:data:`PLANT_ROWS`, n), friction width, the
     rigid-body coefficients m_a, m_b (K,) and g_a, g_b (G,), the law's block, then its
-    model's coefficients: ĝ_a, ĝ_b (G each, if it uses any model term), m̂_a, m̂_b (K
-    each, for the dynamics), Y's a, b (p G each, for the regressor); absent ones empty."""
+    model's coefficients: ĝ_a, ĝ_b (G each, if it uses any model term) and Y's a, b
+    (p G each, for the regressor); absent ones empty."""
     n, nk, ng, flags, b, cols = ints[0], ints[2], ints[3], ints[5], ints[6], ints[7]
     vec = p[: _NR * n].reshape((_NR, n))
     o = _NR * n
@@ -106,11 +105,8 @@ def _row_blocks(p: FloatArray, ints: IntArray) -> tuple[Any, ...]:
     gg = ng * min(flags, 1)
     gh_a, gh_b = p[o : o + gg], p[o + gg : o + 2 * gg]
     o += 2 * gg
-    kk = nk * ((flags >> 2) & 1)
-    mh_a, mh_b = p[o : o + kk], p[o + kk : o + 2 * kk]
-    o += 2 * kk
     yy = cols * ng * ((flags >> 1) & 1)
-    return (vec, width, m_a, m_b, g_a, g_b, lp, gh_a, gh_b, mh_a, mh_b, p[o : o + yy],
+    return (vec, width, m_a, m_b, g_a, g_b, lp, gh_a, gh_b, p[o : o + yy],
             p[o + yy : o + 2 * yy])  # fmt: skip
 
 
@@ -131,37 +127,24 @@ def _structure(
 
 
 @register_jitable(error_model="numpy")
-def _model_terms(
-    q: FloatArray, dq: FloatArray, p: FloatArray, ints: IntArray, table: FloatArray,
-    table2: FloatArray, model: FloatArray,
-) -> None:  # fmt: skip
-    """The law's model terms (:func:`model_size`) at (q, q̇) into ``model``: ĝ from the
-    plant's trigonometric ``table`` at q (:func:`rled.model.rigid_body.trig_table`), Y and
-    its exact rate Ẏ = Σ_k ∂Y/∂q_k q̇_k from the same table, M̂ and Ĉq̇ by the
-    rigid-body kernel on the model's coefficients (``table2`` its scratch)."""
+def _model_terms(p: FloatArray, ints: IntArray, table: FloatArray, model: FloatArray) -> None:
+    """The law's model terms (:func:`model_size`) at q into ``model``, from the plant's
+    trigonometric ``table`` at q (:func:`rled.model.rigid_body.trig_table`) and the
+    model's coefficients on the same terms: ĝ and Y."""
     n, ng, nf, flags, cols = ints[0], ints[3], ints[4], ints[5], ints[7]
-    _, _, _, _, _, _, _, gh_a, gh_b, mh_a, mh_b, ya, yb = _row_blocks(p, ints)
-    freqs, m_term, m_row, m_col, g_term, g_row = _structure(ints)
+    _, _, _, _, _, _, _, gh_a, gh_b, ya, yb = _row_blocks(p, ints)
+    g_term, g_row = _structure(ints)[4:]
     for k in range(model.shape[0]):
         model[k] = 0.0
     if flags & _GRAVITY:
         gravity_sum(g_term, g_row, gh_a, gh_b, table, nf, model[:n])
     if flags & _REGRESSOR:
-        y_of, dy_of = n, n + n * cols
         for c in range(cols):
             for t in range(ng):
                 k, r = g_term[t], g_row[t]
-                a, b = ya[c * ng + t], yb[c * ng + t]
-                model[y_of + r * cols + c] += a * table[k] + b * table[nf + k]
-                model[dy_of + r * cols + c] += (b * table[k] - a * table[nf + k]) * table[
-                    2 * nf + k
-                ]
-    if flags & _DYNAMICS:
-        o = n + 2 * n * cols
-        rigid_body_terms(
-            q, dq, freqs, m_term, m_row, m_col, mh_a, mh_b, g_term, g_row, gh_a, gh_b, table2,
-            model[o : o + n * n].reshape((n, n)), model[o + n * n : o + n * n + n], model[:n],
-        )  # fmt: skip
+                model[n + r * cols + c] += (
+                    ya[c * ng + t] * table[k] + yb[c * ng + t] * table[nf + k]
+                )
 
 
 def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
@@ -181,20 +164,18 @@ def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
         p, ints, work, mass = args
         n, flags, cols = ints[0], ints[5], ints[7]
         freqs, m_term, m_row, m_col, g_term, g_row = _structure(ints)
-        vec, width, m_a, m_b, g_a, g_b, lp, _, _, _, _, _, _ = _row_blocks(p, ints)
+        vec, width, m_a, m_b, g_a, g_b, lp, _, _, _, _ = _row_blocks(p, ints)
         i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
         u, ua, tmp = work[:n], work[n : 2 * n], work[2 * n : 3 * n]
         h, g, f = work[3 * n : 4 * n], work[4 * n : 5 * n], work[5 * n : 6 * n]
         o = 6 * n + model_size(n, cols)
-        model, scratch = work[6 * n : o], work[o : o + 3 * n]
-        half = 3 * freqs.shape[0] + 6 * n
-        table, table2 = work[o + 3 * n : o + 3 * n + half], work[o + 3 * n + half :]
+        model, scratch, table = work[6 * n : o], work[o : o + 3 * n], work[o + 3 * n :]
         rigid_body_terms(
             q, dq, freqs, m_term, m_row, m_col, m_a, m_b, g_term, g_row, g_a, g_b, table,
             mass, h, g,
         )  # fmt: skip
         if modelled and flags != 0:
-            _model_terms(q, dq, p, ints, table, table2, model)
+            _model_terms(p, ints, table, model)
         law_voltage(q, dq, i, xc, lp, model, u)
         drive_voltage(u, i, dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], ua)
         armature_rate(ua, i, dq, vec[_R], vec[_KB], vec[_L], out[:n])
@@ -208,15 +189,14 @@ def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
     def voltage(y: FloatArray, args: Any, out: FloatArray) -> None:
         p, ints = args[0], args[1]
         n, flags, cols = ints[0], ints[5], ints[7]
-        vec, _, _, _, _, _, lp, _, _, _, _, _, _ = _row_blocks(p, ints)
+        vec, _, _, _, _, _, lp, _, _, _, _ = _row_blocks(p, ints)
         i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
         model, u = np.zeros(model_size(n, cols)), np.empty(n)
         if modelled and flags != 0:
             freqs = _structure(ints)[0]
-            half = 3 * freqs.shape[0] + 6 * n
-            table, table2 = np.empty(half), np.empty(half)
+            table = np.empty(3 * freqs.shape[0] + 6 * n)
             trig_table(q, dq, freqs, table)
-            _model_terms(q, dq, p, ints, table, table2, model)
+            _model_terms(p, ints, table, model)
         law_voltage(q, dq, i, xc, lp, model, u)
         drive_voltage(u, i, dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], out)
 

@@ -4,8 +4,8 @@ A row holds the plant's per-joint rows (:data:`rled.sim.kernels.PLANT_ROWS`: dri
 friction, driver limits), the friction width, the robot's rigid-body coefficients
 (:class:`rled.model.rigid_body.FourierDynamics`), the law's block
 (:attr:`rled.control.protocol.CompiledLaw.block`) and, for a law with a robot model,
-that model's coefficients of the terms it uses on the same term structure (g, M, and
-each column of the regressor Y); the integer structure
+that model's coefficients of the terms it uses on the same term structure (g and each
+column of the regressor Y); the integer structure
 shared by the loops of a batch goes apart (:data:`rled.sim.kernels.HEADER`).
 """
 
@@ -90,8 +90,6 @@ class CompiledModel:
         fd = FourierDynamics.of(robots)
         nk, ng = fd.m_term.size, fd.g_term.size
         flags = sum(1 << kernels.MODEL_TERMS.index(u) for u in first.uses)
-        if "dynamics" in first.uses:
-            flags |= 1  # the rigid-body kernel returns ĝ with M̂ and Ĉq̇
         regressors = {
             id(law.model): fd.regressor_terms(law.model)
             for law in laws
@@ -113,8 +111,6 @@ class CompiledModel:
             if law.model is not None:
                 km = row_of[id(law.model)]
                 model = [fd.g_a[km], fd.g_b[km]]
-                if "dynamics" in law.uses:
-                    model += [fd.m_a[km], fd.m_b[km]]
                 if "regressor" in law.uses:
                     ya, yb = regressors[id(law.model)]
                     model += [ya.ravel(), yb.ravel()]
