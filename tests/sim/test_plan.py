@@ -90,3 +90,25 @@ def test_a_warm_path_has_compiled_what_it_runs(paper: rled.Scenario) -> None:
     found = path.summarise(paper.initial_state, q_desired=paper.controller.q_desired, band=0.02,
                            **KW)  # fmt: skip
     assert found.stats.kernel == "generated" and np.all(np.isfinite(found.peak_voltage))
+
+
+def test_each_plant_of_a_sampled_batch_gets_its_own_held_kernels(paper: rled.Scenario) -> None:
+    """A batch whose plants differ in structure (one with viscous friction, which the
+    first lacks and the generated kernels of the first fold away): each loop runs on
+    kernels resolved for its own plant, so each run is the one it gives alone."""
+    from dataclasses import replace
+
+    from rled.model.friction import Friction
+
+    rough = replace(paper.plant, friction=Friction(viscous=np.array([2.0, 1.0]),
+                                                   coulomb=np.zeros(2)))  # fmt: skip
+    law = SampledProposition1(paper.controller, 1e-3)
+    plants = [paper.plant, rough]
+    path = plan(plants, [law, law], rled.SolverOptions())
+    assert isinstance(path, SampledPath)
+    assert path.holds[0].kernels is not path.holds[1].kernels
+    batch = rled.simulate_many(plants, [law, law], paper.initial_state, **KW)
+    for plant, run in zip(plants, batch.outcomes(), strict=True):
+        alone = rled.simulate(plant, law, paper.initial_state, **KW)
+        assert isinstance(run, rled.Trajectory)
+        np.testing.assert_array_equal(run.q, alone.q)

@@ -14,7 +14,6 @@ from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.sim.options import SolverOptions
-from rled.sim.packing import CompiledModel
 from rled.sim.plan import CompiledPath, Path, plan
 from rled.sim.reference import closed_loop
 
@@ -85,8 +84,7 @@ def loop_jacobian(
             path = None
         if isinstance(path, CompiledPath) and path.kernel == "generated":
             jac = np.empty((y.size, y.size))
-            row = CompiledModel.pack([plant], [controller.compiled_law()]).params[0]
-            path.kernels.module.jacobian(np.asarray(y, dtype=float), row, jac)
+            path.kernels.module.jacobian(np.asarray(y, dtype=float), path.model.params[0], jac)
             return jac
     f = closed_loop(plant, controller)
     jac = np.empty((y.size, y.size))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -27,8 +28,33 @@ from rled.sim.rodas import RODAS_FAILURES, KernelSet, resolved_method
 from rled.sim.trajectory import HeldMethod
 
 
-def held_model(plant: Plant, options: SolverOptions) -> tuple[CompiledModel, str, KernelSet]:
-    """The held plant packed, with the integrator and kernels ``options`` resolve to for it.
+@dataclass(frozen=True, eq=False)
+class HeldPlan:
+    """One loop's held plant, packed, and what integrates it (resolved once by
+    :func:`rled.sim.plan.plan`).
+
+    Parameters
+    ----------
+    model : CompiledModel
+        The plant under the held voltage (:meth:`CompiledModel.held`).
+    integrator : {"RODAS", "LSODA"}
+        Its integrator.
+    kernels : KernelSet
+        Its kernels.
+    whole : bool
+        Proposition 1's sampled loop runs compiled whole with it
+        (:func:`held_regulator_run`; RODAS only).
+    """
+
+    model: CompiledModel
+    integrator: str
+    kernels: KernelSet
+    whole: bool
+
+
+def held_plan(plant: Plant, options: SolverOptions, *, whole: bool) -> HeldPlan:
+    """The held plant of ``plant`` packed, with the integrator and kernels ``options``
+    resolve to for it.
 
     Parameters
     ----------
@@ -36,25 +62,27 @@ def held_model(plant: Plant, options: SolverOptions) -> tuple[CompiledModel, str
         The continuous plant.
     options : SolverOptions
         The run's options.
+    whole : bool
+        The regulator can run compiled whole (Proposition 1's); it does where the
+        integrator is RODAS.
     """
     model = CompiledModel.held(plant)
     integrator, kernels = resolved_method(options, model)
-    return model, integrator, kernels
+    return HeldPlan(model=model, integrator=integrator, kernels=kernels,
+                    whole=whole and integrator == "RODAS")  # fmt: skip
 
 
 def held_plant(
-    plant: Plant, options: SolverOptions, integrator: str, kernels: KernelSet
+    plan: HeldPlan, options: SolverOptions
 ) -> tuple[Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]], HeldMethod]:
     """The compiled plant under a zero-order hold, for the sampled-data loop.
 
     Parameters
     ----------
-    plant : Plant
-        The continuous plant.
+    plan : HeldPlan
+        The held plant and what integrates it (:func:`held_plan`).
     options : SolverOptions
         rtol and atol of each interval.
-    integrator, kernels : str, KernelSet
-        What integrates it (:func:`held_model`).
 
     Returns
     -------
@@ -69,14 +97,14 @@ def held_plant(
     method : HeldMethod
         What integrates the plant.
     """
-    model = CompiledModel.held(plant)
+    model = plan.model
     n, w = model.n, model.width
     y = np.zeros(w)
     status = np.zeros((1, 2))
     limits = np.array([math.inf, math.inf, 0.0])
     args = (model.params, model.ints, status, limits, np.empty(w))
     record, counts = np.zeros(4 * n), np.zeros(5, dtype=np.int64)
-    method, found = integrator, kernels
+    method, found = plan.integrator, plan.kernels
     rodas_loop = found.module.loop
 
     def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:
@@ -114,7 +142,7 @@ def held_plant(
 
 def held_regulator_run(
     plant: Plant, regulator: SampledProposition1, x0: FloatArray, steps: int, stride: int,
-    options: SolverOptions, sensors: Sensors | None, kernels: KernelSet,
+    options: SolverOptions, sensors: Sensors | None, plan: HeldPlan,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[dict[str, FloatArray], tuple[int, int, float], HeldMethod]:  # fmt: skip
     """Proposition 1's sampled loop compiled whole (:mod:`rled.sim.sampled_kernel`), the
@@ -134,8 +162,8 @@ def held_regulator_run(
         The run's options.
     sensors : Sensors, optional
         The sensor model (no current sensor is read).
-    kernels : KernelSet
-        The held plant's RODAS kernels (:func:`held_model`).
+    plan : HeldPlan
+        The held plant and its RODAS kernels (:func:`held_plan`).
     progress : callable, optional
         ``progress(done, total)`` in sample intervals, about 200 times a run.
 
@@ -146,7 +174,7 @@ def held_regulator_run(
         ``peaks`` (4n,); the kernel's status (:mod:`rled.sim.sampled_kernel`), the sample
         it stopped at and its evaluations; what integrated the plant.
     """
-    model, found = CompiledModel.held(plant), kernels
+    model, found = plan.model, plan.kernels
     n, m, rows = plant.n, regulator.regulator.m, steps // stride + 1
     out = {"x": np.zeros((rows, 3 * n)), "u": np.zeros((rows, n)),
            "theta_hat": np.zeros((rows, m)), "peaks": np.full(4 * n, -1.0)}  # fmt: skip

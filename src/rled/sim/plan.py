@@ -27,7 +27,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -41,6 +41,9 @@ from rled.sim.options import SolverOptions, output_times
 from rled.sim.packing import CompiledModel
 from rled.sim.rodas import KernelSet, resolved_method
 from rled.sim.trajectory import Batch, Summaries, Trajectory
+
+if TYPE_CHECKING:
+    from rled.sim.held import HeldPlan
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -269,27 +272,33 @@ class SampledPath(Path):
 
     Parameters
     ----------
-    held : {"whole", "compiled", "reference"}
-        Proposition 1's loop compiled whole with the held plant; a Python loop over the
-        compiled held plant; or over the plant's Python right-hand side (``odeint``).
-    method : str
-        The held plant's integrator.
-    kernels : KernelSet, optional
-        Its kernels ("whole" and "compiled").
+    holds : tuple of HeldPlan
+        Each loop's compiled held plant and what integrates it
+        (:func:`rled.sim.held.held_plan`, resolved for that plant: plants of one batch
+        may differ in structure); empty on the reference path (the plant's Python
+        right-hand side under ``odeint``).
     """
 
-    held: str
-    method: str
-    kernels: KernelSet | None = None
+    holds: tuple[HeldPlan, ...] = ()
     kind = "sampled"
 
     @property
+    def held(self) -> str:
+        """How the first loop runs: "whole" (Proposition 1's loop compiled whole with
+        the held plant), "compiled" (a Python loop over the compiled held plant) or
+        "reference" (over the plant's Python right-hand side)."""
+        if not self.holds:
+            return "reference"
+        return "whole" if self.holds[0].whole else "compiled"
+
+    @property
     def integrator(self) -> str:
-        return self.method
+        return self.holds[0].integrator if self.holds else "LSODA"
 
     @property
     def kernel(self) -> str:
-        return self.kernels.kind if self.kernels is not None and self.method == "RODAS" else ""
+        first = self.holds[0] if self.holds else None
+        return first.kernels.kind if first is not None and first.integrator == "RODAS" else ""
 
     def describe(self) -> str:
         where = {
@@ -298,7 +307,7 @@ class SampledPath(Path):
             "reference": "a Python loop over the plant's Python right-hand side",
         }
         kernels = f", {self.kernel} kernels" if self.kernel else ""
-        return f"sampled path: {where[self.held]}, {self.method}{kernels}"  # fmt: skip
+        return f"sampled path: {where[self.held]}, {self.integrator}{kernels}"
 
     def run_one(
         self, s: int, x0: FloatArray, *, duration: float, output_interval: float,
@@ -309,22 +318,22 @@ class SampledPath(Path):
         return simulate_sampled(
             self.plants[s], cast(DiscreteController, self.controllers[s]), x0,
             duration=duration, output_interval=output_interval, options=self.options,
-            sensors=self.sensors, held=self.held, method=self.method, kernels=self.kernels,
+            sensors=self.sensors, held=self.holds[s] if self.holds else None,
             progress=progress,
         )  # fmt: skip
 
     def warm(self, *, summaries: bool = False) -> float:
         start = time.perf_counter()
-        if self.kernels is not None:
+        if self.holds:
             from rled.sim.held import held_plant, held_regulator_run
 
-            plant, n = self.plants[0], self.plants[0].n
-            controller = self.controllers[0]
-            if self.held == "whole":
-                held_regulator_run(plant, cast(SampledProposition1, controller), np.zeros(3 * n),
-                                   1, 1, self.options, None, self.kernels)  # fmt: skip
+            first, n = self.holds[0], self.plants[0].n
+            if first.whole:
+                regulator = cast(SampledProposition1, self.controllers[0])
+                held_regulator_run(self.plants[0], regulator, np.zeros(3 * n), 1, 1,
+                                   self.options, None, first)  # fmt: skip
             else:
-                advance, _ = held_plant(plant, self.options, self.method, self.kernels)
+                advance, _ = held_plant(first, self.options)
                 advance(np.zeros(3 * n), np.zeros(n), np.array([0.0, 1e-3]))
         return time.perf_counter() - start
 
@@ -393,7 +402,7 @@ def plan(
 
 
 def _sampled(loops: dict[str, object], options: SolverOptions) -> SampledPath:
-    """The sampled path of these regulators: the held plant's path resolved once."""
+    """The sampled path of these regulators: each loop's held plant resolved once."""
     if options.path == "reference":
         if options.reference_method != "LSODA":
             raise ParameterError(
@@ -401,13 +410,10 @@ def _sampled(loops: dict[str, object], options: SolverOptions) -> SampledPath:
                 f"path integrates each interval with LSODA only; set {options.prefix}method "
                 "= 'LSODA'"
             )
-        return SampledPath(**loops, held="reference", method="LSODA")  # type: ignore[arg-type]
-    from rled.sim.held import held_model
+        return SampledPath(**loops)  # type: ignore[arg-type]
+    from rled.sim.held import held_plan
 
-    plants = cast(tuple[Plant, ...], loops["plants"])
-    _, method, kernels = held_model(plants[0], options)
-    whole = method == "RODAS" and all(
-        isinstance(c, SampledProposition1) for c in cast(tuple[object, ...], loops["controllers"])
-    )
-    held = "whole" if whole else "compiled"
-    return SampledPath(**loops, held=held, method=method, kernels=kernels)  # type: ignore[arg-type]
+    pairs = zip(cast(tuple[Plant, ...], loops["plants"]),
+                cast(tuple[object, ...], loops["controllers"]), strict=True)  # fmt: skip
+    holds = tuple(held_plan(p, options, whole=isinstance(c, SampledProposition1)) for p, c in pairs)
+    return SampledPath(**loops, holds=holds)  # type: ignore[arg-type]

@@ -36,9 +36,9 @@ from rled.core.validation import FloatArray, scalar, vector
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.failures import Failure, failure
+from rled.sim.held import HeldPlan, held_plant, held_regulator_run
 from rled.sim.options import SolverOptions
 from rled.sim.peaks import Peaks, true_peaks, unresolved
-from rled.sim.rodas import KernelSet
 from rled.sim.trajectory import HeldMethod, SolverStats, Trajectory
 
 
@@ -51,9 +51,7 @@ def simulate_sampled(
     output_interval: float,
     options: SolverOptions,
     sensors: Sensors | None,
-    held: str,
-    method: str,
-    kernels: KernelSet | None,
+    held: HeldPlan | None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
     """Simulate the sampled loop from ``x0`` (regulator reset first), as
@@ -75,13 +73,9 @@ def simulate_sampled(
         rtol and atol of each interval's integration, budget, divergence limit.
     sensors : Sensors or None
         Encoder quantization and noise (ideal when ``None``).
-    held : {"whole", "compiled", "reference"}
-        Proposition 1's loop compiled whole, a Python loop over the compiled held plant,
-        or over the plant's Python right-hand side.
-    method : str
-        The held plant's integrator.
-    kernels : KernelSet or None
-        Its compiled kernels (``None`` on the reference path).
+    held : HeldPlan or None
+        The compiled held plant, its integrator and kernels, and whether Proposition 1's
+        loop runs compiled whole with it; ``None``: the plant's Python right-hand side.
     progress : callable, optional
         Called as ``progress(done, total)`` in sample intervals, about 200 times a run.
 
@@ -112,16 +106,12 @@ def simulate_sampled(
     if sensors is not None:
         sensors.reset()
     u = np.zeros(n)
-    if held == "whole" and isinstance(regulator, SampledProposition1) and kernels and steps:
-        from rled.sim.held import held_regulator_run
-
-        found = held_regulator_run(plant, regulator, x, steps, stride, opts, sensors, kernels,
+    if held is not None and held.whole and isinstance(regulator, SampledProposition1) and steps:
+        found = held_regulator_run(plant, regulator, x, steps, stride, opts, sensors, held,
                                    progress)  # fmt: skip
         return _compiled_run(found, regulator.sample_time, stride, n, opts)
-    if kernels is not None:
-        from rled.sim.held import held_plant
-
-        advance, ran = held_plant(plant, opts, method, kernels)
+    if held is not None:
+        advance, ran = held_plant(held, opts)
     else:
         ran = HeldMethod(integrator="LSODA", kernel="", held="reference", text="LSODA (odeint)")
         advance = _held_reference(plant, opts)
