@@ -41,8 +41,7 @@ def test_the_paths_agree(paper: rled.Scenario) -> None:
 
 
 def test_a_law_without_a_compiled_form_runs_on_the_reference_path(paper: rled.Scenario) -> None:
-    for law in (rled.OpenLoop(paper.plant.n), paper.regulator("tarn")):
-        assert _run(paper, law, solver="compiled").stats.solver == "reference"
+    assert _run(paper, rled.OpenLoop(paper.plant.n), solver="compiled").stats.solver == "reference"
 
 
 def test_options_that_cannot_be_honoured_are_refused(paper: rled.Scenario) -> None:

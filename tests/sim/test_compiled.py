@@ -133,19 +133,19 @@ def test_evaluation_budget_and_wrong_controller(paper: rled.Scenario) -> None:
             paper.plant, paper.controller, paper.initial_state, duration=5.0,
             solver=SolverOptions(max_evaluations=100),
         )  # fmt: skip
-    tarn = paper.regulator("tarn")
+    source = rled.OpenLoop(paper.plant.n)  # a law with no compiled form
     with pytest.raises(rled.ParameterError, match="compiled_law"):
-        pack([paper.plant], [tarn])
+        pack([paper.plant], [source])
     # a compiled integrator or kernel set named for it cannot be honoured: one line
     for opts, named in (
         (SolverOptions(method="RODAS"), "simulation.method = 'RODAS'"),
         (SolverOptions(kernel="generic"), "simulation.kernel = 'generic'"),
     ):
-        message = rf"^{named} names the compiled path, and Tarn has no compiled form; drop it"
+        message = rf"^{named} names the compiled path, and OpenLoop has no compiled form; drop"
         with pytest.raises(rled.ParameterError, match=message):
-            rled.simulate(paper.plant, tarn, paper.initial_state, duration=0.1, solver=opts)
+            rled.simulate(paper.plant, source, paper.initial_state, duration=0.1, solver=opts)
     # by default (no integrator named), it runs on the reference path by itself
-    ran = paper.simulate(tarn).stats
+    ran = rled.simulate(paper.plant, source, paper.initial_state, duration=0.1).stats
     assert (ran.solver, ran.integrator) == ("reference", "LSODA")
 
 

@@ -11,15 +11,20 @@ import pytest
 
 import rled
 from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
-from rled.control.protocol import compiled_law
+from rled.control.model_terms import MODEL_TERMS, evaluate, model_offsets, model_size
+from rled.control.protocol import CompiledLaw, LawKernel, compiled_law
 from rled.control.registry import KINDS
+from rled.model.rigid_body import trig_table
+from rled.sim import kernels
+from rled.sim.kernels import HEADER
+from rled.sim.packing import CompiledModel
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-12)
 #: The compiled path (its default kernels) at a tolerance that leaves PI²D's divergence,
 #: which amplifies every error, within the comparison's bound.
 CLOSE = rled.SolverOptions(rtol=1e-10, atol=1e-12)
-#: The laws with a compiled form; the others (their note in the issue) run on SciPy.
-COMPILED = ("proposition1", "pd_gravity", "pid", "pi2d", "adaptive_pd", "pd", "cascade")
+#: Every law of the registry has a compiled form.
+COMPILED = KINDS
 KW = {"duration": 1.0, "output_interval": 0.01}
 
 
@@ -93,11 +98,50 @@ def test_a_box_of_plants_runs_as_one_compiled_batch(paper: rled.Scenario) -> Non
         assert np.abs(run.q - alone.q).max() < 1e-8
 
 
-@pytest.mark.parametrize("kind", sorted(set(KINDS) - set(COMPILED)))
-def test_a_law_without_a_compiled_form_says_it_ran_on_scipy(
-    kind: str, paper: rled.Scenario
-) -> None:
-    law = paper.regulator(kind)
-    assert compiled_law(law) is None
-    ran = rled.simulate(paper.plant, law, paper.initial_state, duration=0.05)
-    assert (ran.stats.solver, ran.stats.integrator) == ("reference", "LSODA")
+@pytest.mark.parametrize("name", ["paper", "ur5"])
+def test_the_model_terms_are_the_robots_own(name: str, rng: np.random.Generator) -> None:
+    """The terms the compiled loop hands a law (ĝ, Y, Ẏ, M̂, Ĉq̇, and the rate of the
+    inverse dynamics P q̈ + r), computed exactly from the trigonometric form, against the
+    robot's own methods (closed form; Pinocchio for the UR5) and central differences of
+    them written here, and against the reference path's terms (model_terms.evaluate)."""
+    sc = rled.load_scenario(name)
+    robot, n = sc.plant.robot, sc.plant.n
+    kernel = LawKernel(voltage=_unused, rate=_unused, name="tests:all-terms", uses=MODEL_TERMS)
+    law = CompiledLaw(kernel=kernel, block=np.zeros(0), n_states=0, model=robot, uses=MODEL_TERMS)
+    packed = CompiledModel.pack([sc.plant], [law])
+    p = robot.gravity_parameters.size
+    nf = int(packed.ints[4])
+
+    def tau(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        return np.asarray(robot.mass_matrix(q) @ a + robot.coriolis_matrix(q, v) @ v
+                          + robot.gravity(q))  # fmt: skip
+
+    h = 1e-6
+    for _ in range(5):
+        q, dq, a = rng.uniform(-np.pi, np.pi, n), rng.normal(0, 2, n), rng.normal(0, 5, n)
+        freqs = packed.ints[len(HEADER) : len(HEADER) + nf * n].reshape(nf, n)
+        table = np.empty(3 * nf + 6 * n)
+        trig_table(q, dq, freqs, table)
+        model = np.empty(model_size(n, p))
+        kernels._model_terms(packed.params[0], packed.ints, table, dq, model)
+        _, oy, ody, om, oc, op, orr = model_offsets(n, model.size)
+        y_rate = (robot.gravity_regressor(q + h * dq) - robot.gravity_regressor(q - h * dq)) / (
+            2 * h
+        )
+        tau_rate = (tau(q + h * dq, dq + h * a, a) - tau(q - h * dq, dq - h * a, a)) / (2 * h)
+        expected = [
+            (model[:n], robot.gravity(q), 1e-11),
+            (model[oy:ody], np.ravel(robot.gravity_regressor(q)), 1e-11),
+            (model[ody:om], np.ravel(y_rate), 1e-7),
+            (model[om:oc], np.ravel(robot.mass_matrix(q)), 1e-11),
+            (model[oc:op], robot.coriolis_matrix(q, dq) @ dq, 1e-11),
+            (model[op:orr].reshape(n, n) @ a + model[orr:], tau_rate, 1e-7),
+        ]
+        for ours, theirs, rel in expected:
+            np.testing.assert_allclose(ours, theirs, atol=rel * max(1.0, np.abs(theirs).max()))
+        python = evaluate(robot, MODEL_TERMS, q, dq)
+        np.testing.assert_allclose(model, python, atol=1e-7 * np.abs(python).max())
+
+
+def _unused(*args: object) -> None:
+    raise AssertionError("not called")

@@ -69,9 +69,9 @@ def test_another_sampled_regulator_holds_the_compiled_plant(paper: rled.Scenario
 
 
 def test_what_cannot_be_honoured_is_refused(paper: rled.Scenario) -> None:
-    tarn = paper.regulator("tarn")
+    source = rled.OpenLoop(paper.plant.n)  # no compiled form
     with pytest.raises(rled.ParameterError, match=r"simulation\.kernel = 'generated' names"):
-        plan([paper.plant], [tarn], rled.SolverOptions(kernel="generated"))
+        plan([paper.plant], [source], rled.SolverOptions(kernel="generated"))
     with pytest.raises(rled.ParameterError, match="sensors are modelled in the sampled loop"):
         plan([paper.plant], [paper.controller], rled.SolverOptions(),
              sensors=rled.Sensors(gear_ratio=[15.0, 15.0]))  # fmt: skip
@@ -84,7 +84,7 @@ def test_what_cannot_be_honoured_is_refused(paper: rled.Scenario) -> None:
 
 def test_a_warm_path_has_compiled_what_it_runs(paper: rled.Scenario) -> None:
     """warm() runs the path's own entry points; a reference path has nothing to compile."""
-    assert plan([paper.plant], [paper.regulator("tarn")], rled.SolverOptions()).warm() == 0.0
+    assert plan([paper.plant], [rled.OpenLoop(2)], rled.SolverOptions()).warm() == 0.0
     path = plan([paper.plant], [paper.controller], rled.SolverOptions())
     assert path.warm(summaries=True) >= 0.0
     found = path.summarise(paper.initial_state, q_desired=paper.controller.q_desired, band=0.02,

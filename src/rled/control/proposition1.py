@@ -251,7 +251,7 @@ def regulator_rate(
 
 def law_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    model: FloatArray, out: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """:data:`KERNEL`'s voltage: eq. (8) with the gains of the block ``lp``
     (:meth:`Proposition1.compiled_law`)."""

@@ -23,8 +23,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, TypeGuard, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, TypeGuard, runtime_checkable
 
+from rled.control.model_terms import MODEL_TERMS
 from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray
 
@@ -38,14 +39,15 @@ class LawKernel:
     loops, arithmetic) that numba compiles into the closed loop and the kernel tracer
     (:mod:`rled.sim.trace`) can run on symbols.
 
-    ``voltage(q, dq, i, xc, lp, model, out)`` writes the commanded voltage u, shape (n,)
-    [V], and ``rate(q, dq, i, xc, u, lp, model, work, out)`` the rate of the law's state,
-    shape (n_states,), for link positions q, rates q̇ and armature currents i (n,), the
-    law's state xc (n_states,), its parameter block ``lp`` (:attr:`CompiledLaw.block`),
+    ``voltage(q, dq, i, xc, lp, model, work, out)`` writes the commanded voltage u, shape
+    (n,) [V], and ``rate(q, dq, i, xc, u, lp, model, work, out)`` the rate of the law's
+    state, shape (n_states,), for link positions q, rates q̇ and armature currents i (n,),
+    the law's state xc (n_states,), its parameter block ``lp`` (:attr:`CompiledLaw.block`),
     the terms of its robot model it uses (:attr:`CompiledLaw.uses`) at (q, q̇), the
-    command u and scratch ``work`` of shape (3n,).  ``model`` holds, in order: ĝ(q) (n)
-    and Y(q) (n × p, row-major; g = Y π); a term a law does not use is zeros (p = 0
-    without the regressor).
+    command u and scratch ``work`` (:func:`rled.control.model_terms.law_work_size`).
+    ``model`` is the buffer of :mod:`rled.control.model_terms` (ĝ, Y, Ẏ, M̂, Ĉq̇ and the
+    rate of the inverse dynamics); a term a law does not use is zeros (p = 0 without the
+    regressor).
 
     Parameters
     ----------
@@ -64,7 +66,7 @@ class LawKernel:
     voltage: Callable[..., None]
     rate: Callable[..., None]
     name: str
-    helpers: tuple[Callable[..., None], ...] = ()
+    helpers: tuple[Callable[..., Any], ...] = ()
     uses: tuple[str, ...] = ()
 
 
@@ -84,7 +86,7 @@ class CompiledLaw:
         The law's model of the robot (its nominal one): the compiled loop evaluates the
         terms of it the law uses and passes them to the kernel.
     uses : tuple of str
-        Which: "gravity" (ĝ), "regressor" (Y).
+        Which, of :data:`rled.control.model_terms.MODEL_TERMS`.
     """
 
     kernel: LawKernel
@@ -94,7 +96,7 @@ class CompiledLaw:
     uses: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        known = ("gravity", "regressor")
+        known = MODEL_TERMS
         if (any(u not in self.kernel.uses for u in self.uses)
                 or (self.model is None) != (not self.uses)):  # fmt: skip
             raise RLEDError(

@@ -310,11 +310,23 @@ def rigid_body_terms(
     products Π_j exp(i f_j q_j) (2n trigonometric calls in all, not 2F).
     """
     trig_table(q, dq, freqs, work)
-    n = q.shape[0]
+    mass_coriolis(dq, freqs, m_term, m_row, m_col, m_a, m_b, work, mass, coriolis)
+    for i in range(q.shape[0]):
+        gravity[i] = 0.0
+    gravity_sum(g_term, g_row, g_a, g_b, work, freqs.shape[0], gravity)
+
+
+def mass_coriolis(
+    dq: FloatArray, freqs: IntArray, m_term: IntArray, m_row: IntArray, m_col: IntArray,
+    m_a: FloatArray, m_b: FloatArray, work: FloatArray, mass: FloatArray,
+    coriolis: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel: M(q) into ``mass`` (n, n) and C(q, q̇)q̇ into ``coriolis`` (n,) from the
+    table ``work`` of :func:`trig_table` at (q, q̇) (module docstring)."""
+    n = dq.shape[0]
     nf = freqs.shape[0]
     for i in range(n):
         coriolis[i] = 0.0
-        gravity[i] = 0.0
         for j in range(n):
             mass[i, j] = 0.0
     for t in range(m_term.shape[0]):
@@ -327,7 +339,46 @@ def rigid_body_terms(
         half = 0.5 * e * dq[i] * dq[j]
         for r in range(n):
             coriolis[r] -= freqs[k, r] * half
-    gravity_sum(g_term, g_row, g_a, g_b, work, nf, gravity)
+
+
+def dynamics_rate(
+    dq: FloatArray, freqs: IntArray, m_term: IntArray, m_row: IntArray, m_col: IntArray,
+    m_a: FloatArray, m_b: FloatArray, g_term: IntArray, g_row: IntArray, g_a: FloatArray,
+    g_b: FloatArray, work: FloatArray, matrix: FloatArray, vector: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel: the rate of τ_id(q, q̇, a) = M(q) a + C(q, q̇)q̇ + g(q) along the motion with
+    a held, at a = q̈: d/dt τ_id = P q̈ + r, P = Ṁ + ∂(Cq̇)/∂q̇ into ``matrix`` (n, n) and
+    r = (∂(Cq̇)/∂q + ∂g/∂q) q̇ into ``vector`` (n,), exactly, from the table ``work`` of
+    :func:`trig_table` at (q, q̇).
+
+    Per term of M_ij, with m = a c + b s, e = b c − a s (so ė = −m w) and w = f·q̇: Ṁ_ij
+    = e w; the Coriolis terms e q̇_j w (row i) and −½ f_r e q̇_i q̇_j (row r) of
+    :func:`mass_coriolis` give, through q, −m w² q̇_j and ½ f_r m w q̇_i q̇_j to r, and,
+    through q̇, e w to P_ij, e q̇_j f_r to P_ir and −½ f_r e q̇_j, −½ f_r e q̇_i to P_ri,
+    P_rj; each term of g gives (b c − a s) w to r.
+    """
+    n = dq.shape[0]
+    nf = freqs.shape[0]
+    for i in range(n):
+        vector[i] = 0.0
+        for j in range(n):
+            matrix[i, j] = 0.0
+    for t in range(m_term.shape[0]):
+        k, i, j = m_term[t], m_row[t], m_col[t]
+        c, s, w = work[k], work[nf + k], work[2 * nf + k]
+        m = m_a[t] * c + m_b[t] * s
+        e = m_b[t] * c - m_a[t] * s
+        vector[i] -= m * w * w * dq[j]
+        matrix[i, j] += 2.0 * e * w
+        for r in range(n):
+            f = freqs[k, r]
+            vector[r] += 0.5 * f * m * w * dq[i] * dq[j]
+            matrix[i, r] += e * dq[j] * f
+            matrix[r, i] -= 0.5 * f * e * dq[j]
+            matrix[r, j] -= 0.5 * f * e * dq[i]
+    for t in range(g_term.shape[0]):
+        k = g_term[t]
+        vector[g_row[t]] += (g_b[t] * work[k] - g_a[t] * work[nf + k]) * work[2 * nf + k]
 
 
 def trig_table(q: FloatArray, dq: FloatArray, freqs: IntArray, work: FloatArray) -> None:

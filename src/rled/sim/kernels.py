@@ -26,12 +26,19 @@ from typing import Any
 import numpy as np
 from numba.extending import register_jitable
 
+from rled.control.model_terms import law_work_size, model_offsets, model_size
 from rled.control.protocol import LawKernel
 from rled.core.linalg import cholesky_solve
 from rled.core.validation import FloatArray, IntArray
 from rled.model.friction import friction_torque
 from rled.model.plant import add_reflected_inertia, armature_rate, drive_voltage, link_acceleration
-from rled.model.rigid_body import gravity_sum, rigid_body_terms, trig_table
+from rled.model.rigid_body import (
+    dynamics_rate,
+    gravity_sum,
+    mass_coriolis,
+    rigid_body_terms,
+    trig_table,
+)
 from rled.sim.rosenbrock import specialised
 
 _registered: set[int] = set()
@@ -47,7 +54,8 @@ def register(*functions: Any) -> None:
 
 register(
     cholesky_solve, add_reflected_inertia, link_acceleration, armature_rate, drive_voltage,
-    friction_torque, rigid_body_terms, trig_table, gravity_sum,
+    friction_torque, rigid_body_terms, trig_table, gravity_sum, mass_coriolis, dynamics_rate,
+    model_offsets, model_size, law_work_size,
 )  # fmt: skip
 
 #: Per-joint rows the plant supplies (drives, friction, driver limits).
@@ -63,24 +71,18 @@ _NR = len(PLANT_ROWS)
 HEADER = ("n", "n_states", "mass_terms", "gravity_terms", "frequencies", "model_terms",
           "block", "regressor_columns")  # fmt: skip
 _H = len(HEADER)
-#: The terms of its robot model a law can use, by bit: ĝ(q) and Y(q).
-MODEL_TERMS = ("gravity", "regressor")
-_GRAVITY, _REGRESSOR = 1, 2
+#: The terms of its robot model a law can use (:data:`rled.control.model_terms.
+#: MODEL_TERMS`), by bit.
+_GRAVITY, _REGRESSOR, _REGRESSOR_RATE, _DYNAMICS, _DYNAMICS_RATE = 1, 2, 4, 8, 16
 
 
 @register_jitable(inline="always", error_model="numpy")
 def work_size(ints: IntArray) -> int:
-    """Scratch of one loop evaluation: u, applied u, three n-blocks of the plant, the
-    law's model terms (:func:`model_size`), the law's 3n, and the rigid-body table
-    (3F + 6n)."""
+    """Scratch of one loop evaluation: u, applied u, four n-blocks of the plant, the
+    law's model terms and scratch (:mod:`rled.control.model_terms`), and the rigid-body
+    table (3F + 6n)."""
     n, nf, p = int(ints[0]), int(ints[4]), int(ints[7])
-    return 9 * n + model_size(n, p) + 3 * nf + 6 * n
-
-
-@register_jitable(inline="always", error_model="numpy")
-def model_size(n: int, p: int) -> int:
-    """Length of the model terms a law kernel gets: ĝ (n), Y (n × p, row-major)."""
-    return n + n * p
+    return 6 * n + model_size(n, p) + law_work_size(n, p) + 3 * nf + 6 * n
 
 
 @register_jitable(inline="always", error_model="numpy")
@@ -88,8 +90,9 @@ def _row_blocks(p: FloatArray, ints: IntArray) -> tuple[Any, ...]:
     """The blocks of one parameter row (the layout :meth:`rled.sim.packing.CompiledModel.
     pack` writes): per-joint plant rows (:data:`PLANT_ROWS`, n), friction width, the
     rigid-body coefficients m_a, m_b (K,) and g_a, g_b (G,), the law's block, then its
-    model's coefficients: ĝ_a, ĝ_b (G each, if it uses any model term) and Y's a, b
-    (p G each, for the regressor); absent ones empty."""
+    model's coefficients: ĝ_a, ĝ_b (G each, if it uses any model term), Y's a, b (p G
+    each, for the regressor or its rate) and M̂'s a, b (K each, for the dynamics or their
+    rate); absent ones empty."""
     n, nk, ng, flags, b, cols = ints[0], ints[2], ints[3], ints[5], ints[6], ints[7]
     vec = p[: _NR * n].reshape((_NR, n))
     o = _NR * n
@@ -105,9 +108,12 @@ def _row_blocks(p: FloatArray, ints: IntArray) -> tuple[Any, ...]:
     gg = ng * min(flags, 1)
     gh_a, gh_b = p[o : o + gg], p[o + gg : o + 2 * gg]
     o += 2 * gg
-    yy = cols * ng * ((flags >> 1) & 1)
-    return (vec, width, m_a, m_b, g_a, g_b, lp, gh_a, gh_b, p[o : o + yy],
-            p[o + yy : o + 2 * yy])  # fmt: skip
+    yy = cols * ng * min((flags >> 1) & 3, 1)
+    ya, yb = p[o : o + yy], p[o + yy : o + 2 * yy]
+    o += 2 * yy
+    mm = nk * min(flags >> 3, 1)
+    return (vec, width, m_a, m_b, g_a, g_b, lp, gh_a, gh_b, ya, yb, p[o : o + mm],
+            p[o + mm : o + 2 * mm])  # fmt: skip
 
 
 @register_jitable(inline="always", error_model="numpy")
@@ -127,24 +133,39 @@ def _structure(
 
 
 @register_jitable(error_model="numpy")
-def _model_terms(p: FloatArray, ints: IntArray, table: FloatArray, model: FloatArray) -> None:
-    """The law's model terms (:func:`model_size`) at q into ``model``, from the plant's
-    trigonometric ``table`` at q (:func:`rled.model.rigid_body.trig_table`) and the
-    model's coefficients on the same terms: ĝ and Y."""
+def _model_terms(
+    p: FloatArray, ints: IntArray, table: FloatArray, dq: FloatArray, model: FloatArray
+) -> None:
+    """The law's model terms (:mod:`rled.control.model_terms`) at (q, q̇) into ``model``,
+    exactly, from the plant's trigonometric ``table`` at (q, q̇)
+    (:func:`rled.model.rigid_body.trig_table`) and the model's coefficients on the same
+    terms: ĝ, Y, Ẏ, M̂, Ĉq̇, P and r, those the law uses."""
     n, ng, nf, flags, cols = ints[0], ints[3], ints[4], ints[5], ints[7]
-    _, _, _, _, _, _, _, gh_a, gh_b, ya, yb = _row_blocks(p, ints)
-    g_term, g_row = _structure(ints)[4:]
+    blocks = _row_blocks(p, ints)
+    gh_a, gh_b, ya, yb, mh_a, mh_b = blocks[7:]
+    freqs, m_term, m_row, m_col, g_term, g_row = _structure(ints)
+    _, oy, ody, om, oc, op, orr = model_offsets(n, model.shape[0])
     for k in range(model.shape[0]):
         model[k] = 0.0
     if flags & _GRAVITY:
         gravity_sum(g_term, g_row, gh_a, gh_b, table, nf, model[:n])
-    if flags & _REGRESSOR:
+    if flags & (_REGRESSOR | _REGRESSOR_RATE):
         for c in range(cols):
             for t in range(ng):
                 k, r = g_term[t], g_row[t]
-                model[n + r * cols + c] += (
-                    ya[c * ng + t] * table[k] + yb[c * ng + t] * table[nf + k]
-                )
+                a, b = ya[c * ng + t], yb[c * ng + t]
+                if flags & _REGRESSOR:
+                    model[oy + r * cols + c] += a * table[k] + b * table[nf + k]
+                if flags & _REGRESSOR_RATE:
+                    model[ody + r * cols + c] += (b * table[k] - a * table[nf + k]) * table[
+                        2 * nf + k
+                    ]
+    if flags & _DYNAMICS:
+        mass_coriolis(dq, freqs, m_term, m_row, m_col, mh_a, mh_b, table,
+                      model[om:oc].reshape((n, n)), model[oc:op])  # fmt: skip
+    if flags & _DYNAMICS_RATE:
+        dynamics_rate(dq, freqs, m_term, m_row, m_col, mh_a, mh_b, g_term, g_row, gh_a, gh_b,
+                      table, model[op:orr].reshape((n, n)), model[orr:])  # fmt: skip
 
 
 def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
@@ -164,19 +185,21 @@ def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
         p, ints, work, mass = args
         n, flags, cols = ints[0], ints[5], ints[7]
         freqs, m_term, m_row, m_col, g_term, g_row = _structure(ints)
-        vec, width, m_a, m_b, g_a, g_b, lp, _, _, _, _ = _row_blocks(p, ints)
+        blocks = _row_blocks(p, ints)
+        vec, width, m_a, m_b, g_a, g_b, lp = blocks[:7]
         i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
         u, ua, tmp = work[:n], work[n : 2 * n], work[2 * n : 3 * n]
         h, g, f = work[3 * n : 4 * n], work[4 * n : 5 * n], work[5 * n : 6 * n]
         o = 6 * n + model_size(n, cols)
-        model, scratch, table = work[6 * n : o], work[o : o + 3 * n], work[o + 3 * n :]
+        e = o + law_work_size(n, cols)
+        model, scratch, table = work[6 * n : o], work[o:e], work[e:]
         rigid_body_terms(
             q, dq, freqs, m_term, m_row, m_col, m_a, m_b, g_term, g_row, g_a, g_b, table,
             mass, h, g,
         )  # fmt: skip
         if modelled and flags != 0:
-            _model_terms(p, ints, table, model)
-        law_voltage(q, dq, i, xc, lp, model, u)
+            _model_terms(p, ints, table, dq, model)
+        law_voltage(q, dq, i, xc, lp, model, scratch, u)
         drive_voltage(u, i, dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], ua)
         armature_rate(ua, i, dq, vec[_R], vec[_KB], vec[_L], out[:n])
         friction_torque(dq, vec[_FV], vec[_FC], width, vec[_RATIO], f)
@@ -189,15 +212,17 @@ def loop_kernels(law: LawKernel) -> tuple[Any, Any]:
     def voltage(y: FloatArray, args: Any, out: FloatArray) -> None:
         p, ints = args[0], args[1]
         n, flags, cols = ints[0], ints[5], ints[7]
-        vec, _, _, _, _, _, lp, _, _, _, _ = _row_blocks(p, ints)
+        blocks = _row_blocks(p, ints)
+        vec, lp = blocks[0], blocks[6]
         i, q, dq, xc = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
         model, u = np.zeros(model_size(n, cols)), np.empty(n)
+        scratch = np.empty(law_work_size(n, cols))
         if modelled and flags != 0:
             freqs = _structure(ints)[0]
             table = np.empty(3 * freqs.shape[0] + 6 * n)
             trig_table(q, dq, freqs, table)
-            _model_terms(p, ints, table, model)
-        law_voltage(q, dq, i, xc, lp, model, u)
+            _model_terms(p, ints, table, dq, model)
+        law_voltage(q, dq, i, xc, lp, model, scratch, u)
         drive_voltage(u, i, dq, vec[_R], vec[_KB], vec[_ILIM], vec[_VLIM], out)
 
     _LOOPS[id(law)] = (specialised(rhs, law.voltage), specialised(voltage, law.voltage))
@@ -209,7 +234,7 @@ _LOOPS: dict[int, tuple[Any, Any]] = {}
 
 def _held_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    model: FloatArray, out: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """The held command: u = x_c, the voltage a zero-order hold set for the interval."""
     for j in range(q.shape[0]):

@@ -4,8 +4,8 @@ A row holds the plant's per-joint rows (:data:`rled.sim.kernels.PLANT_ROWS`: dri
 friction, driver limits), the friction width, the robot's rigid-body coefficients
 (:class:`rled.model.rigid_body.FourierDynamics`), the law's block
 (:attr:`rled.control.protocol.CompiledLaw.block`) and, for a law with a robot model,
-that model's coefficients of the terms it uses on the same term structure (g and each
-column of the regressor Y); the integer structure
+that model's coefficients of the terms it uses on the same term structure (g, each
+column of the regressor Y, and M); the integer structure
 shared by the loops of a batch goes apart (:data:`rled.sim.kernels.HEADER`).
 """
 
@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from rled.control.model_terms import MODEL_TERMS
 from rled.control.protocol import CompiledLaw, Controller, LawKernel, compiled_law
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, IntArray
@@ -89,11 +90,13 @@ class CompiledModel:
         row_of = {id(r): k for k, r in enumerate(robots)}
         fd = FourierDynamics.of(robots)
         nk, ng = fd.m_term.size, fd.g_term.size
-        flags = sum(1 << kernels.MODEL_TERMS.index(u) for u in first.uses)
+        flags = sum(1 << MODEL_TERMS.index(u) for u in first.uses)
+        regressed = bool({"regressor", "regressor_rate"} & set(first.uses))
+        dynamic = bool({"dynamics", "dynamics_rate"} & set(first.uses))
         regressors = {
             id(law.model): fd.regressor_terms(law.model)
             for law in laws
-            if law.model is not None and "regressor" in law.uses
+            if law.model is not None and regressed
         }
         cols = next(iter(regressors.values()))[0].shape[0] if regressors else 0
         header = [n, first.n_states, nk, ng, fd.freqs.shape[0], flags, first.block.size, cols]
@@ -111,9 +114,11 @@ class CompiledModel:
             if law.model is not None:
                 km = row_of[id(law.model)]
                 model = [fd.g_a[km], fd.g_b[km]]
-                if "regressor" in law.uses:
+                if regressed:
                     ya, yb = regressors[id(law.model)]
                     model += [ya.ravel(), yb.ravel()]
+                if dynamic:
+                    model += [fd.m_a[km], fd.m_b[km]]
             rows.append(
                 np.concatenate(
                     (

@@ -43,7 +43,7 @@ def adaptive_pd_torque(
 
 def adaptive_pd_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    model: FloatArray, out: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of the adaptive PD's command through the static motor model [V]."""
     adaptive_pd_torque(q, dq, xc, lp, model, out)

@@ -30,7 +30,9 @@ step 2:  q̈ = a − D⁻¹Y π with a = D⁻¹(K_m i − (C + F) q̇), so di*/d
          makes V₂ = V₁ + ½ Σ_j [L_j η_j² + R̃_j²/γ_R,j + K̃_b,j²/γ_b,j + L̃_j²/γ_L,j
          + ‖ρ̃_j‖²/γ_ρ,j] decrease as V̇₂ = W₁ − Σ_j k_j η_j².
 
-Ẏ = Σ_k (∂Y/∂q_k) q̇_k is taken by central differences of the robot's own regressor.
+Ẏ = Σ_k (∂Y/∂q_k) q̇_k, D, Cq̇ and Y are terms of the law's robot model
+(:mod:`rled.control.model_terms`): Ẏ exact on the compiled path, by central differences
+of the robot's own regressor on the reference path.
 The proof needs D, C, F and K_m exact and adapts the rest: g (through π), L, R, K_b.
 
 Gains by one stated procedure, none tuned to lose: K_p, K_d, Γ and ε those of the
@@ -46,8 +48,10 @@ Needs: position, velocity and current measurement; D, C, F and K_m; g's structur
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from types import MappingProxyType
 
 import numpy as np
@@ -55,15 +59,118 @@ import numpy as np
 from rled.control.baselines.cascade import BANDWIDTH_RATIO
 from rled.control.baselines.current import CurrentLaw
 from rled.control.baselines.torque import TorqueGains
+from rled.control.model_terms import evaluate, model_offsets, scratch
 from rled.control.proposition1 import Proposition1
-from rled.control.protocol import measured_current
+from rled.control.protocol import CompiledLaw, LawKernel, measured_current
+from rled.core.linalg import cholesky_solve
 from rled.core.validation import FloatArray
 from rled.model.drives import Drives
-from rled.model.plant import Plant, link_inertia
+from rled.model.plant import Plant
 from rled.model.robots.protocol import Robot
 
-#: Relative step of the central difference of Y(q) along q̇.
-STEP = 1e-6
+#: The terms of its robot model the law reads.
+USES = ("regressor", "regressor_rate", "dynamics")
+
+
+def backstepping_signals(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    model: FloatArray, work: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of the module docstring's η, s, b (n each), π̂̇ (p) and Φ (n × p, row-major)
+    into ``work`` (in that order, Φ at 3n + np), from the block q_d, R, K_b, L, K_m,
+    N J N, F, K_p, K_d, k, γ_R, γ_b, γ_L, γ_ρ (n each), ε, Γ (p); q̈'s a = D⁻¹(K_m i −
+    (C + F) q̇) and D⁻¹Y by Cholesky solves, D = M̂ + N J N."""
+    n = q.shape[0]
+    p, oy, ody, om, oc, _, _ = model_offsets(n, model.shape[0])
+    eta, s, b = work[:n], work[n : 2 * n], work[2 * n : 3 * n]
+    dpi, phi = work[3 * n : 3 * n + p], work[3 * n + n * p : 3 * n + 2 * n * p]
+    o = 3 * n + 2 * n * p
+    d = work[o : o + n * n].reshape((n, n))
+    rhs, sol = work[o + n * n : o + n * n + n], work[o + n * n + n : o + n * n + 2 * n]
+    eps = lp[14 * n]
+    norm = 0.0
+    for j in range(n):
+        e = q[j] - lp[j]
+        norm += e * e
+    scale = 1.0 / (1.0 + math.sqrt(norm))
+    for j in range(n):
+        e = q[j] - lp[j]
+        s[j] = e * scale
+        torque = -lp[7 * n + j] * e - lp[8 * n + j] * dq[j]
+        for c in range(p):
+            torque += model[oy + j * p + c] * xc[c]
+        eta[j] = i[j] - torque / lp[4 * n + j]
+    for c in range(p):
+        acc = 0.0
+        for j in range(n):
+            acc += model[oy + j * p + c] * (-dq[j] - eps * s[j])
+        dpi[c] = lp[14 * n + 1 + c] * acc
+    for col in range(-1, p):  # -1: a = D⁻¹(K_m i − (C + F) q̇); then D⁻¹ Y's columns
+        for j in range(n):
+            for k in range(n):
+                d[j, k] = model[om + j * n + k]
+            d[j, j] += lp[5 * n + j]
+            if col < 0:
+                rhs[j] = lp[4 * n + j] * i[j] - model[oc + j] - lp[6 * n + j] * dq[j]
+            else:
+                rhs[j] = model[oy + j * p + col]
+        cholesky_solve(d, rhs, sol)
+        for j in range(n):
+            if col < 0:
+                acc = -lp[7 * n + j] * dq[j] - lp[8 * n + j] * sol[j]
+                for c in range(p):
+                    acc += model[ody + j * p + c] * xc[c] + model[oy + j * p + c] * dpi[c]
+                b[j] = acc / lp[4 * n + j]
+            else:
+                phi[j * p + col] = lp[8 * n + j] / lp[4 * n + j] * sol[j]
+
+
+def backstepping_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of u_j = R̂_j i_j + K̂_b,j q̇_j + L̂_j b_j + φ_jᵀρ̂_j − K_m,j(q̇_j + ε s_j) −
+    k_j η_j [V] (block as :func:`backstepping_signals`'; state π̂, the deviations of R̂,
+    K̂_b, L̂, then ρ̂)."""
+    n = q.shape[0]
+    backstepping_signals(q, dq, i, xc, lp, model, work)
+    p = model_offsets(n, model.shape[0])[0]
+    eps = lp[14 * n]
+    for j in range(n):
+        u = ((lp[n + j] + xc[p + j]) * i[j] + (lp[2 * n + j] + xc[p + n + j]) * dq[j]
+             + (lp[3 * n + j] + xc[p + 2 * n + j]) * work[2 * n + j]
+             - lp[4 * n + j] * (dq[j] + eps * work[n + j]) - lp[9 * n + j] * work[j])  # fmt: skip
+        for c in range(p):
+            u += work[3 * n + n * p + j * p + c] * xc[p + 3 * n + j * p + c]
+        out[j] = u
+
+
+def backstepping_rate(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
+    lp: FloatArray, model: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of (π̂̇, dR̂/dt, dK̂_b/dt, dL̂/dt, ρ̂̇) of the module docstring."""
+    n = q.shape[0]
+    backstepping_signals(q, dq, i, xc, lp, model, work)
+    p = model_offsets(n, model.shape[0])[0]
+    for c in range(p):
+        out[c] = work[3 * n + c]
+    for j in range(n):
+        eta = work[j]
+        out[p + j] = -lp[10 * n + j] * eta * i[j]
+        out[p + n + j] = -lp[11 * n + j] * eta * dq[j]
+        out[p + 2 * n + j] = -lp[12 * n + j] * eta * work[2 * n + j]
+        for c in range(p):
+            out[p + 3 * n + j * p + c] = -lp[13 * n + j] * eta * work[3 * n + n * p + j * p + c]
+
+
+#: The backstepping law compiled (it reads i from the loop state and its model's Y, Ẏ,
+#: M̂ and Ĉq̇).
+KERNEL = LawKernel(
+    voltage=backstepping_voltage, rate=backstepping_rate,
+    name="rled.control.baselines.backstepping:KERNEL",
+    helpers=(model_offsets, cholesky_solve, backstepping_signals), uses=USES,
+)  # fmt: skip
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -110,31 +217,20 @@ class Backstepping(CurrentLaw):
         p = int(self.Gamma.size)
         return p + 3 * self.n + self.n * p
 
-    def _split(self, xc: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """π̂ (p); R̂, K̂_b, L̂ (3, n); ρ̂ (n, p)."""
-        p, n = int(self.Gamma.size), self.n
+    @cached_property
+    def block(self) -> FloatArray:
+        """q_d, R, K_b, L, K_m, N J N, F, K_p, K_d, k, γ_R, γ_b, γ_L, γ_ρ (n each), ε, Γ."""
         d = self.drives
-        winding = np.stack([d.resistance, d.Kb, d.inductance]) + xc[p : p + 3 * n].reshape(3, n)
-        return xc[:p], winding, xc[p + 3 * n :].reshape(n, p)
+        return np.concatenate((
+            self.q_desired, d.resistance, d.Kb, d.inductance, d.Km, d.reflected_inertia,
+            self.viscous, self.Kp, self.Kd, self.k, np.ravel(self.gamma), [self.epsilon],
+            self.Gamma,
+        ))  # fmt: skip
 
-    def _signals(
-        self, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        """η, s, b, Φ (n, p), π̂̇ and the estimates' (R̂, K̂_b, L̂) of the module docstring."""
-        pi_hat, winding, _ = self._split(xc)
-        r, km = self.robot, self.drives.Km
-        q_err = q - self.q_desired
-        s = q_err / (1.0 + np.linalg.norm(q_err))
-        y = r.gravity_regressor(q)
-        eta = i - (-self.Kp * q_err - self.Kd * dq + y @ pi_hat) / km
-        d = link_inertia(r, self.drives, q)
-        a = np.linalg.solve(d, km * i - r.coriolis_matrix(q, dq) @ dq - self.viscous * dq)
-        dpi = self.Gamma * (y.T @ (-dq - self.epsilon * s))
-        h = STEP * max(1.0, float(np.abs(q).max()))
-        dy = (r.gravity_regressor(q + h * dq) - r.gravity_regressor(q - h * dq)) / (2 * h)
-        b = (-self.Kp * dq - self.Kd * a + dy @ pi_hat + y @ dpi) / km
-        phi = (self.Kd / km)[:, None] * np.linalg.solve(d, y)
-        return eta, s, b, phi, dpi, winding
+    def compiled_law(self) -> CompiledLaw:
+        """The law's kernel (:data:`KERNEL`), block and robot model."""
+        return CompiledLaw(kernel=KERNEL, block=self.block, n_states=self.n_states,
+                           model=self.robot, uses=USES)  # fmt: skip
 
     def derivative(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
@@ -153,11 +249,10 @@ class Backstepping(CurrentLaw):
             Measured armature currents [A] (required: the law measures them).
         """
         i = measured_current(i, "the backstepping law")
-        eta, _, b, phi, dpi, _ = self._signals(xc, q, dq, i)
-        g = self.gamma
-        winding = -g[:3] * eta * np.stack([i, dq, b])
-        rho = -(g[3] * eta)[:, None] * phi
-        return np.concatenate([dpi, winding.ravel(), rho.ravel()])
+        out, model = np.empty(self.n_states), evaluate(self.robot, USES, q, dq)
+        backstepping_rate(q, dq, i, xc, np.zeros(self.n), self.block, model,
+                          scratch(self.n, model), out)  # fmt: skip
+        return out
 
     def voltage(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
@@ -176,13 +271,9 @@ class Backstepping(CurrentLaw):
             Measured armature currents [A] (required: the law measures them).
         """
         i = measured_current(i, "the backstepping law")
-        eta, s, b, phi, _, (r_hat, kb_hat, l_hat) = self._signals(xc, q, dq, i)
-        _, _, rho = self._split(xc)
-        km = self.drives.Km
-        return np.asarray(
-            r_hat * i + kb_hat * dq + l_hat * b + np.sum(phi * rho, axis=1)
-            - km * (dq + self.epsilon * s) - self.k * eta
-        )  # fmt: skip
+        out, model = np.empty(self.n), evaluate(self.robot, USES, q, dq)
+        backstepping_voltage(q, dq, i, xc, self.block, model, scratch(self.n, model), out)
+        return out
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
         """``pi_hat`` (..., p); ``resistance``, ``back_emf``, ``inductance`` (..., n), the

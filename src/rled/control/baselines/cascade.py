@@ -31,6 +31,7 @@ import numpy as np
 
 from rled.control.baselines.current import CurrentLaw
 from rled.control.baselines.torque import StaticMotorModel, TorqueGains
+from rled.control.model_terms import evaluate, scratch
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import CompiledLaw, LawKernel, measured_current
 from rled.core.validation import FloatArray
@@ -54,7 +55,7 @@ def current_reference(
 
 def cascade_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    model: FloatArray, out: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of u = α L̂ (i* − i) + α R̂ ∫(i* − i) dt + K̂_b q̇ [V]: eq. (1) inverted with
     the PI loop's current α ∫e and rate α e (:func:`rled.model.plant.armature_voltage`)."""
@@ -139,7 +140,7 @@ class Cascade(CurrentLaw):
             Link positions [rad] and rates [rad/s].
         """
         out = np.empty(self.n)
-        current_reference(q, dq, self.block, self.robot.gravity(q), out)
+        current_reference(q, dq, self.block, evaluate(self.robot, KERNEL.uses, q, dq), out)
         return out
 
     def derivative(
@@ -158,9 +159,9 @@ class Cascade(CurrentLaw):
         i : ndarray, shape (n,)
             Measured armature currents [A] (required: the law measures them).
         """
-        out = np.empty(self.n)
-        cascade_rate(q, dq, measured_current(i, "the cascade law"), xc, out, self.block,
-                     self.robot.gravity(q), out, out)  # fmt: skip
+        out, model = np.empty(self.n), evaluate(self.robot, KERNEL.uses, q, dq)
+        cascade_rate(q, dq, measured_current(i, "the cascade law"), xc, out, self.block, model,
+                     scratch(self.n, model), out)  # fmt: skip
         return out
 
     def voltage(
@@ -179,9 +180,9 @@ class Cascade(CurrentLaw):
         i : ndarray, shape (n,)
             Measured armature currents [A] (required: the law measures them).
         """
-        out = np.empty(self.n)
-        cascade_voltage(q, dq, measured_current(i, "the cascade law"), xc, self.block,
-                        self.robot.gravity(q), out)  # fmt: skip
+        out, model = np.empty(self.n), evaluate(self.robot, KERNEL.uses, q, dq)
+        cascade_voltage(q, dq, measured_current(i, "the cascade law"), xc, self.block, model,
+                        scratch(self.n, model), out)  # fmt: skip
         return out
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:

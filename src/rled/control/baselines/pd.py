@@ -30,7 +30,7 @@ def pd_torque(
 
 def pd_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    model: FloatArray, out: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of plain PD's command through the static motor model [V]."""
     pd_torque(q, dq, xc, lp, model, out)

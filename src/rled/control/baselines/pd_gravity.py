@@ -35,7 +35,7 @@ def pd_gravity_torque(
 
 def pd_gravity_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    model: FloatArray, out: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of PD + ĝ's command through the static motor model [V]."""
     pd_gravity_torque(q, dq, xc, lp, model, out)

@@ -38,7 +38,7 @@ def pi2d_torque(
 
 def pi2d_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    model: FloatArray, out: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of PI²D's command through the static motor model [V]."""
     pi2d_torque(q, dq, xc, lp, model, out)

@@ -37,7 +37,7 @@ def pid_torque(
 
 def pid_voltage(
     q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
-    model: FloatArray, out: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """Kernel of PID's command through the static motor model [V]."""
     pid_torque(q, dq, xc, lp, model, out)

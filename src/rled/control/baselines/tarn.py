@@ -14,11 +14,15 @@ q⃛ = v and using eq. (1):
     v = −k₂ q̈ − k₁ q̇ − k₀ q̃,
 
 so that with the nominal model every joint's error obeys e⃛ + k₂ ë + k₁ ė + k₀ e = 0.
-The directional derivative of τ_id is taken by central differences of the robot's own
-M, C, g (step 1e-6 relative), so any robot model serves.  Gains by one stated
-procedure: a triple pole at −λ_j per joint, k₀ = λ³, k₁ = 3λ², k₂ = 3λ, with λ_j the
-natural frequency of the torque-level PD + g design, (K_p,j / D_jj(q_d))^½ (the gains
-of :mod:`rled.control.baselines.torque`): the same outer speed, none tuned to lose.
+The rate of τ_id along the motion, (∂τ_id/∂q) q̇ + (∂τ_id/∂q̇) q̈ = P q̈ + r, is a term of
+the law's robot model (:mod:`rled.control.model_terms`): exact on the compiled path, by
+central differences of the robot's own M, C, g on the reference path, so any robot model
+serves.
+
+Gains by one stated procedure: a triple pole at −λ_j per joint, k₀ = λ³, k₁ = 3λ²,
+k₂ = 3λ, with λ_j the natural frequency of the torque-level PD + g design,
+(K_p,j / D_jj(q_d))^½ (the gains of :mod:`rled.control.baselines.torque`): the same
+outer speed, none tuned to lose.
 
 Needs: position, velocity and current measurement; the exact model (M, C, g and L, R,
 K_m, K_b).
@@ -27,20 +31,59 @@ K_m, K_b).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from rled.control.baselines.current import CurrentLaw
-from rled.control.baselines.torque import TorqueGains
+from rled.control.baselines.torque import TorqueGains, no_rate
+from rled.control.model_terms import evaluate, model_offsets, scratch
 from rled.control.proposition1 import Proposition1
-from rled.control.protocol import measured_current
+from rled.control.protocol import CompiledLaw, LawKernel, measured_current
+from rled.core.linalg import cholesky_solve
 from rled.core.validation import FloatArray
 from rled.model.drives import Drives
-from rled.model.plant import Plant, armature_voltage, link_inertia
+from rled.model.plant import Plant
 from rled.model.robots.protocol import Robot
 
-#: Relative step of the central difference of τ_id.
-STEP = 1e-6
+#: The terms of its robot model the law reads.
+USES = ("gravity", "dynamics", "dynamics_rate")
+
+
+def tarn_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of u = L K_m⁻¹ [D v + P q̈ + r] + R i + K_b q̇ [V] (module docstring; eq. (1)
+    solved for u as in :func:`rled.model.plant.armature_voltage`), the block λ, q_d, L,
+    R, K_b, K_m, N J N (n each): q̈ = D⁻¹(K_m i − Cq̇ − g) by a Cholesky solve, D = M̂ +
+    N J N."""
+    n = q.shape[0]
+    _, _, _, om, oc, op, orr = model_offsets(n, model.shape[0])
+    d = work[: n * n].reshape((n, n))
+    rhs, ddq = work[n * n : n * n + n], work[n * n + n : n * n + 2 * n]
+    for j in range(n):
+        for k in range(n):
+            d[j, k] = model[om + j * n + k]
+        d[j, j] += lp[6 * n + j]
+        rhs[j] = lp[5 * n + j] * i[j] - model[oc + j] - model[j]
+    cholesky_solve(d, rhs, ddq)
+    for j in range(n):
+        lam = lp[j]
+        rhs[j] = (
+            -3.0 * lam * ddq[j] - 3.0 * lam * lam * dq[j] - lam * lam * lam * (q[j] - lp[n + j])
+        )
+    for j in range(n):
+        torque_rate = lp[6 * n + j] * rhs[j] + model[orr + j]
+        for k in range(n):
+            torque_rate += model[om + j * n + k] * rhs[k] + model[op + j * n + k] * ddq[k]
+        out[j] = (lp[2 * n + j] * (torque_rate / lp[5 * n + j]) + lp[3 * n + j] * i[j]
+                  + lp[4 * n + j] * dq[j])  # fmt: skip
+
+
+#: Tarn's law compiled (it reads i from the loop state and its model's M̂, Ĉq̇, ĝ and rate).
+KERNEL = LawKernel(voltage=tarn_voltage, rate=no_rate, name="rled.control.baselines.tarn:KERNEL",
+                   helpers=(model_offsets, cholesky_solve), uses=USES)  # fmt: skip
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -64,32 +107,17 @@ class Tarn(CurrentLaw):
     robot: Robot
     drives: Drives
 
-    def inverse_dynamics(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
-        """τ_id = D(q) q̈ + C(q, q̇) q̇ + g(q) [N m], D with the rotors.
+    @cached_property
+    def block(self) -> FloatArray:
+        """λ, q_d, L, R, K_b, K_m, N J N (n each)."""
+        d = self.drives
+        return np.concatenate((self.poles, self.q_desired, d.inductance, d.resistance, d.Kb,
+                               d.Km, d.reflected_inertia))  # fmt: skip
 
-        Parameters
-        ----------
-        q, dq, ddq : ndarray, shape (n,)
-            Link positions, rates and accelerations.
-        """
-        r = self.robot
-        d = link_inertia(r, self.drives, q)
-        return np.asarray(d @ ddq + r.coriolis_matrix(q, dq) @ dq + r.gravity(q))
-
-    def acceleration(self, q: FloatArray, dq: FloatArray, i: FloatArray) -> FloatArray:
-        """q̈ = D⁻¹(K_m i − C q̇ − g), the model's acceleration at the measured current.
-
-        Parameters
-        ----------
-        q, dq : ndarray, shape (n,)
-            Link positions [rad] and rates [rad/s].
-        i : ndarray, shape (n,)
-            Measured currents [A].
-        """
-        r = self.robot
-        d = link_inertia(r, self.drives, q)
-        rhs = self.drives.Km * i - r.coriolis_matrix(q, dq) @ dq - r.gravity(q)
-        return np.asarray(np.linalg.solve(d, rhs))
+    def compiled_law(self) -> CompiledLaw:
+        """The law's kernel (:data:`KERNEL`), block and robot model."""
+        return CompiledLaw(kernel=KERNEL, block=self.block, n_states=0, model=self.robot,
+                           uses=USES)  # fmt: skip
 
     def voltage(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
@@ -108,19 +136,9 @@ class Tarn(CurrentLaw):
             Measured currents [A] (required: the law measures them).
         """
         i = measured_current(i, "Tarn's law")
-        lam = self.poles
-        ddq = self.acceleration(q, dq, i)
-        v = -3 * lam * ddq - 3 * lam**2 * dq - lam**3 * (q - self.q_desired)
-        h = STEP * max(1.0, float(np.abs(q).max()))
-        rate = (
-            self.inverse_dynamics(q + h * dq, dq + h * ddq, ddq)
-            - self.inverse_dynamics(q - h * dq, dq - h * ddq, ddq)
-        ) / (2 * h)
-        d = link_inertia(self.robot, self.drives, q)
-        di = (d @ v + rate) / self.drives.Km
-        dr = self.drives
-        return armature_voltage(inductance=dr.inductance, resistance=dr.resistance, Kb=dr.Kb,
-                                i=i, di=di, dq=dq)  # fmt: skip
+        out, model = np.empty(self.n), evaluate(self.robot, USES, q, dq)
+        tarn_voltage(q, dq, i, xc, self.block, model, scratch(self.n, model), out)
+        return out
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> Tarn:

@@ -46,6 +46,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from rled.control.model_terms import evaluate, scratch
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import CompiledLaw, Controller, LawKernel
 from rled.core.validation import FloatArray
@@ -247,29 +248,18 @@ class CompiledTorqueLaw(TorqueLaw):
             uses=self.uses,
         )  # fmt: skip
 
-    def _model(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """The model terms the kernels read (:class:`~rled.control.protocol.LawKernel`),
-        by the model's own Python methods: ĝ(q) (zeros without a model), then Y(q) where
-        the law uses the regressor."""
-        robot = self.model
-        if robot is None:
-            return np.zeros(self.n)
-        parts = [np.asarray(robot.gravity(q), dtype=float)]
-        if "regressor" in self.uses:
-            parts.append(np.ravel(robot.gravity_regressor(q)))
-        return np.concatenate(parts)
-
     def torque(self, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
         out = np.empty(self.n)
-        type(self)._torque_kernel(q, dq, xc, self.block, self._model(q, dq), out)
+        model = evaluate(self.model, self.uses, q, dq)
+        type(self)._torque_kernel(q, dq, xc, self.block, model, out)
         return out
 
     def derivative(self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
         out = np.empty(self.n_states)
         if self.n_states:
             zero = np.zeros(self.n)
-            self.kernel.rate(q, dq, zero, xc, zero, self.block, self._model(q, dq),
-                             np.empty(3 * self.n), out)  # fmt: skip
+            model = evaluate(self.model, self.uses, q, dq)
+            self.kernel.rate(q, dq, zero, xc, zero, self.block, model, scratch(self.n, model), out)
         return out
 
 
