@@ -37,7 +37,7 @@ def test_pelican_gains_are_certified_and_converge() -> None:
     assert m.settling_time.max() < 5.0  # 2.6 s measured, against 17.8 s with the paper's gains
 
 
-@pytest.mark.parametrize("name", ["paper", "paper-urdf", "pelican", "ur5", "puma560"])
+@pytest.mark.parametrize("name", ["paper", "paper-fast", "paper-urdf", "pelican", "ur5", "puma560"])
 def test_every_embedded_scenario_prints_and_runs(
     name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import warnings
 from typing import Any
 
@@ -30,6 +31,12 @@ def add(sub: Any) -> None:
     add_scenario(chk)
     chk.add_argument("--json", action="store_true", help="print the report as JSON")
     chk.add_argument(
+        "--certificate", choices=("paper", "computed"), default="paper",
+        help="paper: Proposition 1's conditions with Remark 2 (default); computed: a "
+        "Lyapunov function computed for the scenario's gains, verified in interval "
+        "arithmetic over the motor box (rate, set, settling bound, voltage bound)",
+    )  # fmt: skip
+    chk.add_argument(
         "--max-epsilon",
         action="store_true",
         help="instead: the largest epsilon any gain set can certify over the box (the "
@@ -38,7 +45,9 @@ def add(sub: Any) -> None:
     chk.add_argument(
         "--umax", type=number(), default=None,
         help="with --max-epsilon: voltage limit [V] capping KP at t = 0 (default: "
-        "motors.voltage_limit, else the peak |u| of the scenario's own gains)",
+        "motors.voltage_limit, else the peak |u| of the scenario's own gains); with "
+        "--certificate computed: the supply the set's voltage bound is held against "
+        "(default: motors.voltage_limit)",
     )  # fmt: skip
     chk.add_argument(
         "--radius", type=number(), default=None,
@@ -52,10 +61,16 @@ def command(args: argparse.Namespace) -> int:
     """Check, print; exit 0 when every condition holds, 1 otherwise."""
     sc = load_scenario(args.scenario)
     if args.max_epsilon:
+        if args.certificate != "paper":
+            raise ParameterError("--max-epsilon is the paper's certificate; drop --certificate")
         return epsilon_command(sc, args)
-    for key in ("umax", "radius", "seed"):
+    for key in ("radius", "seed"):
         if getattr(args, key) is not None:
             raise ParameterError(f"--{key} goes with --max-epsilon")
+    if args.certificate == "computed":
+        return computed_command(sc, args)
+    if args.umax is not None:
+        raise ParameterError("--umax goes with --max-epsilon or --certificate computed")
     rep, notes = check_scenario(sc)
     for note in notes:
         warnings.warn(note, RLEDWarning, stacklevel=1)
@@ -65,6 +80,53 @@ def command(args: argparse.Namespace) -> int:
     print(sc.title)
     print_report(rep, sc.uncertainty)
     return 0 if rep.all_hold else 1
+
+
+def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
+    """``--certificate computed``: the computed certificate, printed or as JSON; exit 0
+    when it holds (and, with a supply, the set lies within it), 1 otherwise."""
+    from rled.analysis.certify.computed import certify_scenario
+
+    if sc.sample_time is not None:
+        warnings.warn(
+            "the computed certificate is for the continuous-time loop; the scenario "
+            f"samples at {sc.sample_time:g} s",
+            RLEDWarning,
+            stacklevel=1,
+        )
+    print(
+        "computing the certificate: LMIs by cutting planes, then a branch and bound in "
+        "interval arithmetic (minutes on a ±10 % box)",
+        file=sys.stderr,
+        flush=True,
+    )
+    cert = certify_scenario(sc, umax=args.umax)
+    ok = cert.holds and cert.within_supply is not False
+    if args.json:
+        print(json.dumps(cert.as_dict(), indent=2))
+        return 0 if ok else 1
+    print(sc.title)
+    print(f"uncertainty: {sc.uncertainty.describe()}")
+    print("certificate: computed (quadratic V from LMIs, verified in interval arithmetic)")
+    print(f"rate: alpha = {cert.alpha:.4g} 1/s (the LMIs reached {cert.design_alpha:.4g}); "
+          f"{cert.cells} boxes of q tested")  # fmt: skip
+    ranges = ", ".join(
+        f"q{j + 1} in [{lo:.4g}, {hi:.4g}]" for j, (lo, hi) in enumerate(cert.q_range)
+    )
+    print(f"set: V <= {cert.level:.5g}, holding every plant's initial state; {ranges} rad")
+    if cert.holds:
+        print(f"certified settling bound: {cert.settling_bound:.4g} s "
+              f"(bands {', '.join(f'{b:.4g}' for b in cert.band)} rad)")  # fmt: skip
+    volts = ", ".join(f"{v:.4g}" for v in cert.voltage_bound)
+    supply = "" if cert.umax is None else (
+        f" against umax = {cert.umax:g} V: the limiter "
+        + ("never acts" if cert.within_supply else "may act, and the certificate does not "
+           "cover the limited loop"))  # fmt: skip
+    print(f"voltage bound on the set: |u| <= {volts} V{supply}")
+    if not cert.holds:
+        print(f"error: not proved: {cert.failure}")
+    print(f"certified: {'yes' if ok else 'no'}")
+    return 0 if ok else 1
 
 
 def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:

@@ -19,6 +19,10 @@ import numpy as np
 from rled.core.validation import FloatArray
 
 _INF = np.inf
+#: Absolute error allowed for numpy's cos and sin (below 1 ulp of 1 in glibc; 4 ulps kept).
+TRIG_ERROR = 4 * np.finfo(float).eps
+#: Relative margin of the test for a multiple of π inside an interval.
+_MARGIN = 1e-12
 
 
 def down(v: Any) -> Any:
@@ -162,6 +166,34 @@ class Interval:
     def sqrt(self) -> Interval:
         """√self over the non-negative part (negative ends clip to 0)."""
         return Interval(*sqrt(self.lo, self.hi))
+
+    def cos(self) -> Interval:
+        """cos over each interval: the end points' values, and ±1 where a multiple of π
+        lies inside (found with a margin, so a near miss widens, never narrows), widened
+        by :data:`TRIG_ERROR` for the library cosine's rounding."""
+        a, b = self.lo, self.hi
+        ca, cb = np.cos(a), np.cos(b)
+        k_lo = np.ceil((a - _MARGIN * (1 + np.abs(a))) / np.pi)
+        k_hi = np.floor((b + _MARGIN * (1 + np.abs(b))) / np.pi)
+        wide = ~np.isfinite(a) | ~np.isfinite(b) | (b - a >= 2 * np.pi)
+        has_max = wide | (k_hi - k_lo >= 1) | ((k_lo <= k_hi) & (np.mod(k_lo, 2) == 0))
+        has_min = wide | (k_hi - k_lo >= 1) | ((k_lo <= k_hi) & (np.mod(k_lo, 2) == 1))
+        with np.errstate(invalid="ignore"):
+            lo = np.where(has_min, -1.0, np.minimum(ca, cb) - TRIG_ERROR)
+            hi = np.where(has_max, 1.0, np.maximum(ca, cb) + TRIG_ERROR)
+        return Interval(np.maximum(lo, -1.0), np.minimum(hi, 1.0))
+
+    def sin(self) -> Interval:
+        """sin over each interval, as cos(x − π/2) with π/2 itself enclosed."""
+        return (self - Interval(down(np.pi / 2), up(np.pi / 2))).cos()
+
+    def sum(self, axis: int = -1) -> Interval:
+        """Enclosure of the sum over ``axis`` (each partial sum rounded outwards)."""
+        lo, hi = np.moveaxis(self.lo, axis, 0), np.moveaxis(self.hi, axis, 0)
+        slo, shi = lo[0], hi[0]
+        for k in range(1, lo.shape[0]):
+            slo, shi = add(slo, shi, lo[k], hi[k])
+        return Interval(slo, shi)
 
     # -- reductions --------------------------------------------------------------------
     def min(self, axis: int = -1) -> Interval:

@@ -1,0 +1,49 @@
+"""The README's table of the computed certificate (issue 31): for the gains of the
+``paper-fast`` scenario (a plain search, no certificate) and the paper's own, from a step
+short of q_d, on the nominal plant and the ±10 % motor box, what ``rled check
+--certificate computed`` proves, with its time.
+
+    python benchmarks/study_computed_certificate.py
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import rled
+from common import machine
+from rled.analysis.certify.computed import certify_scenario
+
+#: (scenario, step short of q_d [rad] or None for its own start, motor half-width).
+CASES = (
+    ("paper-fast", 0.01, 0.0), ("paper-fast", 0.05, 0.0), ("paper-fast", 0.01, 0.1),
+    ("paper-fast", 0.05, 0.1), ("paper-fast", 0.2, 0.0), ("paper-fast", None, 0.1),
+    ("paper", None, 0.1),
+)  # fmt: skip
+
+
+def main() -> None:
+    print(machine())
+    print("| gains | step from q_d | motor box | alpha proved [1/s] | certified settling "
+          "| |u| bound on the set | boxes of q | time |")  # fmt: skip
+    for name, step, motors in CASES:
+        sc = rled.load_scenario(name)
+        x0 = sc.initial_state.copy()
+        if step is not None:
+            x0[2:4] = sc.controller.q_desired - step
+        sc = replace(sc, initial_state=x0, uncertainty=rled.Uncertainty(motors=motors))
+        start = time.perf_counter()
+        cert = certify_scenario(sc, umax=160.0)
+        took = time.perf_counter() - start
+        proved = f"{cert.alpha:.3g}" if cert.holds else f"not proved ({cert.failure})"
+        settle = f"{cert.settling_bound:.3g} s" if math.isfinite(cert.settling_bound) else ""
+        volts = ", ".join(f"{v:.3g}" for v in cert.voltage_bound)
+        where = "Section 4's" if step is None else f"{step:g} rad"
+        print(f"| {name} | {where} | ±{motors:.0%} | {proved} | {settle} | {volts} V | "
+              f"{cert.cells} | {took:.0f} s |", flush=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,263 @@
+"""Proposition 1's closed loop in error coordinates, exactly and enclosed over boxes.
+
+Only Φ(q_d)θ̂ enters the command (8), so w = Φ(q_d)θ̂ ∈ Rⁿ replaces the m integrator
+states: ẇ = Ψ(−q̇ − ε q̃ + ε ϑ), Ψ = Φ(q_d)ΓΦᵀ(q_d).  At rest at q_d, (9) gives ϑ = 0,
+eq. (2) gives i* = K_m⁻¹g(q_d) and eq. (1) u* = R i*, so w* = R K_m⁻¹ g(q_d): an isolated
+equilibrium for each plant.  In the errors x = (ĩ, q̃, q̇, ϑ, w̃) = (i − i*, q − q_d, q̇,
+ϑ, w − w*) ∈ R⁵ⁿ, eqs. (1), (2), (8), (9) read exactly
+
+    L ĩ̇  = −R ĩ − K̄_P q̃ − (K̄_V + K_b) q̇ − K̄_D ϑ + w̃
+    q̃̇   = q̇
+    D(q) q̈ = K_m ĩ − G(q) q̃ − F q̇ − C(q, q̇) q̇,   G(q) q̃ = g(q) − g(q_d)
+    ϑ̇   = B q̇ − A ϑ
+    w̃̇   = Ψ(−q̇ − ε q̃ + ε ϑ)
+
+that is ẋ = 𝓜(q, θ) x − E D(q)⁻¹ C(q, q̇) q̇, with E the q̈ rows, θ = (K_a, R, 1/L, K_e)
+per joint, K_m = N K_a, K_b = N K_e, F the viscous friction at the links.  𝓜 is
+multi-affine in θ (each entry of degree at most one in each of K_a, R, 1/L, K_e), so
+any function convex in 𝓜 takes its largest value over a box of θ at a vertex.  G(q) is the
+secant of g: row i is ∇g_i at some point of the segment [q_d, q] (the mean-value
+theorem), so over a box of q it lies in the interval gradient over the box's hull with
+q_d.  M(q) and g(q) are the robot's exact trigonometric form
+(:class:`rled.model.rigid_body.FourierDynamics`), enclosed over boxes of q by interval
+cos and sin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rled.control.proposition1 import Proposition1, psi
+from rled.core.errors import ParameterError
+from rled.core.interval import Interval
+from rled.core.interval_matrix import inverse, matmul
+from rled.core.validation import FloatArray
+from rled.model.plant import Plant
+from rled.model.rigid_body import FourierDynamics
+
+#: Relative error allowed for the trigonometric form of M(q) and ∂g/∂q against the robot's
+#: own (its FFT keeps coefficients above 1e-12 of the largest; the tests hold it to 1e-11).
+MODEL_ERROR = 1e-9
+#: Gauss-Legendre nodes of the secant G(q) for the design (not the verification).
+_NODES = 8
+
+
+@dataclass(frozen=True, eq=False)
+class ErrorLoop:
+    """The closed loop of one Proposition 1 regulator on one nominal plant (module
+    docstring), its parameters θ free.
+
+    Parameters
+    ----------
+    plant : Plant
+        The nominal plant (robot, gears, rotor inertia, viscous friction).
+    controller : Proposition1
+        The gains.
+    """
+
+    plant: Plant
+    controller: Proposition1
+    fd: FourierDynamics = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        f = self.plant.friction
+        if f is not None and np.any(f.coulomb != 0):
+            raise ParameterError(
+                "the computed certificate covers viscous friction only; the plant has "
+                "Coulomb friction (friction.coulomb)"
+            )
+        object.__setattr__(self, "fd", FourierDynamics.of([self.plant.robot]))
+
+    @property
+    def n(self) -> int:
+        """Joints."""
+        return self.plant.n
+
+    @property
+    def size(self) -> int:
+        """State dimension, 5n."""
+        return 5 * self.n
+
+    @property
+    def viscous(self) -> FloatArray:
+        """F at the links [N m s/rad]."""
+        f, d = self.plant.friction, self.plant.drives
+        if f is None:
+            return np.zeros(self.n)
+        return np.asarray(f.viscous * f.side_ratio(d.gear_ratio) ** 2, dtype=float)
+
+    @property
+    def psi(self) -> FloatArray:
+        """Ψ = Φ(q_d)ΓΦᵀ(q_d), shape (n, n)."""
+        c = self.controller
+        return psi(self.plant.regressor(c.q_desired), c.Gamma)
+
+    # -- exact, for the design ------------------------------------------------------------
+    def inertia(self, q: FloatArray) -> FloatArray:
+        """D(q), shape (n, n) [kg m²], from the trigonometric form."""
+        mass, _, _ = self.fd.evaluate(q, np.zeros(self.n))
+        return np.asarray(mass + np.diag(self.plant.drives.reflected_inertia))
+
+    def gravity_jacobian(self, q: FloatArray) -> FloatArray:
+        """∂g/∂q at q, shape (n, n) [N m/rad]."""
+        fd = self.fd
+        phase = fd.freqs @ q
+        rate = fd.g_b[0] * np.cos(phase[fd.g_term]) - fd.g_a[0] * np.sin(phase[fd.g_term])
+        out = np.zeros((self.n, self.n))
+        np.add.at(out, fd.g_row, rate[:, None] * fd.freqs[fd.g_term])
+        return out
+
+    def secant(self, q: FloatArray) -> FloatArray:
+        """G(q) with G(q)(q − q_d) = g(q) − g(q_d): ∫₀¹ ∂g/∂q(q_d + s(q − q_d)) ds by
+        Gauss-Legendre quadrature."""
+        nodes, weights = np.polynomial.legendre.leggauss(_NODES)
+        qd = self.controller.q_desired
+        return np.asarray(sum(0.5 * w * self.gravity_jacobian(qd + 0.5 * (1 + s) * (q - qd))
+                              for s, w in zip(nodes, weights, strict=True)))  # fmt: skip
+
+    def matrix(self, q: FloatArray, theta: FloatArray) -> FloatArray:
+        """𝓜(q, θ), shape (5n, 5n), for θ = (K_a, R, L, K_e), shape (4, n).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Link positions [rad].
+        theta : ndarray, shape (4, n)
+            The plant's motor parameters (K_a, R, 1/L, K_e).
+        """
+        dinv = Interval(np.linalg.inv(self.inertia(q)))
+        out = self._assemble(dinv, Interval(self.secant(q)), *(Interval(t) for t in theta))
+        return 0.5 * (out.lo + out.hi)
+
+    # -- enclosed, for the verification ---------------------------------------------------
+    def enclosure(self, qlo: FloatArray, qhi: FloatArray, theta: Interval) -> Interval:
+        """[𝓜] over boxes: every 𝓜(q, θ) with q in [qlo, qhi] and θ in ``theta``, and
+        every secant G(q) there.
+
+        Parameters
+        ----------
+        qlo, qhi : ndarray, shape (c, n)
+            The boxes of q [rad].
+        theta : Interval, shape (c, 4, n)
+            The boxes of (K_a, R, 1/L, K_e).
+
+        Returns
+        -------
+        Interval, shape (c, 5n, 5n)
+        """
+        q = Interval(qlo, qhi)
+        qd = self.controller.q_desired
+        hull = Interval(np.minimum(qlo, qd), np.maximum(qhi, qd))
+        d = _widened(self._inertia_box(q))
+        g = _widened(self._jacobian_box(hull))
+        return self._assemble(inverse(d), g, *(theta[:, k] for k in range(4)))
+
+    def _phases(self, q: Interval) -> tuple[Interval, Interval]:
+        """cos and sin of f·q for every frequency f, shape (c, F)."""
+        f = self.fd.freqs.astype(float)
+        phase = (q[:, None, :] * Interval(f)[None]).sum(axis=-1)
+        return phase.cos(), phase.sin()
+
+    def _inertia_box(self, q: Interval) -> Interval:
+        fd, n = self.fd, self.n
+        cos, sin = self._phases(q)
+        terms = Interval(fd.m_a[0]) * cos[:, fd.m_term] + Interval(fd.m_b[0]) * sin[:, fd.m_term]
+        lo = np.zeros((q.lo.shape[0], n, n))
+        hi = lo.copy()
+        out = Interval(lo, hi) + Interval(np.diag(self.plant.drives.reflected_inertia))
+        for t in range(fd.m_term.size):
+            i, j = fd.m_row[t], fd.m_col[t]
+            s = out[:, i, j] + terms[:, t]
+            out.lo[:, i, j], out.hi[:, i, j] = s.lo, s.hi
+        return out
+
+    def _jacobian_box(self, q: Interval) -> Interval:
+        fd, n = self.fd, self.n
+        cos, sin = self._phases(q)
+        rate = Interval(fd.g_b[0]) * cos[:, fd.g_term] - Interval(fd.g_a[0]) * sin[:, fd.g_term]
+        out = Interval(np.zeros((q.lo.shape[0], n, n)))
+        out = Interval(out.lo.copy(), out.hi.copy())
+        for t in range(fd.g_term.size):
+            i = fd.g_row[t]
+            s = out[:, i, :] + rate[:, t, None] * Interval(fd.freqs[fd.g_term[t]].astype(float))
+            out.lo[:, i, :], out.hi[:, i, :] = s.lo, s.hi
+        return out
+
+    def _assemble(
+        self, dinv: Interval, g: Interval, ka: Interval, r: Interval, ind: Interval, ke: Interval
+    ) -> Interval:  # ind: 1/L
+        """𝓜 from D⁻¹ (…, n, n), G (…, n, n) and θ's rows (…, n), in interval arithmetic."""
+        c, n = self.controller, self.n
+        gear = self.plant.drives.gear_ratio
+        km, kb, inv_l = ka * gear, ke * gear, ind
+        lead = np.broadcast_shapes(dinv.lo.shape[:-2], ka.lo.shape[:-1])
+        lo = np.zeros((*lead, 5 * n, 5 * n))
+        hi = lo.copy()
+        idx = np.arange(n)
+
+        def put(rows: slice, cols: slice, block: Interval) -> None:
+            lo[..., rows, cols], hi[..., rows, cols] = block.lo, block.hi
+
+        def diag(rows: int, cols: int, v: Interval) -> None:
+            lo[..., rows * n + idx, cols * n + idx] = v.lo
+            hi[..., rows * n + idx, cols * n + idx] = v.hi
+
+        # ĩ rows: L⁻¹(−R, −K̄_P, −(K̄_V + K_b), −K̄_D, I)
+        diag(0, 0, -(r * inv_l))
+        diag(0, 1, -(inv_l * c.KP))
+        diag(0, 2, -(inv_l * (kb + c.KV)))
+        diag(0, 3, -(inv_l * c.KD))
+        diag(0, 4, inv_l)
+        diag(1, 2, Interval(np.ones(n)))
+        # q̈ rows: D⁻¹(K_m, −G, −F, 0, 0)
+        block = slice(2 * n, 3 * n)
+        put(block, slice(0, n), dinv * km[..., None, :])
+        put(block, slice(n, 2 * n), -matmul(dinv, g))
+        put(block, slice(2 * n, 3 * n), -(dinv * Interval(self.viscous)[None, :]))
+        diag(3, 2, Interval(c.B))
+        diag(3, 3, Interval(-c.A))
+        p = self.psi
+        w = slice(4 * n, 5 * n)
+        put(w, slice(n, 2 * n), Interval(-c.epsilon * p))
+        put(w, slice(2 * n, 3 * n), Interval(-p))
+        put(w, slice(3 * n, 4 * n), Interval(c.epsilon * p))
+        return Interval(lo, hi)
+
+    # -- the initial state ------------------------------------------------------------------
+    def initial(self, x0: FloatArray, theta: Interval) -> Interval:
+        """x(0) in error coordinates for every θ of ``theta`` (shape (4, n)): ĩ = i(0) −
+        K_m⁻¹g(q_d), q̃ = q(0) − q_d, q̇(0), ϑ = 0, w̃ = −R K_m⁻¹ g(q_d) (θ̂(0) = 0).
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (3n,)
+            The plant's initial state (i, q, q̇).
+        """
+        n, c = self.n, self.controller
+        gd = self.plant.robot.gravity(c.q_desired)
+        km = theta[0] * self.plant.drives.gear_ratio
+        i_star = Interval(gd) / km
+        parts = [Interval(x0[:n]) - i_star, Interval(x0[n : 2 * n] - c.q_desired),
+                 Interval(x0[2 * n :]), Interval(np.zeros(n)), -(theta[1] * i_star)]  # fmt: skip
+        return Interval(
+            np.concatenate([p.lo for p in parts]), np.concatenate([p.hi for p in parts])
+        )
+
+    def voltage_rows(self) -> FloatArray:
+        """u − w* = −K̄_P q̃ − K̄_D ϑ − K̄_V q̇ + w̃ as rows of x, shape (n, 5n)."""
+        n, c = self.n, self.controller
+        rows = np.zeros((n, 5 * n))
+        idx = np.arange(n)
+        rows[idx, n + idx] = -c.KP
+        rows[idx, 2 * n + idx] = -c.KV
+        rows[idx, 3 * n + idx] = -c.KD
+        rows[idx, 4 * n + idx] = 1.0
+        return rows
+
+
+def _widened(x: Interval) -> Interval:
+    """``x`` (…, n, n) widened by :data:`MODEL_ERROR` of its largest entry per matrix."""
+    pad = MODEL_ERROR * x.magnitude().max(axis=(-1, -2), keepdims=True)
+    return x + Interval(-pad, pad)

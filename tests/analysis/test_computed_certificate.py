@@ -1,0 +1,169 @@
+"""The computed certificate (issue 31): its error loop is the closed loop, its enclosures
+hold the exact matrices, and its verdicts are sound."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+
+import rled
+from rled.analysis.certify.computed import (
+    ComputedCertificate,
+    certify_scenario,
+    error_states,
+    motor_box,
+    vertices,
+)
+from rled.analysis.certify.error_loop import ErrorLoop
+from rled.cli import main
+from rled.io.scenario import scenario_toml
+
+TIGHT = rled.SolverOptions(solver="reference", rtol=1e-10, atol=1e-12)
+
+
+def corner_plant(paper: rled.Scenario, theta: np.ndarray) -> rled.Plant:
+    """The plant at θ = (K_a, R, 1/L, K_e) per joint."""
+    d = paper.plant.drives
+    drives = replace(d, torque_constant=theta[0], resistance=theta[1],
+                     inductance=1.0 / theta[2], back_emf_constant=theta[3])  # fmt: skip
+    return replace(paper.plant, drives=drives)
+
+
+def test_the_error_loop_is_the_closed_loop(paper: rled.Scenario, rng: np.random.Generator) -> None:
+    """At random states of a plant off the nominal one, 𝓜(q, θ)x − E D⁻¹C(q, q̇)q̇ equals
+    the rate of the error coordinates computed from the plant's own eq. (1)-(2) and the
+    regulator's own (8)-(9) (the reference path's right-hand side)."""
+    c, n = paper.controller, paper.plant.n
+    loop = ErrorLoop(paper.plant, c)
+    theta_box, _ = motor_box(paper.plant, paper.uncertainty)
+    corner = 0.5 * (vertices(paper.plant, theta_box, True).lo[5]
+                    + vertices(paper.plant, theta_box, True).hi[5])  # fmt: skip
+    plant = corner_plant(paper, corner)
+    phi = paper.plant.regressor(c.q_desired)
+    gd = plant.robot.gravity(c.q_desired)
+    i_star = gd / plant.drives.Km
+    for _ in range(10):
+        i, q, dq = rng.normal(0, 3, n), rng.uniform(-2, 2, n), rng.normal(0, 1, n)
+        xc = rng.normal(0, 1, c.n_states)
+        u = c.voltage(0.0, xc, q, dq)
+        rate = plant.dynamics(np.concatenate([i, q, dq]), u)
+        dxc = c.derivative(0.0, xc, q, dq)
+        theirs = np.concatenate([rate, dxc[:n], phi @ dxc[n:]])
+        w = phi @ xc[n:]
+        x = np.concatenate([i - i_star, q - c.q_desired, dq, xc[:n],
+                            w - plant.drives.resistance * i_star])  # fmt: skip
+        coriolis = np.linalg.solve(plant.inertia(q), plant.robot.coriolis_matrix(q, dq) @ dq)
+        ours = loop.matrix(q, corner) @ x
+        ours[2 * n : 3 * n] -= coriolis
+        np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-9 * np.abs(theirs).max())
+
+
+def test_the_enclosures_hold_the_exact_matrices(
+    paper: rled.Scenario, rng: np.random.Generator
+) -> None:
+    """Over random boxes of q and θ, [𝓜] holds 𝓜(q, θ) at points of the box; the secant
+    G(q) (Gauss-Legendre here) lies in the interval gradient over the hull with q_d."""
+    loop = ErrorLoop(paper.plant, paper.controller)
+    theta_box, _ = motor_box(paper.plant, paper.uncertainty)
+    for _ in range(10):
+        lo = rng.uniform(-2, 2, 2)
+        hi = lo + rng.uniform(0, 0.5, 2)
+        box = loop.enclosure(lo[None], hi[None], theta_box[None])
+        for _ in range(20):
+            q = lo + rng.uniform(size=2) * (hi - lo)
+            theta = theta_box.lo + rng.uniform(size=theta_box.lo.shape) * (
+                theta_box.hi - theta_box.lo
+            )
+            exact = loop.matrix(q, theta)
+            assert np.all((box.lo[0] <= exact) & (exact <= box.hi[0]))
+
+
+def near(paper: rled.Scenario, step: float, motors: float, **gains: float) -> rled.Scenario:
+    """The Section 4 arm with the gains of a plain search without certificate (the
+    ``paper-fast`` scenario: inputs of these tests, not results), ``gains`` changed,
+    starting ``step`` rad short of q_d, the motor box ±``motors``."""
+    c = replace(rled.load_scenario("paper-fast").controller, **gains)
+    x0 = paper.initial_state.copy()
+    x0[2:4] = c.q_desired - step
+    return replace(paper, controller=c, initial_state=x0,
+                   uncertainty=rled.Uncertainty(motors=motors))  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def proved(paper: rled.Scenario) -> tuple[rled.Scenario, object]:
+    sc = near(paper, 0.01, 0.0)
+    return sc, certify_scenario(sc, umax=160.0, max_cells=400)
+
+
+def test_what_it_proves_holds_along_the_run(proved: tuple[rled.Scenario, object]) -> None:
+    """Where it holds, the simulated run (the reference path, tight) obeys every claim:
+    V(t) ≤ c e^{−2αt}, q inside the set's q-box, |u| within the voltage bound, and the
+    2 % settling time within the settling bound."""
+    sc, cert = proved
+    assert isinstance(cert, ComputedCertificate)
+    assert cert.holds and cert.failure == "" and cert.within_supply
+    run = rled.simulate(sc.plant, sc.controller, sc.initial_state, duration=3.0,
+                        output_interval=1e-3, solver=TIGHT)  # fmt: skip
+    z = error_states(sc.plant, sc.controller, run) / cert.scale
+    v = np.einsum("ti,ij,tj->t", z, cert.P, z)
+    assert v[0] <= cert.level * (1 + 1e-9)
+    assert np.all(v <= cert.level * np.exp(-2 * cert.alpha * run.t) * (1 + 1e-6) + 1e-12)
+    assert np.all((run.q >= cert.q_range[:, 0]) & (run.q <= cert.q_range[:, 1]))
+    assert np.all(np.abs(run.voltage) <= cert.voltage_bound)
+    m = rled.metrics(run, sc.controller.q_desired)
+    assert np.all(m.settling_time <= cert.settling_bound)
+
+
+def test_a_gain_set_unstable_on_a_corner_is_not_certified(paper: rled.Scenario) -> None:
+    """Negative control: ε = 30 leaves the nominal loop stable but not every corner of the
+    ±10 % box; the corner's instability is shown here from a finite-difference Jacobian
+    of the plant's and the regulator's own equations, and the certificate fails."""
+    sc = near(paper, 0.01, 0.1, epsilon=30.0)
+    c, n = sc.controller, sc.plant.n
+    box, _ = motor_box(sc.plant, sc.uncertainty)
+    worst = -np.inf
+    for corner in 0.5 * (vertices(sc.plant, box, True).lo + vertices(sc.plant, box, True).hi):
+        plant = corner_plant(sc, corner)
+        i_star = plant.robot.gravity(c.q_desired) / plant.drives.Km
+        theta = np.linalg.lstsq(plant.regressor(c.q_desired), plant.drives.resistance * i_star,
+                                rcond=None)[0]  # fmt: skip
+        y0 = np.concatenate([i_star, c.q_desired, np.zeros(n), np.zeros(n), theta])
+
+        def f(y: np.ndarray, plant: rled.Plant = plant) -> np.ndarray:
+            xp, xc = y[: 3 * n], y[3 * n :]
+            u = c.voltage(0.0, xc, xp[n : 2 * n], xp[2 * n :])
+            return np.concatenate([plant.dynamics(xp, u),
+                                   c.derivative(0.0, xc, xp[n : 2 * n], xp[2 * n :])])  # fmt: skip
+
+        h = 1e-7
+        jac = np.column_stack([(f(y0 + h * e) - f(y0 - h * e)) / (2 * h) for e in np.eye(y0.size)])
+        # the m − n directions of θ̂ that Φ(q_d) does not see are neutral (zero eigenvalues)
+        eig = np.linalg.eigvals(jac)
+        worst = max(worst, float(eig.real[np.abs(eig) > 1e-6].max()))
+    assert worst > 0.05
+    cert = certify_scenario(sc, umax=160.0, max_cells=200)
+    assert not cert.holds and cert.failure
+
+
+def test_the_cli_reports_the_computed_certificate(
+    proved: tuple[rled.Scenario, object], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sc, _ = proved
+    path = tmp_path / "near.toml"
+    text = scenario_toml(sc, title="near q_d", controller=sc.controller,
+                         uncertainty={"motors": 0.0, "robot": 0.0})  # fmt: skip
+    doc = tomllib.loads(text)
+    doc["simulation"]["initial"]["q"] = sc.initial_state[2:4].tolist()
+    path.write_text(tomli_w.dumps(doc))
+    assert main(["check", str(path), "--certificate", "computed", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["certificate"] == "computed" and report["holds"] is True
+    assert report["settling_bound"] > 0 and len(report["P"]) == 10
+    assert main(["check", "--certificate", "computed", "--max-epsilon"]) == 2
+    assert "--max-epsilon is the paper's certificate" in capsys.readouterr().err

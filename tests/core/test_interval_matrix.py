@@ -1,0 +1,74 @@
+"""Interval cos and sin, and the interval matrices of the computed certificate, against
+members of the boxes sampled here: every enclosure holds every member, and the
+definiteness test says yes only where every member is definite (and says it where the
+box is well inside)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rled.core.interval import Interval
+from rled.core.interval_matrix import inverse, matmul, negative_definite, transpose
+
+
+def members(box: Interval, rng: np.random.Generator, count: int) -> np.ndarray:
+    """``count`` points of the box, its corners among them."""
+    u = rng.uniform(size=(count, *box.lo.shape))
+    u[0], u[1] = 0.0, 1.0
+    return np.asarray(box.lo + u * (box.hi - box.lo))
+
+
+@pytest.mark.parametrize("fn", ["cos", "sin"])
+def test_trig_enclosures_hold_every_point_and_are_tight(fn: str, rng: np.random.Generator) -> None:
+    lo = rng.uniform(-10, 10, 400)
+    width = rng.choice([1e-9, 1e-3, 0.5, 3.0, 7.0], size=400)
+    box = Interval(lo, lo + width)
+    found = getattr(box, fn)()
+    x = np.linspace(box.lo, box.hi, 20001)  # (points, 400)
+    values = getattr(np, fn)(x)
+    assert np.all(found.lo <= values.min(axis=0)) and np.all(found.hi >= values.max(axis=0))
+    # tight to the sampling's resolution (the extremum between samples) and the rounding
+    # (sin's shift by an enclosed π/2 widens it by a few ulps more)
+    step = width / 20000
+    assert np.all(values.min(axis=0) - found.lo <= step**2 + 1e-14)
+    assert np.all(found.hi - values.max(axis=0) <= step**2 + 1e-14)
+
+
+def test_products_and_inverses_hold_every_member(rng: np.random.Generator) -> None:
+    centre = rng.normal(size=(3, 3)) + 4 * np.eye(3)
+    a = Interval(centre - 0.05, centre + 0.05)
+    b = Interval(centre.T - 0.02, centre.T + 0.01)
+    product, inv = matmul(a, b), inverse(a)
+    for x, y in zip(members(a, rng, 200), members(b, rng, 200), strict=True):
+        assert np.all((product.lo <= x @ y) & (x @ y <= product.hi))
+        xi = np.linalg.inv(x)
+        assert np.all((inv.lo <= xi) & (xi <= inv.hi))
+    assert np.all(transpose(product).lo == product.lo.T)
+    # a box holding a singular matrix has no finite enclosure of the inverse
+    singular = Interval(np.array([[1.0, 1.0], [1.0, 0.9]]), np.array([[1.0, 1.0], [1.0, 1.1]]))
+    assert np.all(np.isinf(inverse(singular).hi))
+
+
+def test_negative_definiteness_is_proved_only_where_it_holds(rng: np.random.Generator) -> None:
+    for _ in range(50):
+        m = rng.integers(2, 9)
+        a = rng.normal(size=(m, m))
+        q = -(a @ a.T) - 0.5 * np.eye(m)
+        values, vectors = np.linalg.eigh(q)
+        top = values[-1]  # < 0
+        # a box much smaller than the margin: proved
+        inside = Interval(q - 0.01 * abs(top) / m, q + 0.01 * abs(top) / m)
+        assert negative_definite(inside)[0]
+        # a box that holds a matrix with a positive eigenvalue: never proved
+        v = vectors[:, -1]
+        bad = q + (abs(top) + 0.1) * np.outer(v, v)  # λ_max(bad) = 0.1
+        hull = Interval(np.minimum(q, bad), np.maximum(q, bad))
+        assert np.linalg.eigvalsh(bad)[-1] > 0
+        assert not negative_definite(hull)[0]
+    # batched, with a NaN entry refused
+    q = -np.eye(3)
+    boxes = Interval(np.stack([q, q]), np.stack([q, q]))
+    boxes.lo[1, 0, 0] = np.nan
+    held, bound = negative_definite(boxes)
+    assert held.tolist() == [True, False] and bound[1] == np.inf
