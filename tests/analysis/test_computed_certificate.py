@@ -42,8 +42,8 @@ def test_the_error_loop_is_the_closed_loop(paper: rled.Scenario, rng: np.random.
     c, n = paper.controller, paper.plant.n
     loop = ErrorLoop(paper.plant, c)
     theta_box, _ = motor_box(paper.plant, paper.uncertainty)
-    corner = 0.5 * (vertices(paper.plant, theta_box, True).lo[5]
-                    + vertices(paper.plant, theta_box, True).hi[5])  # fmt: skip
+    corners = vertices(paper.plant, theta_box, True)
+    corner = 0.5 * (corners.lo[5] + corners.hi[5])
     plant = corner_plant(paper, corner)
     phi = paper.plant.regressor(c.q_desired)
     gd = plant.robot.gravity(c.q_desired)
@@ -128,7 +128,8 @@ def test_a_gain_set_unstable_on_a_corner_is_not_certified(paper: rled.Scenario) 
     c, n = sc.controller, sc.plant.n
     box, _ = motor_box(sc.plant, sc.uncertainty)
     worst = -np.inf
-    for corner in 0.5 * (vertices(sc.plant, box, True).lo + vertices(sc.plant, box, True).hi):
+    corners = vertices(sc.plant, box, True)
+    for corner in 0.5 * (corners.lo + corners.hi):
         plant = corner_plant(sc, corner)
         i_star = plant.robot.gravity(c.q_desired) / plant.drives.Km
         theta = np.linalg.lstsq(plant.regressor(c.q_desired), plant.drives.resistance * i_star,

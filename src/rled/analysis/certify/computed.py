@@ -361,7 +361,7 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     e[2 * n + np.arange(n), np.arange(n)] = 1.0 / s[2 * n : 3 * n]
     pe = matmul(pi, Interval(e))
     ppe = matmul(pe, transpose(pe))
-    rb = loop.plant.robot.bounds(loop.plant.drives.reflected_inertia, norm="frobenius")
+    rb = loop.bounds
     eta = math.sqrt(float(np.linalg.norm(hh, 2)) / max(float(np.linalg.norm(ppe.hi, 2)), 1e-300))
     gain = Interval(rb.k_c) * Interval(r_v) / Interval(rb.d_m)
     fixed = Interval(2 * alpha) * pi + gain * (Interval(eta) * ppe + Interval(hh) / Interval(eta))

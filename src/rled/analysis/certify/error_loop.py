@@ -26,6 +26,7 @@ cos and sin.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -36,6 +37,7 @@ from rled.core.interval_matrix import inverse, matmul
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.rigid_body import FourierDynamics
+from rled.model.robots.protocol import RobotBounds
 
 #: Relative error allowed for the trigonometric form of M(q) and ∂g/∂q against the robot's
 #: own (its FFT keeps coefficients above 1e-12 of the largest; the tests hold it to 1e-11).
@@ -101,13 +103,15 @@ class ErrorLoop:
         return np.asarray(mass + np.diag(self.plant.drives.reflected_inertia))
 
     def gravity_jacobian(self, q: FloatArray) -> FloatArray:
-        """∂g/∂q at q, shape (n, n) [N m/rad]."""
-        fd = self.fd
-        phase = fd.freqs @ q
-        rate = fd.g_b[0] * np.cos(phase[fd.g_term]) - fd.g_a[0] * np.sin(phase[fd.g_term])
-        out = np.zeros((self.n, self.n))
-        np.add.at(out, fd.g_row, rate[:, None] * fd.freqs[fd.g_term])
-        return out
+        """∂g/∂q at q, shape (n, n) [N m/rad]: the middle of its enclosure at the point."""
+        box = self._jacobian_box(Interval(np.asarray(q, dtype=float)[None]))
+        return np.asarray(0.5 * (box.lo[0] + box.hi[0]))
+
+    @cached_property
+    def bounds(self) -> RobotBounds:
+        """The robot's sound d_m (of D) and k_c (property (5)), Frobenius form, computed
+        once: the verification bounds the Coriolis term with them."""
+        return self.plant.robot.bounds(self.plant.drives.reflected_inertia, norm="frobenius")
 
     def secant(self, q: FloatArray) -> FloatArray:
         """G(q) with G(q)(q − q_d) = g(q) − g(q_d): ∫₀¹ ∂g/∂q(q_d + s(q − q_d)) ds by
@@ -177,8 +181,8 @@ class ErrorLoop:
         fd, n = self.fd, self.n
         cos, sin = self._phases(q)
         rate = Interval(fd.g_b[0]) * cos[:, fd.g_term] - Interval(fd.g_a[0]) * sin[:, fd.g_term]
-        out = Interval(np.zeros((q.lo.shape[0], n, n)))
-        out = Interval(out.lo.copy(), out.hi.copy())
+        zero = np.zeros((q.lo.shape[0], n, n))
+        out = Interval(zero, zero.copy())  # filled in place below
         for t in range(fd.g_term.size):
             i = fd.g_row[t]
             s = out[:, i, :] + rate[:, t, None] * Interval(fd.freqs[fd.g_term[t]].astype(float))
