@@ -1,14 +1,33 @@
-"""Proposition 1 and the baselines on the same plant from the same state (``rled compare``)."""
+"""Proposition 1 and the baselines on the same plant from the same state (``rled compare``).
+
+Each law runs in the loop the scenario describes: its plant with its limits
+(``motors.voltage_limit``, ``motors.current_limit``) and, where ``controller.sample_time``
+is set, sampled through the scenario's sensors (Proposition 1 in its Tustin form,
+:class:`rled.control.sampled.SampledProposition1`; every other law by emulation,
+:class:`rled.control.emulated.Emulated`, the laws that measure current sampling i too).
+Every run is read on a grid that resolves it (:func:`resolving_interval`), so that the
+chatter detector (:mod:`rled.analysis.chatter`) and the settling times see the signal,
+not an alias of it.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from rled.analysis.chatter import Chatter, chatter
 from rled.analysis.metrics import Metrics, metrics, summary_dict
+from rled.control.emulated import Emulated
+from rled.control.proposition1 import Proposition1
+from rled.control.protocol import Controller, DiscreteController
 from rled.control.registry import KINDS
+from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError, SimulationError
+from rled.core.validation import FloatArray
+from rled.sim.api import simulate
 from rled.sim.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -16,17 +35,20 @@ if TYPE_CHECKING:
 
 
 #: What each law needs to run: the sensors, and what it must know of the plant (hats:
-#: nominal values, used as if exact).  From each law's own module docstring.
+#: nominal values, used as if exact).  From each law's own module docstring and its
+#: kernel: PI²D's filter ϑ is realised here as ϑ̇ = −Aϑ + B q̇, and every torque-level
+#: law's static motor model adds K̂_b q̇, so it reads q̇ (the filter alone could be
+#: realised from q); backstepping's q̈ uses the link friction F and N J N too.
 NEEDS: dict[str, tuple[str, str]] = {
     "proposition1": ("q, dq", "bounds on the motor and robot parameters (Remark 2); g's structure"),
     "pd_gravity": ("q, dq", "g(q); R, K_m, K_b"),
     "pid": ("q, dq", "R, K_m, K_b"),
-    "pi2d": ("q", "R, K_m, K_b"),
+    "pi2d": ("q, dq", "R, K_m, K_b"),
     "adaptive_pd": ("q, dq", "g's structure; R, K_m, K_b"),
     "pd": ("q, dq", "R, K_m, K_b"),
     "cascade": ("q, dq, i", "g(q); L, R, K_m, K_b"),
     "tarn": ("q, dq, i", "the exact model: M, C, g; L, R, K_m, K_b"),
-    "backstepping": ("q, dq, i", "M, C, K_m; g's structure (g, L, R, K_b adapted)"),
+    "backstepping": ("q, dq, i", "M, C, K_m, F, N J N; g's structure (g, L, R, K_b adapted)"),
 }
 
 
@@ -44,12 +66,15 @@ class LawRun:
         Its metrics (``None`` when it failed).
     error : SimulationError or None
         What stopped it.
+    chatter : Chatter or None
+        The tail of its u and i (``None`` when it failed).
     """
 
     kind: str
     trajectory: Trajectory | None
     metrics: Metrics | None
     error: SimulationError | None
+    chatter: Chatter | None = None
 
 
 def parse_kinds(text: str) -> list[str]:
@@ -69,12 +94,50 @@ def parse_kinds(text: str) -> list[str]:
     return kinds
 
 
-def compare(sc: Scenario, kinds: Sequence[str]) -> list[LawRun]:
-    """Run each law of ``kinds`` in continuous time on the scenario's plant and state.
+def resolving_interval(sc: Scenario) -> float:
+    """An output interval that resolves every law's loop: at most the scenario's, its
+    sample time (a sampled loop, read at every hold), or a quarter of the fastest
+    electrical time constant L/R (a continuous one) [s].
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    """
+    if sc.sample_time is not None:
+        return float(sc.sample_time)
+    d = sc.plant.drives
+    return min(sc.output_interval, float(np.min(d.inductance / d.resistance)) / 4)
+
+
+def running_law(sc: Scenario, law: Controller) -> Controller | DiscreteController:
+    """``law`` as the scenario runs it: itself in continuous time, else sampled at
+    ``controller.sample_time`` (module docstring).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    law : Controller
+        A continuous law designed for its nominal plant.
+    """
+    if sc.sample_time is None:
+        return law
+    if isinstance(law, Proposition1):
+        return SampledProposition1(law, sc.sample_time, velocity=sc.velocity)
+    return Emulated(law, sc.sample_time)
+
+
+def compare(
+    sc: Scenario, kinds: Sequence[str], laws: Mapping[str, Controller] | None = None
+) -> list[LawRun]:
+    """Run each law of ``kinds`` in the scenario's loop (module docstring) on its plant
+    and from its state.
 
     Baselines are designed for the nominal plant by the stated procedure of
-    :mod:`rled.control.baselines.torque`; a law that diverges or fails is reported, not
-    raised (its run up to just before the failure is kept, to draw).
+    :mod:`rled.control.baselines.torque` unless ``laws`` gives their gains; a law that
+    diverges or fails is reported, not raised (its run up to just before the failure
+    is kept, to draw).
 
     Parameters
     ----------
@@ -82,27 +145,46 @@ def compare(sc: Scenario, kinds: Sequence[str]) -> list[LawRun]:
         The scenario.
     kinds : sequence of str
         Controller kinds (:data:`rled.control.registry.KINDS`).
+    laws : mapping of str to Controller, optional
+        Per kind, the continuous law to run instead of the procedure's (tuned gains).
     """
+    chosen = dict(laws or {})
     out = []
+    step = resolving_interval(sc)
     for kind in kinds:
+        law = chosen.get(kind) or sc.regulator(kind)
         try:
-            traj = sc.simulate(sc.regulator(kind))
+            traj = _run(sc, law, sc.duration, step)
         except SimulationError as exc:
-            out.append(LawRun(kind=kind, trajectory=_until(sc, kind, exc), metrics=None, error=exc))
+            out.append(LawRun(kind=kind, trajectory=_until(sc, law, exc, step), metrics=None,
+                              error=exc))  # fmt: skip
             continue
         m = metrics(traj, sc.controller.q_desired)
-        out.append(LawRun(kind=kind, trajectory=traj, metrics=m, error=None))
+        out.append(LawRun(kind=kind, trajectory=traj, metrics=m, error=None, chatter=chatter(traj)))
     return out
 
 
-def _until(sc: Scenario, kind: str, exc: SimulationError) -> Trajectory | None:
+def _run(sc: Scenario, law: Controller, duration: float, step: float) -> Trajectory:
+    """``law`` in the scenario's loop for ``duration``, sampled every ``step``."""
+    running = running_law(sc, law)
+    return simulate(
+        sc.plant, running, sc.initial_state, duration=duration, output_interval=step,
+        solver=sc.solver, sensors=sc.sensors if running is not law else None,
+    )  # fmt: skip
+
+
+def _until(sc: Scenario, law: Controller, exc: SimulationError, step: float) -> Trajectory | None:
     """The run of a law that failed, up to just before it failed (to draw it), if known."""
     if not exc.t > 0.0:
         return None
     duration = 0.999 * exc.t
-    short = replace(sc, duration=duration, output_interval=min(sc.output_interval, duration / 200))
+    step = min(step, duration / 200)
+    if sc.sample_time is not None:
+        holds = max(1, int(duration / 200 / sc.sample_time))
+        step = holds * sc.sample_time
+        duration = max(step, step * int(duration / step))
     try:
-        return short.simulate(short.regulator(kind))
+        return _run(sc, law, duration, step)
     except SimulationError:
         return None
 
@@ -143,10 +225,34 @@ def comparison_dict(runs: Sequence[LawRun]) -> dict[str, Any]:
         if r.metrics is None:
             rows[r.kind] = {"diverged": str(r.error), "needs": needs}
         else:
+            holding = holding_energy(r.trajectory) if r.trajectory is not None else None
             rows[r.kind] = {
                 "needs": needs,
                 **summary_dict(r.metrics),
                 "overshoot": r.metrics.overshoot.tolist(),
                 "electrical_energy": r.metrics.electrical_energy.tolist(),
+                "holding_energy": None if holding is None else holding.tolist(),
+                "transient_energy": None
+                if holding is None
+                else (r.metrics.electrical_energy - holding).tolist(),
             }
+            if r.chatter is not None:
+                rows[r.kind]["chatter"] = {
+                    "chatters": r.chatter.chatters.tolist(), "tail": r.chatter.tail,
+                    "ripple_voltage": r.chatter.ripple_voltage.tolist(),
+                    "ripple_current": r.chatter.ripple_current.tolist(),
+                }  # fmt: skip
     return rows
+
+
+def holding_energy(traj: Trajectory) -> FloatArray:
+    """Per joint, the energy of holding the final state for the whole run: the final
+    power u_j(T) i_j(T) (at rest, R i² of the current that balances gravity) times the
+    run's length [J]; the run's electrical energy less this is what the motion cost.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A run.
+    """
+    return np.asarray(traj.voltage[-1] * traj.current[-1] * (traj.t[-1] - traj.t[0]))

@@ -39,7 +39,7 @@ from rled.core.validation import FloatArray, choice, integer, positive_integer, 
 from rled.model.plant import Plant
 from rled.model.robots.protocol import check_norm
 from rled.model.uncertainty import MotorBox, Uncertainty
-from rled.sim.api import simulate
+from rled.sim.api import simulate, summarise_many
 from rled.sim.options import SolverOptions
 
 if TYPE_CHECKING:
@@ -87,6 +87,12 @@ class TuneSettings:
         Where each population's certificate is evaluated: the compiled kernel
         (:mod:`rled.analysis.certify.compiled`) or numpy's vectorised interval arithmetic;
         the same gaps to the bit, so the same search (:func:`rled.analysis.gain_space.gaps`).
+    imax : float, optional
+        Largest allowed peak |i| [A] (true peak), where the drive has a rating.
+    hold_on : tuple of Plant
+        Plants besides the nominal one on which every simulated candidate must keep
+        peak |u| ≤ umax (and |i| ≤ imax): the box's, so that the limits hold on every
+        plant and not on the nominal one only (none by default).
     """
 
     umax: float
@@ -100,9 +106,13 @@ class TuneSettings:
     solver: SolverOptions = SEARCH_SOLVER
     bound_norm: str = "paper"
     certificate: str = "compiled"
+    imax: float | None = None
+    hold_on: tuple[Plant, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "umax", scalar("--umax", self.umax))
+        if self.imax is not None:
+            object.__setattr__(self, "imax", scalar("--current-rating", self.imax))
         object.__setattr__(self, "radius", scalar("--radius", self.radius))
         for key in ("generations", "population", "simulate_best", "refine_steps"):
             positive_integer("--generations" if key == "generations" else key, getattr(self, key))
@@ -234,8 +244,19 @@ def tune(
         except SimulationError:
             return None
         m = metrics(traj, c.q_desired)
-        if m.peak_voltage.max() > settings.umax:
+        imax = math.inf if settings.imax is None else settings.imax
+        if m.peak_voltage.max() > settings.umax or m.peak_current.max() > imax:
             return None
+        if settings.hold_on:
+            plants = list(settings.hold_on)
+            held = summarise_many(plants, [c] * len(plants), x0, q_desired=c.q_desired,
+                                  band=0.02, duration=duration, output_interval=duration / 1000,
+                                  solver=search_solver)  # fmt: skip
+            simulations[0] += len(settings.hold_on)
+            if any(e is not None for e in held.errors) or not (
+                held.peak_voltage.max() <= settings.umax and held.peak_current.max() <= imax
+            ):
+                return None
         return float(m.settling_time.max()), m
 
     found: list[tuple[float, FloatArray, Metrics]] = []
@@ -245,9 +266,13 @@ def tune(
             found.append((res[0], population[k], res[1]))
         report("simulate", done, len(shortlist))
     if not found:
+        limits = f"umax = {settings.umax:g} V" + (
+            "" if settings.imax is None else f" and imax = {settings.imax:g} A"
+        )
+        where = " on every plant held" if settings.hold_on else ""
         raise RLEDError(
-            f"no certified candidate kept peak |u| within umax = "
-            f"{settings.umax:g} V in simulation; raise --umax"
+            f"no certified candidate kept its peaks within {limits}{where} in simulation; "
+            "raise the limits"
         )
     best_t, best_x, best_m = min(found, key=lambda r: r[0])
     step_size = 0.1

@@ -15,6 +15,7 @@ from rled.analysis.compare import (
     legend_labels,
     parse_kinds,
 )
+from rled.analysis.law_tuning import DEFAULT_CURRENT, DEFAULT_SUPPLY
 from rled.cli.common import (
     MAX_PLANTS,
     MAX_WORKERS,
@@ -23,12 +24,14 @@ from rled.cli.common import (
     add_scenario,
     add_solver,
     load,
+    number,
     output_folder,
     path,
     whole,
 )
+from rled.cli.tuned import tune_laws
 from rled.control.registry import KINDS
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, scalar
 from rled.io.files import claim, json_file, write_set
 from rled.io.montecarlo import robustness
 from rled.io.scenario import Scenario
@@ -58,51 +61,98 @@ def add(sub: Any) -> None:
         help="also run each law on this many plants drawn in the scenario's uncertainty "
         "box (a Monte Carlo per law, in OUT/robustness/<kind>/; default 0: none)",
     )  # fmt: skip
-    cmp.add_argument("--seed", type=SEED, default=0, help="seed of those draws (default 0)")
+    cmp.add_argument("--seed", type=SEED, default=0,
+                     help="seed of those draws and of --tune's search (default 0)")  # fmt: skip
+    cmp.add_argument(
+        "--tune", action="store_true",
+        help="first tune every law to one budget over the box (rled.analysis.law_tuning: "
+        "the worst settling time, subject to peak |u| <= --supply, peak |i| <= "
+        "--current-rating and the final error <= --tolerance on every plant), print and "
+        "write tuned.json, then compare the tuned laws",
+    )  # fmt: skip
+    cmp.add_argument(
+        "--supply", type=number(), default=None,
+        help="the drive's supply for --tune [V] (default: motors.voltage_limit, else "
+        f"{DEFAULT_SUPPLY:g} V, see rled.analysis.law_tuning.DEFAULT_SUPPLY)",
+    )  # fmt: skip
+    cmp.add_argument(
+        "--current-rating", type=str, default=f"{DEFAULT_CURRENT:g}",
+        help="the drive's current rating for --tune [A]; several, comma-separated, give "
+        "the per-law frontier of settling time against it (tuned.json, "
+        "law_frontier.png), and the comparison runs the first one's gains "
+        f"(default {DEFAULT_CURRENT:g}, see rled.analysis.law_tuning.DEFAULT_CURRENT)",
+    )  # fmt: skip
+    cmp.add_argument("--tolerance", type=number(), default=1e-3,
+                     help="largest final |q - q_d| for --tune [rad] (default 1e-3)")  # fmt: skip
+    cmp.add_argument("--generations", type=whole(1, 10_000), default=25,
+                     help="--tune's generations of differential evolution per round "
+                     "(default 25)")  # fmt: skip
     cmp.add_argument("--workers", type=whole(1, MAX_WORKERS), default=1,
                      help="worker processes of those runs (default 1)")  # fmt: skip
 
 
 def command(args: argparse.Namespace) -> int:
     """Run every law, print the table, write comparison.json and comparison.png."""
+    from rled.analysis.frontier import grid
     from rled.io.plots import comparison_figure, figure_files, formats
 
     kinds = parse_kinds(args.controllers)
     figure_kinds = formats(args.format)
+    ratings = grid(args.current_rating, "--current-rating")
+    for rating in ratings:
+        scalar("--current-rating", rating)
     sc = load(args)
     out = output_folder(args.out, Path("rled-out") / sc.name / "compare")
     claim(out, "compare")
     print(sc.title)
+    extra: dict[str, Any] = {}
+    laws = None
+    tuned: Any = None
+    if args.tune:
+        tuned, laws, extra = tune_laws(sc, kinds, args, ratings, figure_kinds)
+    loop = ("continuous time" if sc.sample_time is None
+            else f"sampled at T = {sc.sample_time * 1e3:g} ms (Proposition 1 Tustin, the "
+            "others emulated), through the scenario's sensors")  # fmt: skip
     print(
-        "every law in continuous time on the scenario's plant, from its initial state; "
-        "torque-level baselines through the static motor model u = R Km^-1 tau + Kb dq, "
-        "the cascade through its PI current loop"
+        f"\nevery law in {loop}, on the scenario's plant and its limits, from its initial "
+        "state; torque-level baselines through the static motor model u = R Km^-1 tau + "
+        "Kb dq, the cascade through its PI current loop; "
+        + (
+            "the gains tuned above where they meet the budget (uncertified), else the stated "
+            "procedure's"
+            if args.tune
+            else "gains by the stated procedure"
+        )
     )
     print(
         f"{'controller':<13} {'2% settling [s]':>17} {'overshoot [%]':>15} "
         f"{'final |err| [rad]':>20} {'peak |u| [V]':>15} {'peak |i| [A]':>14} "
-        f"{'energy [J]':>15}"
+        f"{'energy [J]':>15} {'chatter (u ripple V / i ripple A)':>34}"
     )
 
     def cells(v: FloatArray, fmt: str) -> str:
         return " ".join("inf" if not np.isfinite(x) else format(x, fmt) for x in v)
 
-    runs = compare(sc, kinds)
+    runs = compare(sc, kinds, laws)
     for r in runs:
-        m = r.metrics
-        if m is None:
+        m, ch = r.metrics, r.chatter
+        if m is None or ch is None:
             print(f"{r.kind:<13} {r.error}")
             continue
+        ripple = f"{cells(ch.ripple_voltage, '.2g')} / {cells(ch.ripple_current, '.2g')}"
         print(
             f"{r.kind:<13} {cells(m.settling_time, '.2f'):>17} {cells(m.overshoot, '.1f'):>15} "
             f"{cells(m.final_error, '.1e'):>20} {cells(m.peak_voltage, '.1f'):>15} "
-            f"{cells(m.peak_current, '.1f'):>14} {cells(m.electrical_energy, '.1f'):>15}"
+            f"{cells(m.peak_current, '.1f'):>14} {cells(m.electrical_energy, '.1f'):>15} "
+            f"{('CHATTERS' if ch.any else 'none') + ' (' + ripple + ')':>34}"
         )
     print(f"\n{'controller':<13} {'measures':<10} needs to know")
     for r in runs:
         sensors, model = NEEDS[r.kind]
         print(f"{r.kind:<13} {sensors:<10} {model}")
     result = comparison_dict(runs)
+    if tuned is not None:
+        result["tuned"] = tuned
     if args.samples:
         result["robustness"] = _robustness(sc, kinds, args, out / "robustness")
     drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}
@@ -110,9 +160,15 @@ def command(args: argparse.Namespace) -> int:
         drawn, sc.controller.q_desired, title=sc.title, labels=legend_labels(runs),
         failed=[r.kind for r in runs if r.error is not None],
     )  # fmt: skip
-    files = {"comparison.json": json_file(result), **figure_files(fig, "comparison", figure_kinds)}
-    paths = write_set(out, files, {"scenario": sc.name, "controllers": kinds, "seed": args.seed},
-                      command="compare")  # fmt: skip
+    files = {"comparison.json": json_file(result), **figure_files(fig, "comparison", figure_kinds),
+             **extra}  # fmt: skip
+    settings: dict[str, Any] = {"scenario": sc.name, "controllers": kinds, "seed": args.seed}
+    if args.tune:
+        settings["tune"] = {
+            "supply": args.supply, "current_rating": list(ratings), "tolerance": args.tolerance,
+            "generations": args.generations,
+        }  # fmt: skip
+    paths = write_set(out, files, settings, command="compare")
     if args.samples:
         paths.append(out / "robustness")
     print(f"wrote {', '.join(map(str, paths))}")

@@ -396,3 +396,47 @@ def identification_figure(
         axes[-1, j].set_xlabel("t [s]")
     fig.suptitle(title or "identification fit")
     return fig
+
+
+def law_frontier_figure(found: Mapping[float, Sequence[Any]], *, title: str = "",
+                        supply: float) -> Figure:  # fmt: skip
+    """Per law, its worst-plant settling time (slowest joint) against the current rating
+    it was tuned to (``rled compare --tune --current-rating a,b,...``); a rating at which
+    a law meets no budget is left out of its curve and marked below the axis.
+
+    Parameters
+    ----------
+    found : Mapping[float, sequence of Verdict]
+        Rating [A] → the verdicts of :func:`rled.analysis.law_tuning.tune_all`.
+    title : str
+        The scenario's title.
+    supply : float
+        The supply of every budget [V], for the title.
+    """
+    fig = _figure(7.0, 4.5)
+    ax = fig.subplots()
+    ratings = sorted(found)
+    labels = [v.label for v in found[ratings[0]]]
+    met = False
+    for k, label in enumerate(labels):
+        xs, ys, missed = [], [], []
+        for r in ratings:
+            v = next(v for v in found[r] if v.label == label)
+            if v.meets:
+                xs.append(r)
+                ys.append(float(np.max(v.settling)))
+            else:
+                missed.append(r)
+        met = met or bool(xs)
+        ax.plot(xs, ys, "o-", color=_colour(k), label=label)
+        ax.plot(missed, [0.02 + 0.02 * k] * len(missed), "x", color=_colour(k), clip_on=False,
+                transform=ax.get_xaxis_transform())  # fmt: skip
+    ax.set_xscale("log")
+    if met:
+        ax.set_yscale("log")
+    ax.set_xlabel("current rating [A] (x on the axis: the budget is not met)")
+    ax.set_ylabel("worst-plant 2 % settling [s]")
+    ax.set_title(f"{title}\nevery law tuned to peak |u| ≤ {supply:g} V, peak |i| ≤ rating",
+                 fontsize=9)  # fmt: skip
+    _outside(ax)
+    return fig
