@@ -74,3 +74,37 @@ def test_it_runs_compiled_reading_i_and_says_what_it_needs(paper: rled.Scenario)
     with pytest.raises(rled.RLEDError, match="measures the armature currents"):
         paper.regulator("cascade").voltage(0.0, np.zeros(2), np.zeros(2), np.zeros(2))
     assert set(NEEDS) == set(KINDS)
+
+
+def test_the_drives_limits_clamp_i_star_clip_u_and_stop_windup(paper: rled.Scenario) -> None:
+    """A drive with a 48 V supply and a 20 A rating (the plant states both, so the
+    registry's cascade takes them): i* stays within ±20 A and u within ±48 V along the
+    run, the integrators stay a hundredth of the unlimited law's (which winds up against
+    the same 48 V supply), it still settles, and the compiled path (the generic kernels:
+    the clamps are branches) agrees with the reference path."""
+    plant = replace(paper.plant, voltage_limit=np.full(2, 48.0), current_limit=np.full(2, 20.0))
+    limited = rled.controller("cascade", plant, paper.controller)
+    assert isinstance(limited, Cascade) and limited.limited
+    free = paper.regulator("cascade")
+    assert isinstance(free, Cascade) and not free.limited
+    supply = replace(plant, current_limit=None)  # the plant clips u; i is the law's job
+    runs = {
+        (law, solver): rled.simulate(
+            supply, controller, paper.initial_state, duration=3.0, output_interval=1e-3,
+            solver=replace(SOLVER, solver=solver, rtol=1e-8, atol=1e-10),
+        )
+        for law, controller, solver in (("limited", limited, "reference"),
+                                        ("limited", limited, "compiled"),
+                                        ("free", free, "reference"))
+    }  # fmt: skip
+    traj = runs["limited", "reference"]
+    refs = np.array(
+        [limited.current_reference(q, dq) for q, dq in zip(traj.q, traj.dq, strict=True)]
+    )
+    assert np.abs(refs).max() <= 20.0 + 1e-12
+    assert np.abs(traj.voltage).max() <= 48.0 + 1e-9
+    wound = np.abs(runs["free", "reference"].controller_states["current_integral"]).max()
+    assert np.abs(traj.controller_states["current_integral"]).max() < wound / 50
+    assert rled.metrics(traj, paper.controller.q_desired).converged
+    np.testing.assert_allclose(runs["limited", "compiled"].q, traj.q, atol=1e-5)
+    assert runs["limited", "compiled"].stats.solver == "compiled"

@@ -16,6 +16,18 @@ loop is i/i* = α/(s + α) for any motion: bandwidth α [rad/s].  The default,
 α = 10 R̂/L̂ per joint (about 380 Hz on the paper's motors), is ten times the winding's
 own corner, as drives are commonly set; it is an option, not tuned to win or lose.
 
+An industrial drive also limits both loops: it clamps the current reference to the
+drive's rating, |i*_j| ≤ I_j, and clips its output to the supply, |u_j| ≤ U_j, with
+back-calculation anti-windup (Åström & Hägglund, *Advanced PID Control*, ISA 2006,
+Ch. 3): the integrator is driven back by the clipped excess,
+
+    d/dt ∫ = (i* − i) + (u − v)/(α L̂),   v the unclipped output, u = clip(v, ±U),
+
+a tracking time constant equal to the PI's integral time L̂/R̂.  (Conditional
+integration, the other common scheme, switches the integrator on and off at the
+limit, which a variable-step integrator then chatters on.)  ``current_limit`` and
+``supply`` turn these on (none by default, as the stated procedure designs it).
+
 Needs: position, velocity and current measurement; the gravity model and the motor's
 L, R, K_m, K_b (nominal values).
 """
@@ -86,6 +98,56 @@ KERNEL = LawKernel(
 )
 
 
+def limited_reference(
+    q: FloatArray, dq: FloatArray, lp: FloatArray, model: FloatArray, out: FloatArray
+) -> None:
+    """Kernel of i* clamped to ±I (block as :func:`current_reference`'s, then I, U)."""
+    n = q.shape[0]
+    current_reference(q, dq, lp, model, out)
+    for j in range(n):
+        out[j] = min(max(out[j], -lp[8 * n + j]), lp[8 * n + j])
+
+
+def limited_voltage(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, lp: FloatArray,
+    model: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of the limited cascade's u: :func:`cascade_voltage`'s with the clamped i*,
+    clipped to ±U [V]."""
+    n = q.shape[0]
+    limited_reference(q, dq, lp, model, out)
+    for j in range(n):
+        a = lp[7 * n + j]
+        v = lp[6 * n + j] * (a * (out[j] - i[j])) + lp[j] * (a * xc[j]) + lp[2 * n + j] * dq[j]
+        out[j] = min(max(v, -lp[9 * n + j]), lp[9 * n + j])
+
+
+def limited_rate(
+    q: FloatArray, dq: FloatArray, i: FloatArray, xc: FloatArray, u: FloatArray,
+    lp: FloatArray, model: FloatArray, work: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """Kernel of the limited cascade's d/dt ∫ = (i* − i) + (u − v)/(α L̂), with the
+    clamped i* (back-calculation, module docstring)."""
+    n = q.shape[0]
+    limited_reference(q, dq, lp, model, out)
+    for j in range(n):
+        e = out[j] - i[j]
+        a, inductance = lp[7 * n + j], lp[6 * n + j]
+        v = inductance * (a * e) + lp[j] * (a * xc[j]) + lp[2 * n + j] * dq[j]
+        clipped = min(max(v, -lp[9 * n + j]), lp[9 * n + j])
+        out[j] = e + (clipped - v) / (a * inductance)
+
+
+#: The limited cascade's compiled kernels (i* clamp, output clip, back-calculation).
+LIMITED_KERNEL = LawKernel(
+    voltage=limited_voltage,
+    rate=limited_rate,
+    name="rled.control.baselines.cascade:LIMITED_KERNEL",
+    helpers=(current_reference, limited_reference),
+    uses=("gravity",),
+)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Cascade(CurrentLaw):
     """PD + ĝ torque loop over a PI current loop (module docstring).
@@ -104,6 +166,10 @@ class Cascade(CurrentLaw):
         Nominal L̂ [H].
     bandwidth : ndarray, shape (n,)
         α, the current loop's bandwidth [rad/s].
+    current_limit : ndarray, shape (n,), optional
+        I, the clamp of i* [A] (the drive's rating).
+    supply : ndarray, shape (n,), optional
+        U, the clip of u [V], with anti-windup (module docstring).
     """
 
     Kp: FloatArray
@@ -113,6 +179,18 @@ class Cascade(CurrentLaw):
     motor: StaticMotorModel
     inductance: FloatArray
     bandwidth: FloatArray
+    current_limit: FloatArray | None = None
+    supply: FloatArray | None = None
+
+    @property
+    def limited(self) -> bool:
+        """Whether the i* clamp or the output clip is on."""
+        return self.current_limit is not None or self.supply is not None
+
+    @property
+    def kernel(self) -> LawKernel:
+        """:data:`LIMITED_KERNEL` when :attr:`limited`, else :data:`KERNEL`."""
+        return LIMITED_KERNEL if self.limited else KERNEL
 
     @property
     def n_states(self) -> int:
@@ -121,18 +199,23 @@ class Cascade(CurrentLaw):
 
     @cached_property
     def block(self) -> FloatArray:
-        """The law's parameter block: R̂, K̂_m, K̂_b, q_d, K_p, K_d, L̂, α (n each)."""
+        """The law's parameter block: R̂, K̂_m, K̂_b, q_d, K_p, K_d, L̂, α (n each), then
+        I and U (``inf`` where not set) when :attr:`limited`."""
         m = self.motor
-        return np.concatenate((m.resistance, m.Km, m.Kb, self.q_desired, self.Kp, self.Kd,
-                               self.inductance, self.bandwidth))  # fmt: skip
+        rows = [m.resistance, m.Km, m.Kb, self.q_desired, self.Kp, self.Kd, self.inductance,
+                self.bandwidth]  # fmt: skip
+        if self.limited:
+            rows += [np.full(self.n, np.inf) if x is None else np.asarray(x, dtype=float)
+                     for x in (self.current_limit, self.supply)]  # fmt: skip
+        return np.concatenate(rows)
 
     def compiled_law(self) -> CompiledLaw:
-        """The law's kernel (:data:`KERNEL`), block and gravity model."""
-        return CompiledLaw(kernel=KERNEL, block=self.block, n_states=self.n, model=self.robot,
-                           uses=("gravity",))  # fmt: skip
+        """The law's kernel (:attr:`kernel`), block and gravity model."""
+        return CompiledLaw(kernel=self.kernel, block=self.block, n_states=self.n,
+                           model=self.robot, uses=("gravity",))  # fmt: skip
 
     def current_reference(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """i* = K̂_m⁻¹ (−K_p q̃ − K_d q̇ + ĝ(q)) [A].
+        """i* = K̂_m⁻¹ (−K_p q̃ − K_d q̇ + ĝ(q)) [A], clamped to ±I where set.
 
         Parameters
         ----------
@@ -140,7 +223,8 @@ class Cascade(CurrentLaw):
             Link positions [rad] and rates [rad/s].
         """
         out = np.empty(self.n)
-        current_reference(q, dq, self.block, evaluate(self.robot, KERNEL.uses, q, dq), out)
+        reference = limited_reference if self.limited else current_reference
+        reference(q, dq, self.block, evaluate(self.robot, KERNEL.uses, q, dq), out)
         return out
 
     def derivative(
@@ -160,8 +244,8 @@ class Cascade(CurrentLaw):
             Measured armature currents [A] (required: the law measures them).
         """
         out, model = np.empty(self.n), evaluate(self.robot, KERNEL.uses, q, dq)
-        cascade_rate(q, dq, measured_current(i, "the cascade law"), xc, out, self.block, model,
-                     scratch(self.n, model), out)  # fmt: skip
+        self.kernel.rate(q, dq, measured_current(i, "the cascade law"), xc, out, self.block,
+                         model, scratch(self.n, model), out)  # fmt: skip
         return out
 
     def voltage(
@@ -181,8 +265,8 @@ class Cascade(CurrentLaw):
             Measured armature currents [A] (required: the law measures them).
         """
         out, model = np.empty(self.n), evaluate(self.robot, KERNEL.uses, q, dq)
-        cascade_voltage(q, dq, measured_current(i, "the cascade law"), xc, self.block, model,
-                        scratch(self.n, model), out)  # fmt: skip
+        self.kernel.voltage(q, dq, measured_current(i, "the cascade law"), xc, self.block,
+                            model, scratch(self.n, model), out)  # fmt: skip
         return out
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
@@ -197,7 +281,9 @@ class Cascade(CurrentLaw):
 
     @classmethod
     def from_proposition1(cls, plant: Plant, c: Proposition1) -> Cascade:
-        """Outer gains by the stated procedure, α = :data:`BANDWIDTH_RATIO` R̂/L̂.
+        """Outer gains by the stated procedure, α = :data:`BANDWIDTH_RATIO` R̂/L̂; the
+        drive's own limits where the plant states them (``motors.current_limit`` clamps
+        i*, ``motors.voltage_limit`` clips u with anti-windup), none otherwise.
 
         Parameters
         ----------
@@ -208,8 +294,10 @@ class Cascade(CurrentLaw):
         """
         g = TorqueGains.of(plant, c)
         d = plant.drives
+        current, voltage = (x if np.isfinite(x).any() else None for x in plant.limits)
         return cls(
             Kp=g.Kp, Kd=g.Kd, q_desired=c.q_desired, robot=plant.robot, motor=g.motor,
             inductance=np.array(d.inductance),
             bandwidth=BANDWIDTH_RATIO * d.resistance / d.inductance,
+            current_limit=current, supply=voltage,
         )  # fmt: skip
