@@ -58,6 +58,15 @@ def test_the_box_plants_are_the_nominal_its_corners_and_random_ones(
         np.testing.assert_allclose(p.drives.back_emf_constant, p.drives.torque_constant)
 
 
+def test_the_budget_is_judged_without_the_limiters(small: rled.Scenario) -> None:
+    """A limiter would hide the commanded voltage the budget judges: the box plants of a
+    scenario with a supply and a current limit come without them."""
+    limited = replace(small, plant=replace(small.plant, voltage_limit=np.full(2, 24.0),
+                                           current_limit=np.full(2, 5.0)))  # fmt: skip
+    for p in box_plants(limited, corners=None, random_plants=1, seed=0):
+        assert np.all(np.isinf(p.limits[0])) and np.all(np.isinf(p.limits[1]))
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_the_search_starts_from_the_procedures_gains(paper: rled.Scenario, kind: str) -> None:
     base = controller(kind, paper.plant, paper.controller)

@@ -193,3 +193,27 @@ def test_the_scenarios_solver_reaches_the_search(
     tune(sc.plant, sc.controller, sc.initial_state, duration=5.0, uncertainty=sc.uncertainty,
          settings=settings)  # fmt: skip
     assert seen and all(s is settings.solver for s in seen)
+
+
+def test_hold_box_runs_every_candidate_on_the_corners_too(paper: rled.Scenario) -> None:
+    """``--hold-box``: each simulated candidate within umax on the nominal plant also runs
+    on every corner of the box (K_a ±10 % here: four), so the search's simulations count
+    them, and the winner's peak
+    |u| stays within umax on every corner, as an independent run on the reference path
+    sees it.  (On this box the winner's peaks sit well inside umax with and without the
+    option; the test shows the option ran and holds, not that it changed the winner.)"""
+    from rled.analysis.law_tuning import box_plants
+    from rled.analysis.tune import tune_scenario
+
+    sc = replace(paper, duration=20.0, uncertainty=rled.Uncertainty(torque_constant=0.1))
+    plain = tune_scenario(sc, umax=160.0, generations=20)
+    held = tune_scenario(sc, umax=160.0, generations=20, hold_box=True)
+    assert len(held.settings.hold_on) == 4 and not plain.settings.hold_on
+    # every candidate within umax on the nominal plant ran on the 4 corners too
+    extra = held.result.simulations - plain.result.simulations
+    assert extra > 0 and extra % 4 == 0
+    reference = rled.SolverOptions(solver="reference", rtol=1e-9, atol=1e-11)
+    for p in box_plants(sc, corners=None, random_plants=0, seed=0):
+        run = rled.simulate(p, held.result.controller, sc.initial_state, duration=20.0,
+                            output_interval=1e-3, solver=reference)  # fmt: skip
+        assert rled.metrics(run, sc.controller.q_desired).peak_voltage.max() <= 160.0 * (1 + 1e-4)

@@ -375,6 +375,7 @@ def tune_scenario(
     radius: float | None = None,
     seed: int = 0,
     generations: int = 300,
+    hold_box: bool = False,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> ScenarioTune:
     """:func:`tune` on a scenario: default umax, the winner re-simulated and re-checked.
@@ -392,10 +393,15 @@ def tune_scenario(
         Seed of the search.
     generations : int
         Differential-evolution generations.
+    hold_box : bool
+        Hold umax on every corner of the box too (up to
+        :data:`rled.analysis.law_tuning.budget.MAX_CORNERS` seeded ones), not on the
+        nominal plant only (:attr:`TuneSettings.hold_on`).
     progress : callable, optional
         ``progress(stage, done, total)``.
     """
     from rled.analysis.certify.check import check
+    from rled.analysis.law_tuning.budget import box_plants
 
     if sc.kind != "proposition1":
         raise ParameterError(
@@ -404,7 +410,8 @@ def tune_scenario(
     settings = tune_settings(sc, umax=umax, radius=radius, seed=seed, generations=generations)
     original = metrics(sc.simulate(), sc.controller.q_desired)
     resolved = umax if umax is not None else float(original.peak_voltage.max())
-    settings = replace(settings, umax=resolved)
+    held = box_plants(sc, corners=None, random_plants=0, seed=seed)[1:] if hold_box else []
+    settings = replace(settings, umax=resolved, hold_on=tuple(held))
     res = tune(
         sc.plant, sc.controller, sc.initial_state, duration=sc.duration,
         uncertainty=sc.uncertainty, settings=settings, progress=progress,

@@ -50,6 +50,11 @@ def add(sub: Any) -> None:
         default=None,
         help="largest peak |u| [V] (default: the peak of the scenario's own gains)",
     )
+    tun.add_argument(
+        "--hold-box", action="store_true",
+        help="keep peak |u| <= umax on every corner of the uncertainty box too, not on the "
+        "nominal plant only",
+    )  # fmt: skip
     tun.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
     tun.add_argument(
         "--generations",
@@ -103,7 +108,7 @@ def command(args: argparse.Namespace) -> int:
     try:
         found = tune_scenario(
             sc, umax=args.umax, radius=args.radius, seed=args.seed,
-            generations=args.generations, progress=progress,
+            generations=args.generations, hold_box=args.hold_box, progress=progress,
         )  # fmt: skip
     finally:
         for bar in bars.values():
@@ -122,6 +127,9 @@ def command(args: argparse.Namespace) -> int:
         f"\nsearch: {elapsed:.1f} s, {res.candidates_checked} candidate gain sets checked, "
         f"{res.simulations} simulated; slowest linearised decay rate {res.decay_rate:.4g} 1/s"
     )
+    if found.settings.hold_on:
+        print(f"umax {found.settings.umax:g} V held on the nominal plant and "
+              f"{len(found.settings.hold_on)} corners of the box")  # fmt: skip
     fmt = "  ".join
     print(f"{'':<10} {'2% settling [s]':>24} {'peak |u| [V]':>24}")
     for name, mm in (("original", found.original), ("tuned", found.tuned)):

@@ -8,7 +8,9 @@ gains come from the same search, with the same goal and the same limits:
                samples: :mod:`rled.sim.peaks`), and |q(H) − q_d| ≤ tolerance, on every
                plant, within the horizon H.
 
-The supply is a constraint on the commanded voltage, not a clip: a law that meets the
+The search runs the continuous loops on the scenario's plants without their limits
+(``rled compare`` then runs the tuned laws in the scenario's own loop, sampled where it
+is).  The supply is a constraint on the commanded voltage, not a clip: a law that meets the
 budget never reaches its limiter, so it runs in the range its own theory covers (a law
 driven into a limiter may settle faster, or chatter; that loop is ``rled compare``'s,
 with the scenario's limits).  The current rating is what the driver may deliver; a

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -131,7 +131,8 @@ class Verdict:
 
 
 def box_plants(sc: Scenario, *, corners: int | None, random_plants: int, seed: int) -> list[Plant]:
-    """The nominal plant, corners of the box and seeded random plants of it.
+    """The nominal plant, corners of the box and seeded random plants of it, each
+    without its limits (:func:`unlimited`).
 
     Parameters
     ----------
@@ -156,7 +157,21 @@ def box_plants(sc: Scenario, *, corners: int | None, random_plants: int, seed: i
     ends = np.array([[p.lo, p.hi] for p in params])
     rows = [ends[np.arange(len(params)), np.asarray(pick)] for pick in picks]
     rows += list(draw(params, random_plants, seed=seed + 1)) if random_plants else []
-    return [sc.plant] + [sample_plant(sc.plant, params, r) for r in rows]
+    nominal = unlimited(sc.plant)
+    return [nominal] + [sample_plant(nominal, params, r) for r in rows]
+
+
+def unlimited(plant: Plant) -> Plant:
+    """``plant`` without its supply and current limits: the budget judges the commanded
+    voltage and the current, which a limiter would hide (module docstring of
+    :mod:`rled.analysis.law_tuning`).
+
+    Parameters
+    ----------
+    plant : Plant
+        A plant.
+    """
+    return replace(plant, voltage_limit=None, current_limit=None)
 
 
 def runs(sc: Scenario, plants: Sequence[Plant], laws: Sequence[Controller], budget: Budget,

@@ -10,7 +10,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from rled.analysis.law_tuning.budget import Budget, Verdict, box_plants, runs, verdict
+from rled.analysis.law_tuning.budget import (
+    Budget,
+    Verdict,
+    box_plants,
+    runs,
+    unlimited,
+    verdict,
+)
 from rled.control.protocol import Controller
 from rled.control.registry import controller
 from rled.core.errors import ParameterError, RLEDError
@@ -183,8 +190,8 @@ def tune_law(
     progress : callable, optional
         Called as ``progress(generation, total)`` over every round.
     """
-    space = LawSpace(base=controller(kind, sc.plant, sc.controller), fields=SEARCHED[kind],
-                     spread=settings.spread)  # fmt: skip
+    base = controller(kind, unlimited(sc.plant), sc.controller)
+    space = LawSpace(base=base, fields=SEARCHED[kind], spread=settings.spread)
     plants = box_plants(sc, corners=settings.corners, random_plants=0, seed=settings.seed)
     report = progress or (lambda done, total: None)
     total, done = settings.rounds * settings.generations, [0]
@@ -249,7 +256,7 @@ def certified_proposition1(
     label = "proposition1 (certified)"
     try:
         found = tune(
-            sc.plant, sc.controller, sc.initial_state, duration=budget.horizon,
+            unlimited(sc.plant), sc.controller, sc.initial_state, duration=budget.horizon,
             uncertainty=sc.uncertainty, settings=tuning,
             progress=None if progress is None else lambda _, done, total: progress(done, total),
         )  # fmt: skip
