@@ -67,8 +67,9 @@ def add(sub: Any) -> None:
         "--tune", action="store_true",
         help="first tune every law to one budget over the box (rled.analysis.law_tuning: "
         "the worst settling time, subject to peak |u| <= --supply, peak |i| <= "
-        "--current-rating and the final error <= --tolerance on every plant), print and "
-        "write tuned.json, then compare the tuned laws",
+        "--current-rating and the final error <= --tolerance on every plant), print the "
+        "verdicts and write them under 'tuned' in comparison.json, then compare the tuned "
+        "laws that meet it",
     )  # fmt: skip
     cmp.add_argument(
         "--supply", type=number(), default=None,
@@ -78,7 +79,7 @@ def add(sub: Any) -> None:
     cmp.add_argument(
         "--current-rating", type=str, default=f"{DEFAULT_CURRENT:g}",
         help="the drive's current rating for --tune [A]; several, comma-separated, give "
-        "the per-law frontier of settling time against it (tuned.json, "
+        "the per-law frontier of settling time against it (comparison.json, "
         "law_frontier.png), and the comparison runs the first one's gains "
         f"(default {DEFAULT_CURRENT:g}, see rled.analysis.law_tuning.DEFAULT_CURRENT)",
     )  # fmt: skip

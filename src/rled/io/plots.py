@@ -401,8 +401,9 @@ def identification_figure(
 def law_frontier_figure(found: Mapping[float, Sequence[Any]], *, title: str = "",
                         supply: float) -> Figure:  # fmt: skip
     """Per law, its worst-plant settling time (slowest joint) against the current rating
-    it was tuned to (``rled compare --tune --current-rating a,b,...``); a rating at which
-    a law meets no budget is left out of its curve and marked below the axis.
+    it was tuned to (``rled compare --tune --current-rating a,b,...``); a gap where a law
+    does not meet the budget, and "(never meets it)" in the legend of a law that meets
+    none.
 
     Parameters
     ----------
@@ -413,30 +414,24 @@ def law_frontier_figure(found: Mapping[float, Sequence[Any]], *, title: str = ""
     supply : float
         The supply of every budget [V], for the title.
     """
-    fig = _figure(7.0, 4.5)
+    from matplotlib.ticker import FixedLocator, NullLocator
+
+    fig = _figure(9.0, 4.5)
     ax = fig.subplots()
     ratings = sorted(found)
-    labels = [v.label for v in found[ratings[0]]]
-    met = False
-    for k, label in enumerate(labels):
-        xs, ys, missed = [], [], []
-        for r in ratings:
-            v = next(v for v in found[r] if v.label == label)
-            if v.meets:
-                xs.append(r)
-                ys.append(float(np.max(v.settling)))
-            else:
-                missed.append(r)
-        met = met or bool(xs)
-        ax.plot(xs, ys, "o-", color=_colour(k), label=label)
-        ax.plot(missed, [0.02 + 0.02 * k] * len(missed), "x", color=_colour(k), clip_on=False,
-                transform=ax.get_xaxis_transform())  # fmt: skip
+    for k, label in enumerate(v.label for v in found[ratings[0]]):
+        rows = [next(v for v in found[r] if v.label == label) for r in ratings]
+        ys = [float(np.max(v.settling)) if v.meets else np.nan for v in rows]
+        never = all(not v.meets for v in rows)
+        ax.plot(ratings, ys, "o-", color=_colour(k),
+                label=f"{label} (never meets it)" if never else label)  # fmt: skip
     ax.set_xscale("log")
-    if met:
-        ax.set_yscale("log")
-    ax.set_xlabel("current rating [A] (x on the axis: the budget is not met)")
-    ax.set_ylabel("worst-plant 2 % settling [s]")
-    ax.set_title(f"{title}\nevery law tuned to peak |u| ≤ {supply:g} V, peak |i| ≤ rating",
+    ax.xaxis.set_major_locator(FixedLocator(ratings))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.set_xticklabels([f"{r:g}" for r in ratings])
+    ax.set_xlabel("current rating [A]")
+    ax.set_ylabel("worst-plant 2 % settling, slowest joint [s]")
+    ax.set_title(f"{title}\nevery law tuned to peak |u| ≤ {supply:g} V, peak |i| ≤ the rating",
                  fontsize=9)  # fmt: skip
     _outside(ax)
     return fig

@@ -222,7 +222,7 @@ def _broken(found: Summaries, s: int, budget: Budget) -> str:
 
 
 def verdict_dict(v: Verdict) -> dict[str, Any]:
-    """A verdict for ``tuned.json`` (``null`` for a value that does not exist).
+    """A verdict for ``comparison.json``'s "tuned" entry (``null`` for a value that does not exist).
 
     Parameters
     ----------
