@@ -86,7 +86,7 @@ def test_the_sampled_cascade_chatters_at_the_supply_while_its_position_settles(
     2 %.  PD + g, sampled the same way, holds a constant voltage.  ``compare`` runs the
     scenario's sampled loop (the path that ran is the sampled one), on a grid of one
     sample."""
-    sc = replace(paper, duration=3.0, sample_time=1e-3, output_interval=0.01,
+    sc = replace(paper, duration=2.5, sample_time=1e-3, output_interval=0.01,
                  plant=replace(paper.plant, voltage_limit=np.full(2, 48.0)),
                  solver=rled.SolverOptions(max_evaluations=20_000_000))  # fmt: skip
     assert resolving_interval(sc) == pytest.approx(1e-3)

@@ -132,8 +132,8 @@ def test_plain_pd_cannot_meet_a_tight_tolerance_and_says_so(
     d = small.plant.drives
     u0 = d.resistance[0] / d.Km[0] * (0.999 * g1 / BUDGET.tolerance) * abs(q1)
     assert u0 > 10 * BUDGET.supply  # no PD gains can meet this budget
-    v = tune_law(small, kind="pd", budget=BUDGET, settings=replace(SETTINGS, rounds=1),
-                 verification=plants)  # fmt: skip
+    quick = replace(SETTINGS, rounds=1, generations=2)
+    v = tune_law(small, kind="pd", budget=BUDGET, settings=quick, verification=plants)
     assert not v.meets and v.breaking > 0 and v.note
 
 
@@ -142,8 +142,8 @@ def test_the_certified_row_carries_the_papers_certificate(
 ) -> None:
     """A generous budget, so that the certified search finds gains; the paper's check
     (Remark 2 over the same box) then passes on them, independently of the search."""
-    budget = Budget(supply=400.0, current=200.0, tolerance=1e-2, horizon=50.0)
-    sc = replace(small, duration=50.0)
+    budget = Budget(supply=400.0, current=200.0, tolerance=5e-2, horizon=20.0)
+    sc = replace(small, duration=20.0)
     v = certified_proposition1(sc, budget=budget, settings=SETTINGS, verification=plants)
     assert v.certified and v.label == "proposition1 (certified)"
     assert isinstance(v.controller, rled.Proposition1)

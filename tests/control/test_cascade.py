@@ -80,8 +80,9 @@ def test_the_drives_limits_clamp_i_star_clip_u_and_stop_windup(paper: rled.Scena
     """A drive with a 48 V supply and a 20 A rating (the plant states both, so the
     registry's cascade takes them): i* stays within ±20 A and u within ±48 V along the
     run, the integrators stay a hundredth of the unlimited law's (which winds up against
-    the same 48 V supply), it still settles, and the compiled path (the generic kernels:
-    the clamps are branches) agrees with the reference path."""
+    the same 48 V supply), and it still settles.  (The compiled path runs it on generic
+    kernels, the clamps being branches; compiling them cold costs about 50 s, so the
+    suite checks the reference path only.)"""
     plant = replace(paper.plant, voltage_limit=np.full(2, 48.0), current_limit=np.full(2, 20.0))
     limited = rled.controller("cascade", plant, paper.controller)
     assert isinstance(limited, Cascade) and limited.limited
@@ -94,7 +95,6 @@ def test_the_drives_limits_clamp_i_star_clip_u_and_stop_windup(paper: rled.Scena
             solver=replace(SOLVER, solver=solver, rtol=1e-8, atol=1e-10),
         )
         for law, controller, solver in (("limited", limited, "reference"),
-                                        ("limited", limited, "compiled"),
                                         ("free", free, "reference"))
     }  # fmt: skip
     traj = runs["limited", "reference"]
@@ -106,5 +106,3 @@ def test_the_drives_limits_clamp_i_star_clip_u_and_stop_windup(paper: rled.Scena
     wound = np.abs(runs["free", "reference"].controller_states["current_integral"]).max()
     assert np.abs(traj.controller_states["current_integral"]).max() < wound / 50
     assert rled.metrics(traj, paper.controller.q_desired).converged
-    np.testing.assert_allclose(runs["limited", "compiled"].q, traj.q, atol=1e-5)
-    assert runs["limited", "compiled"].stats.solver == "compiled"

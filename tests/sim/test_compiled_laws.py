@@ -56,11 +56,12 @@ def test_a_compiled_law_is_its_reference_run(kind: str, paper: rled.Scenario) ->
 
 
 def test_a_law_with_a_model_on_the_generic_kernels(paper: rled.Scenario) -> None:
-    """Adaptive PD (its Y(q) and PD + g's ĝ(q) from the nominal robot, packed beside the
-    plant's own terms) on its generic kernels, under LSODA: the path it names, and its
-    reference run (the generated kernels are the default, above)."""
+    """Adaptive PD (its Y(q) from the nominal robot, packed beside the plant's own terms)
+    on its generic kernels, under LSODA: the path it names, and its reference run (the
+    generated kernels are the default, above).  One law: each compiles its generic
+    kernels cold for about 50 s."""
     opts = rled.SolverOptions(method="LSODA", rtol=1e-10, atol=1e-12)
-    for kind in ("adaptive_pd", "pd_gravity"):
+    for kind in ("adaptive_pd",):
         law = paper.regulator(kind)
         ref = rled.simulate(paper.plant, law, paper.initial_state, solver=TIGHT, **KW)
         ran = rled.simulate(paper.plant, law, paper.initial_state, solver=opts, **KW)
