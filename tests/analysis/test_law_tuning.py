@@ -77,6 +77,17 @@ def test_the_search_starts_from_the_procedures_gains(paper: rled.Scenario, kind:
     assert len(space.bounds) == space.origin.size
 
 
+def test_the_origin_keeps_a_negative_kd_and_any_spread() -> None:
+    """paper-fast's K̄_D of joint 2 is negative, and a spread of 1000 makes the log span
+    (3) equal to the signed range: the origin is still the scenario's own gains."""
+    fast = rled.load_scenario("paper-fast")
+    assert fast.controller.KD[1] < 0
+    space = LawSpace(base=fast.controller, fields=SEARCHED["proposition1"], spread=1000.0)
+    at = space.controller(space.origin)
+    for name, _ in SEARCHED["proposition1"]:
+        np.testing.assert_allclose(getattr(at, name), getattr(fast.controller, name), rtol=1e-15)
+
+
 def test_a_joint_multiplier_scales_its_joint_and_a_signed_gain_may_change_sign(
     paper: rled.Scenario,
 ) -> None:

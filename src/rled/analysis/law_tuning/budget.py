@@ -36,8 +36,9 @@ DEFAULT_SUPPLY = 160.0
 #: usually gives over the holding current.
 DEFAULT_CURRENT = 20.0
 
-#: The verification's runs.
+#: The verification's runs, and their output samples over the horizon.
 VERIFY = SolverOptions(rtol=1e-8, atol=1e-10, divergence_limit=1e4, max_evaluations=400_000)
+VERIFY_SAMPLES = 20_000
 
 
 #: Corners of the box the verification runs at most (all of them up to this many).
@@ -175,22 +176,29 @@ def unlimited(plant: Plant) -> Plant:
 
 
 def runs(sc: Scenario, plants: Sequence[Plant], laws: Sequence[Controller], budget: Budget,
-         solver: SolverOptions) -> Summaries:  # fmt: skip
-    """Every law on every plant (law-major: S·P runs), summarised over the horizon."""
+         solver: SolverOptions, *, samples: int) -> Summaries:  # fmt: skip
+    """Every law on every plant (law-major: S·P runs), summarised over the horizon on
+    ``samples`` output intervals."""
     return summarise_many(
         [p for _ in laws for p in plants], [c for c in laws for _ in plants], sc.initial_state,
         q_desired=sc.controller.q_desired, band=budget.band, duration=budget.horizon,
-        output_interval=budget.horizon / (20_000 if solver is VERIFY else 5000), solver=solver,
+        output_interval=budget.horizon / samples, solver=solver,
     )  # fmt: skip
+
+
+def worst_plant(excess: FloatArray) -> int:
+    """The plant that breaks the budget worst (a failed run first), from
+    :meth:`Budget.excess`."""
+    return int(np.argmax(np.where(np.isfinite(excess), excess, 1e300)))
 
 
 def verdict(sc: Scenario, kind: str, label: str, c: Controller, gains: dict[str, Any],
             budget: Budget, plants: Sequence[Plant], *, certified: bool) -> Verdict:  # fmt: skip
     """``c`` run on every verification plant at :data:`VERIFY` and judged."""
-    found = runs(sc, plants, [c], budget, VERIFY)
+    found = runs(sc, plants, [c], budget, VERIFY, samples=VERIFY_SAMPLES)
     excess = budget.excess(found)
     ok = np.array([e is None for e in found.errors])
-    worst = int(np.argmax(np.where(np.isfinite(excess), excess, 1e300)))
+    worst = worst_plant(excess)
     note = ""
     if excess[worst] > 0:
         error = found.errors[worst]

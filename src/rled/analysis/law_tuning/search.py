@@ -17,6 +17,7 @@ from rled.analysis.law_tuning.budget import (
     runs,
     unlimited,
     verdict,
+    worst_plant,
 )
 from rled.control.protocol import Controller
 from rled.control.registry import controller
@@ -54,6 +55,10 @@ SIGNED = 3.0
 #: The search's runs: RODAS at rtol 1e-6 (the winner is verified at :data:`VERIFY`); a
 #: candidate whose state passes 1e4 or that needs more than 10⁵ evaluations fails fast.
 SEARCH = SolverOptions(rtol=1e-6, atol=1e-8, divergence_limit=1e4, max_evaluations=100_000)
+
+#: Output samples of a search run over the horizon (the verification reads
+#: :data:`rled.analysis.law_tuning.budget.VERIFY_SAMPLES`).
+SEARCH_SAMPLES = 5000
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -130,8 +135,15 @@ class LawSpace:
 
     @property
     def origin(self) -> FloatArray:
-        """x of the procedure gains."""
-        return np.array([1.0 if lo == -SIGNED else 0.0 for lo, _ in self.bounds])
+        """x of the procedure gains: 0 for a log-scaled gain, the sign of its value for a
+        "signed" one (a negative K̄_D is −1 × its magnitude)."""
+        out: list[float] = []
+        for (name, how), size in zip(self.fields, self._sizes, strict=True):
+            if how == "signed":
+                out += list(np.where(np.asarray(getattr(self.base, name)) < 0, -1.0, 1.0))
+            else:
+                out += [0.0] * size
+        return np.array(out)
 
     def controller(self, x: FloatArray) -> Controller:
         """The law at x."""
@@ -149,9 +161,11 @@ class LawSpace:
                 changes[name] = float(scaled) if np.ndim(value) == 0 else scaled
         return replace(self.base, **changes)  # type: ignore[type-var]
 
-    def gains(self, c: Controller) -> dict[str, Any]:
-        """The searched gains of ``c``, for a report."""
-        return {name: np.asarray(getattr(c, name)).tolist() for name, _ in self.fields}
+
+def searched_gains(c: Controller, kind: str) -> dict[str, Any]:
+    """The gains of ``c`` that the search of ``kind`` varies (:data:`SEARCHED`), for a
+    report."""
+    return {name: np.asarray(getattr(c, name)).tolist() for name, _ in SEARCHED[kind]}
 
 
 def costs(found: Summaries, count: int, budget: Budget) -> FloatArray:
@@ -205,7 +219,8 @@ def tune_law(
 
         def cost(xs: FloatArray, plants: list[Plant] = plants) -> FloatArray:
             laws = [space.controller(xs[:, s]) for s in range(xs.shape[1])]
-            return costs(runs(sc, plants, laws, budget, SEARCH), len(laws), budget)
+            found = runs(sc, plants, laws, budget, SEARCH, samples=SEARCH_SAMPLES)
+            return costs(found, len(laws), budget)
 
         def step(*_: object) -> None:
             done[0] += 1
@@ -216,17 +231,16 @@ def tune_law(
             maxiter=settings.generations, seed=settings.seed, polish=False, callback=step,
         )  # fmt: skip
         best, init = res.x, res.population
-        check = runs(sc, verification, [space.controller(best)], budget, SEARCH)
+        check = runs(sc, verification, [space.controller(best)], budget, SEARCH,
+                     samples=SEARCH_SAMPLES)  # fmt: skip
         excess = budget.excess(check)
         if not np.any(excess > 0):
             break
-        plants = [
-            *plants,
-            verification[int(np.argmax(np.where(np.isfinite(excess), excess, 1e300)))],
-        ]
+        plants = [*plants, verification[worst_plant(excess)]]
     report(total, total)
     c = space.controller(best)
-    return verdict(sc, kind, kind, c, space.gains(c), budget, verification, certified=False)
+    return verdict(sc, kind, kind, c, searched_gains(c, kind), budget, verification,
+                   certified=False)  # fmt: skip
 
 
 def certified_proposition1(
@@ -265,9 +279,9 @@ def certified_proposition1(
         return Verdict(kind="proposition1", label=label, controller=None, gains={}, certified=True,
                        meets=False, settling=nan, peak_voltage=nan, peak_current=nan,
                        final_error=nan, plants=0, breaking=0, note=str(exc))  # fmt: skip
-    space = LawSpace(base=found.controller, fields=SEARCHED["proposition1"], spread=2.0)
-    return verdict(sc, "proposition1", label, found.controller, space.gains(found.controller),
-                   budget, verification, certified=True)  # fmt: skip
+    gains = searched_gains(found.controller, "proposition1")
+    return verdict(sc, "proposition1", label, found.controller, gains, budget, verification,
+                   certified=True)  # fmt: skip
 
 
 def tune_all(
