@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import rled
+from rled.analysis.compare import compare
 from rled.cli import main
 from rled.control.baselines.torque import StaticMotorModel
 from rled.control.registry import KINDS
@@ -182,6 +183,42 @@ def test_cli_compare(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert doc["cascade"]["needs"]["sensors"] == "q, dq, i"  # what each law needs
     assert "measures" in text
     assert (out / "comparison.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_compare_runs_the_current_loops_at_their_own_rate(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sampled at 1 ms, past the cascade's single-rate limit (0.87 ms), the cascade
+    diverges; with its current loop at 0.1 ms (multirate) it regulates, and Tarn's law
+    runs whole at that rate.  A period that does not divide T, or a continuous loop,
+    is refused in one line."""
+    text = rled.embedded_scenarios()["paper"].replace("duration = 50.0", "duration = 0.15")
+    path = tmp_path / "sampled.toml"
+    path.write_text(text.replace("epsilon = 0.27", "epsilon = 0.27\nsample_time = 0.001", 1))
+    args = ["compare", str(path), "--controllers", "cascade,tarn"]
+    assert main(["compare", str(path), "--controllers", "cascade", "--out",
+                 str(tmp_path / "single")]) == 0  # fmt: skip
+    single = json.loads((tmp_path / "single" / "comparison.json").read_text())
+    assert "diverged" in single["cascade"]
+    assert main([*args, "--current-sample-time", "1e-4", "--out", str(tmp_path / "multi")]) == 0
+    assert "current loops at 0.1 ms" in capsys.readouterr().out
+    multi = json.loads((tmp_path / "multi" / "comparison.json").read_text())
+    ideal = compare(rled.parse_scenario(text), ["cascade", "tarn"])  # continuous time
+    for run in ideal:  # where the continuous loop is at 0.15 s
+        assert run.metrics is not None
+        np.testing.assert_allclose(multi[run.kind]["final_error"], run.metrics.final_error,
+                                   rtol=0.01, atol=2e-3, err_msg=run.kind)  # fmt: skip
+    for bad, message in (
+        ("3e-4", "must divide controller.sample_time"),
+        ("-1e-4", "--current-sample-time: expected a positive number"),
+    ):
+        assert main([*args, f"--current-sample-time={bad}"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
+    cont = tmp_path / "continuous.toml"
+    cont.write_text(text)
+    assert main(["compare", str(cont), "--current-sample-time", "1e-4"]) == 2
+    assert "needs a sampled loop" in capsys.readouterr().err
 
 
 def test_cli_compare_bad_controllers(capsys: pytest.CaptureFixture[str]) -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import rled
-from rled.control.emulated import Emulated
+from rled.control.emulated import Emulated, MultirateCascade
 
 
 @pytest.mark.parametrize(
@@ -55,3 +55,45 @@ def test_a_law_that_measures_current_reads_the_current_sensor(paper: rled.Scenar
     assert np.abs(run(paper, "cascade", sensors(0.5, seed=1)).q - noisy.q).max() > 0
     pd = run(paper, "pd_gravity", sensors(0.0))
     np.testing.assert_array_equal(pd.q, run(paper, "pd_gravity", sensors(0.5)).q)
+
+
+def test_the_multirate_cascade_converges_as_both_rates_rise(paper: rled.Scenario) -> None:
+    """Position loop every T, current loop every T/10: at first order in the rates it
+    approaches the continuous cascade, and at T = 1 ms it runs where the single-rate
+    emulation at 1 ms, past its stability limit (0.87 ms, module docstring), diverges."""
+    law = paper.regulator("cascade")
+    kw = {"duration": 0.3, "output_interval": 1e-3, "solver": paper.solver}
+    cont = rled.simulate(paper.plant, law, paper.initial_state, **kw)  # type: ignore[arg-type]
+    err = []
+    for T in (1e-3, 2.5e-4):
+        loop = MultirateCascade(law, T / 10, T)  # type: ignore[arg-type]
+        traj = rled.simulate(paper.plant, loop, paper.initial_state, **kw)  # type: ignore[arg-type]
+        err.append(np.abs(traj.q - cont.q).max())
+    assert 2.5 < err[0] / err[1] < 6.0, err  # a quarter of both periods, about a quarter
+    with pytest.raises(rled.SimulationError, match="diverged"):
+        rled.simulate(paper.plant, Emulated(law, 1e-3), paper.initial_state, **kw)  # type: ignore[arg-type]
+
+
+def test_the_multirate_cascade_holds_i_star_between_position_samples(
+    paper: rled.Scenario,
+) -> None:
+    """i* changes only every m-th step; with m = 1 the loop is the single-rate emulation
+    step for step (the current loop through the law's own voltage and rate)."""
+    law = paper.regulator("cascade")
+    rng = np.random.default_rng(1)
+    samples = [(rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)) for _ in range(9)]
+    three = MultirateCascade(law, 1e-4, 3e-4)  # type: ignore[arg-type]
+    refs = []
+    for q, dq, i in samples:
+        three.step(q, dq, i)
+        refs.append(three.recorded_states()["current_reference"])
+    for k in range(len(samples)):
+        expected = law.current_reference(*samples[k - k % 3][:2])  # type: ignore[attr-defined]
+        np.testing.assert_array_equal(refs[k], expected)
+    one, single = MultirateCascade(law, 1e-4, 1e-4), Emulated(law, 1e-4)  # type: ignore[arg-type]
+    for q, dq, i in samples:
+        np.testing.assert_allclose(one.step(q, dq, i), single.step(q, dq, i=i), rtol=1e-12)
+    states = [x.recorded_states()["current_integral"] for x in (one, single)]
+    np.testing.assert_allclose(*states, rtol=1e-12)
+    with pytest.raises(rled.ParameterError, match="whole multiple"):
+        MultirateCascade(law, 1e-4, 2.5e-4)  # type: ignore[arg-type]

@@ -5,9 +5,14 @@ Each law runs in the loop the scenario describes: its plant with its limits
 is set, sampled through the scenario's sensors (Proposition 1 in its Tustin form,
 :class:`rled.control.sampled.SampledProposition1`; every other law by emulation,
 :class:`rled.control.emulated.Emulated`, the laws that measure current sampling i too).
-Every run is read on a grid that resolves it (:func:`resolving_interval`), so that the
-chatter detector (:mod:`rled.analysis.chatter`) and the settling times see the signal,
-not an alias of it.
+A drive closes its current loop faster than the position loop: given a current loop's
+sample time T_i (a whole divisor of T), the cascade runs multirate
+(:class:`rled.control.emulated.MultirateCascade`: i* every T, its PI every T_i), and
+Tarn's law and backstepping, which have no separate current loop but read i, run whole
+at T_i; the laws that read no current stay at T.  Every run is read on a grid that
+resolves it (:func:`resolving_interval`), so that the chatter detector
+(:mod:`rled.analysis.chatter`) and the settling times see the signal, not an alias of
+it.
 """
 
 from __future__ import annotations
@@ -20,13 +25,14 @@ import numpy as np
 
 from rled.analysis.chatter import Chatter, chatter
 from rled.analysis.metrics import Metrics, metrics, summary_dict
-from rled.control.emulated import Emulated
+from rled.control.baselines.cascade import Cascade
+from rled.control.emulated import Emulated, MultirateCascade
 from rled.control.proposition1 import Proposition1
-from rled.control.protocol import Controller, DiscreteController
+from rled.control.protocol import Controller, DiscreteController, measures_current
 from rled.control.registry import KINDS
 from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError, SimulationError
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, scalar
 from rled.sim.api import simulate
 from rled.sim.trajectory import Trajectory
 
@@ -110,9 +116,12 @@ def resolving_interval(sc: Scenario) -> float:
     return min(sc.output_interval, float(np.min(d.inductance / d.resistance)) / 4)
 
 
-def running_law(sc: Scenario, law: Controller) -> Controller | DiscreteController:
+def running_law(
+    sc: Scenario, law: Controller, current_sample_time: float | None = None
+) -> Controller | DiscreteController:
     """``law`` as the scenario runs it: itself in continuous time, else sampled at
-    ``controller.sample_time`` (module docstring).
+    ``controller.sample_time``, a law that reads i at ``current_sample_time`` where given
+    (module docstring).
 
     Parameters
     ----------
@@ -120,16 +129,52 @@ def running_law(sc: Scenario, law: Controller) -> Controller | DiscreteControlle
         The scenario.
     law : Controller
         A continuous law designed for its nominal plant.
+    current_sample_time : float, optional
+        T_i, the current loop's period [s] (needs ``controller.sample_time``).
     """
+    if current_sample_time is not None:
+        current_sample_time = current_rate(sc, current_sample_time)
     if sc.sample_time is None:
         return law
     if isinstance(law, Proposition1):
         return SampledProposition1(law, sc.sample_time, velocity=sc.velocity)
-    return Emulated(law, sc.sample_time)
+    if current_sample_time is None or not measures_current(law):
+        return Emulated(law, sc.sample_time)
+    if isinstance(law, Cascade):
+        return MultirateCascade(law, current_sample_time, sc.sample_time)
+    return Emulated(law, current_sample_time)
+
+
+def current_rate(sc: Scenario, current_sample_time: float) -> float:
+    """``current_sample_time`` [s], checked: positive, and a whole divisor of the
+    scenario's ``controller.sample_time``.
+
+    Raises
+    ------
+    ParameterError
+        The scenario runs in continuous time, or T is not a whole multiple of T_i.
+    """
+    ti = scalar("--current-sample-time", current_sample_time)
+    if sc.sample_time is None:
+        raise ParameterError(
+            "--current-sample-time needs a sampled loop (controller.sample_time); the "
+            "scenario runs in continuous time"
+        )
+    m = sc.sample_time / ti
+    if abs(m - round(m)) > 1e-9 * m or round(m) < 1:
+        raise ParameterError(
+            f"--current-sample-time must divide controller.sample_time ({sc.sample_time:g} s) "
+            f"a whole number of times; got {ti:g} s"
+        )
+    return ti
 
 
 def compare(
-    sc: Scenario, kinds: Sequence[str], laws: Mapping[str, Controller] | None = None
+    sc: Scenario,
+    kinds: Sequence[str],
+    laws: Mapping[str, Controller] | None = None,
+    *,
+    current_sample_time: float | None = None,
 ) -> list[LawRun]:
     """Run each law of ``kinds`` in the scenario's loop (module docstring) on its plant
     and from its state.
@@ -147,12 +192,14 @@ def compare(
         Controller kinds (:data:`rled.control.registry.KINDS`).
     laws : mapping of str to Controller, optional
         Per kind, the continuous law to run instead of the procedure's (tuned gains).
+    current_sample_time : float, optional
+        T_i, the current loop's period of the laws that read i [s] (module docstring).
     """
     chosen = dict(laws or {})
     out = []
     step = resolving_interval(sc)
     for kind in kinds:
-        law = chosen.get(kind) or sc.regulator(kind)
+        law = running_law(sc, chosen.get(kind) or sc.regulator(kind), current_sample_time)
         try:
             traj = _run(sc, law, sc.duration, step)
         except SimulationError as exc:
@@ -164,16 +211,19 @@ def compare(
     return out
 
 
-def _run(sc: Scenario, law: Controller, duration: float, step: float) -> Trajectory:
-    """``law`` in the scenario's loop for ``duration``, sampled every ``step``."""
-    running = running_law(sc, law)
+def _run(
+    sc: Scenario, law: Controller | DiscreteController, duration: float, step: float
+) -> Trajectory:
+    """``law`` (from :func:`running_law`) for ``duration``, sampled every ``step``."""
     return simulate(
-        sc.plant, running, sc.initial_state, duration=duration, output_interval=step,
-        solver=sc.solver, sensors=sc.sensors if running is not law else None,
+        sc.plant, law, sc.initial_state, duration=duration, output_interval=step,
+        solver=sc.solver, sensors=sc.sensors if sc.sample_time is not None else None,
     )  # fmt: skip
 
 
-def _until(sc: Scenario, law: Controller, exc: SimulationError, step: float) -> Trajectory | None:
+def _until(
+    sc: Scenario, law: Controller | DiscreteController, exc: SimulationError, step: float
+) -> Trajectory | None:
     """The run of a law that failed, up to just before it failed (to draw it), if known."""
     if not exc.t > 0.0:
         return None

@@ -12,6 +12,7 @@ from rled.analysis.compare import (
     NEEDS,
     compare,
     comparison_dict,
+    current_rate,
     legend_labels,
     parse_kinds,
 )
@@ -88,6 +89,13 @@ def add(sub: Any) -> None:
     cmp.add_argument("--generations", type=whole(1, 10_000), default=25,
                      help="--tune's generations of differential evolution per round "
                      "(default 25)")  # fmt: skip
+    cmp.add_argument(
+        "--current-sample-time", type=number(), default=None,
+        help="the current loop's period of the laws that read i [s], a whole divisor of "
+        "controller.sample_time: the cascade then runs multirate (i* every "
+        "controller.sample_time, its PI every this), Tarn's law and backstepping whole at "
+        "this rate (default: every law at controller.sample_time)",
+    )  # fmt: skip
     cmp.add_argument("--workers", type=whole(1, MAX_WORKERS), default=1,
                      help="worker processes of those runs (default 1)")  # fmt: skip
 
@@ -103,6 +111,8 @@ def command(args: argparse.Namespace) -> int:
     for rating in ratings:
         scalar("--current-rating", rating)
     sc = load(args)
+    if args.current_sample_time is not None:
+        current_rate(sc, args.current_sample_time)
     out = output_folder(args.out, Path("rled-out") / sc.name / "compare")
     claim(out, "compare")
     print(sc.title)
@@ -114,6 +124,9 @@ def command(args: argparse.Namespace) -> int:
     loop = ("continuous time" if sc.sample_time is None
             else f"sampled at T = {sc.sample_time * 1e3:g} ms (Proposition 1 Tustin, the "
             "others emulated), through the scenario's sensors")  # fmt: skip
+    if args.current_sample_time is not None:
+        loop += (f", the current loops at {args.current_sample_time * 1e3:g} ms (the cascade "
+                 "multirate, Tarn and backstepping whole)")  # fmt: skip
     print(
         f"\nevery law in {loop}, on the scenario's plant and its limits, from its initial "
         "state; torque-level baselines through the static motor model u = R Km^-1 tau + "
@@ -134,7 +147,7 @@ def command(args: argparse.Namespace) -> int:
     def cells(v: FloatArray, fmt: str) -> str:
         return " ".join("inf" if not np.isfinite(x) else format(x, fmt) for x in v)
 
-    runs = compare(sc, kinds, laws)
+    runs = compare(sc, kinds, laws, current_sample_time=args.current_sample_time)
     for r in runs:
         m, ch = r.metrics, r.chatter
         if m is None or ch is None:
@@ -163,7 +176,8 @@ def command(args: argparse.Namespace) -> int:
     )  # fmt: skip
     files = {"comparison.json": json_file(result), **figure_files(fig, "comparison", figure_kinds),
              **extra}  # fmt: skip
-    settings: dict[str, Any] = {"scenario": sc.name, "controllers": kinds, "seed": args.seed}
+    settings: dict[str, Any] = {"scenario": sc.name, "controllers": kinds, "seed": args.seed,
+                                "current_sample_time": args.current_sample_time}  # fmt: skip
     if args.tune:
         settings["tune"] = {
             "supply": args.supply, "current_rating": list(ratings), "tolerance": args.tolerance,

@@ -227,6 +227,41 @@ class Cascade(CurrentLaw):
         reference(q, dq, self.block, evaluate(self.robot, KERNEL.uses, q, dq), out)
         return out
 
+    def current_loop(
+        self, i_ref: FloatArray, xc: FloatArray, dq: FloatArray, i: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The current loop alone, driven by an i* given from outside (the multirate
+        loop's, held between position samples): u and d/dt ∫, by the law's own kernels.
+
+        The kernels form i* from (q, q̇) themselves; at q = q_d with the model's ĝ
+        replaced by K̂_m i* + K_d q̇ they form exactly the given i* (re-clamping a
+        clamped i* changes nothing), so the PI loop, its clip and its anti-windup have
+        one definition.
+
+        Parameters
+        ----------
+        i_ref : ndarray, shape (n,)
+            i* [A].
+        xc : ndarray, shape (n,)
+            The integrators.
+        dq : ndarray, shape (n,)
+            Link rates [rad/s] (the back-EMF feed-forward).
+        i : ndarray, shape (n,)
+            Measured armature currents [A].
+        """
+        model = self._held_model.copy()
+        model[: self.n] = self.motor.Km * i_ref + self.Kd * dq
+        u, rate, work = np.empty(self.n), np.empty(self.n), scratch(self.n, model)
+        self.kernel.voltage(self.q_desired, dq, i, xc, self.block, model, work, u)
+        self.kernel.rate(self.q_desired, dq, i, xc, u, self.block, model, work, rate)
+        return u, rate
+
+    @cached_property
+    def _held_model(self) -> FloatArray:
+        """A model buffer of the law's layout (its gravity entries overwritten by
+        :meth:`current_loop`)."""
+        return evaluate(self.robot, KERNEL.uses, self.q_desired, np.zeros(self.n))
+
     def derivative(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
     ) -> FloatArray:
