@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.integrate import cumulative_simpson
+from scipy.interpolate import CubicHermiteSpline
 
 import rled
 
@@ -121,35 +122,59 @@ def power_balance() -> Callable[[rled.Plant, np.ndarray, float], Balance]:
 def _by_definition(
     t: np.ndarray,
     q: np.ndarray,
+    dq: np.ndarray,
     i: np.ndarray,
     u: np.ndarray,
     q_d: np.ndarray,
     peaks: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict[str, np.ndarray]:
-    """rled.analysis.metrics' definitions (its module docstring), written out sample by
-    sample here for one run (q, i, u of shape (T, n)); ``peaks`` (|u|, |i|) where the
-    run has true peaks, else the samples' maxima."""
+    """rled.analysis.metrics' definitions (its module docstring), written out here for
+    one run (q, dq, i, u of shape (T, n)) with SciPy's cubic Hermite spline of q and q̇
+    for the signal between the samples: the settling time its last crossing of the band's
+    edges (PPoly.solve), the overshoot its largest value past q_d (at the roots of its
+    derivative); ``peaks`` (|u|, |i|) where the run has true peaks, else the samples'
+    maxima."""
     e = q - q_d
     step = np.abs(q_d - q[0])
     band = 0.02 * np.where(step > 0, step, step.max())
-    settle = []
+    direction = np.sign(q_d - q[0])
+    settle, past = [], []
     for j in range(q.shape[1]):
-        outside = np.flatnonzero(np.abs(e[:, j]) > band[j])
-        settle.append(0.0 if outside.size == 0 else
-                      (math.inf if outside[-1] == t.size - 1 else t[outside[-1] + 1]))  # fmt: skip
-    past = e * np.sign(q_d - q[0])
+        spline = CubicHermiteSpline(t, e[:, j], dq[:, j])
+        if abs(e[-1, j]) > band[j]:
+            settle.append(math.inf)
+        else:
+            edges = [spline.solve(w, extrapolate=False) for w in (band[j], -band[j])]
+            crossings = np.concatenate(edges)
+            settle.append(float(crossings.max()) if crossings.size else float(t[0]))
+        turns = spline.derivative().roots(extrapolate=False)
+        at = np.concatenate([t, turns[np.isfinite(turns)]])
+        past.append(float((spline(at) * direction[j]).max()))
+    overshoot = np.where(step > 0, 100.0 * np.array(past) / np.where(step > 0, step, 1.0), 0.0)
     return {
         "final_error": np.abs(e[-1]), "settling_time": np.array(settle),
         "peak_voltage": np.abs(u).max(axis=0) if peaks is None else peaks[0],
         "peak_current": np.abs(i).max(axis=0) if peaks is None else peaks[1],
-        "overshoot": np.maximum(100.0 * past.max(axis=0) / step, 0.0),
+        "overshoot": np.maximum(overshoot, 0.0),
         "electrical_energy": np.trapezoid(u * i, t, axis=0),
     }  # fmt: skip
+
+
+#: How closely the definitions above agree with rled's: to rounding, but for the band
+#: crossings and the turning points, which SciPy finds as eigenvalues and rled by
+#: bisection and the quadratic formula.
+DEFINITION_RTOL = {"settling_time": 1e-9, "overshoot": 1e-9}
 
 
 @pytest.fixture()
 def by_definition() -> Callable[..., dict[str, np.ndarray]]:
     return _by_definition
+
+
+@pytest.fixture()
+def definition_rtol() -> dict[str, float]:
+    """Per metric, the relative tolerance of :func:`_by_definition` against rled."""
+    return DEFINITION_RTOL
 
 
 #: A synthetic three-joint URDF arm under Proposition 1 (tests/data/three_link.urdf).

@@ -27,6 +27,7 @@ def test_summaries_are_the_metrics_of_the_batch(
     kernel: str,
     ran: tuple[str, str],
     by_definition: Callable[..., dict[str, np.ndarray]],
+    definition_rtol: dict[str, float],
 ) -> None:
     params = uncertain_parameters(paper)
     plants = [sample_scenario(paper, params, v).plant for v in draw(params, 3, seed=4)]
@@ -44,10 +45,11 @@ def test_summaries_are_the_metrics_of_the_batch(
     got = from_rows(found.rows, (found.peak_voltage, found.peak_current))
     for s, m in enumerate(got):
         q_d = paper.controller.q_desired
-        want = by_definition(batch.t, batch.q[s], batch.current[s], batch.voltage[s], q_d,
-                             peaks=(peak_u[s], peak_i[s]))  # fmt: skip
+        want = by_definition(batch.t, batch.q[s], batch.dq[s], batch.current[s],
+                             batch.voltage[s], q_d, peaks=(peak_u[s], peak_i[s]))  # fmt: skip
         for key, value in want.items():
-            np.testing.assert_allclose(getattr(m, key), value, rtol=1e-12, err_msg=key)
+            rtol = definition_rtol.get(key, 1e-12)
+            np.testing.assert_allclose(getattr(m, key), value, rtol=rtol, err_msg=key)
     assert found.stats.nfev == batch.stats.nfev
 
 

@@ -28,7 +28,7 @@ from rled.analysis.metrics import Metrics, metrics, summary_dict
 from rled.control.baselines.cascade import Cascade
 from rled.control.emulated import Emulated, MultirateCascade
 from rled.control.proposition1 import Proposition1
-from rled.control.protocol import Controller, DiscreteController, measures_current
+from rled.control.protocol import Controller, DiscreteController, is_discrete, measures_current
 from rled.control.registry import KINDS
 from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError, SimulationError
@@ -103,7 +103,8 @@ def parse_kinds(text: str) -> list[str]:
 def resolving_interval(sc: Scenario) -> float:
     """An output interval that resolves every law's loop: at most the scenario's, its
     sample time (a sampled loop, read at every hold), or a quarter of the fastest
-    electrical time constant L/R (a continuous one) [s].
+    electrical time constant L/R (a continuous one) [s]; a law whose current loop runs
+    faster is read at its own holds (:func:`compare`).
 
     Parameters
     ----------
@@ -197,9 +198,9 @@ def compare(
     """
     chosen = dict(laws or {})
     out = []
-    step = resolving_interval(sc)
     for kind in kinds:
         law = running_law(sc, chosen.get(kind) or sc.regulator(kind), current_sample_time)
+        step = law.sample_time if is_discrete(law) else resolving_interval(sc)  # every hold
         try:
             traj = _run(sc, law, sc.duration, step)
         except SimulationError as exc:

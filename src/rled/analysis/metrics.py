@@ -3,13 +3,17 @@
 Metrics follow the usual definitions for a set-point response:
 
 * final error: |q_j(T) − q_dj| at the last sample [rad];
-* 2 % settling time: the first sample time after which |q_j − q_dj| stays within
-  2 % of the joint's step |q_dj − q_j(0)| until the end of the run (a joint with no
-  step uses 2 % of the largest step of the run); ``inf`` when it never settles;
+* 2 % settling time: the last time |q_j − q_dj| leaves the band of 2 % of the joint's
+  step |q_dj − q_j(0)|, after which it stays inside until the end of the run (a joint
+  with no step uses 2 % of the largest step of the run); ``inf`` when it is outside at
+  the end.  It is found on the signal, between the samples (the cubic Hermite
+  interpolant of q and q̇, :func:`rled.sim.metrics_kernel.run_metrics`), not at the
+  next sample;
 * peaks: max_t |u_j| [V] and max_t |i_j| [A] of the simulated signal, between the
   samples too (:mod:`rled.sim.peaks`; a hand-made trajectory without them uses its
   samples);
-* overshoot: how far q_j goes past q_dj, in % of the joint's step (0 if never);
+* overshoot: how far q_j goes past q_dj, in % of the joint's step (0 if never), on the
+  same interpolant;
 * electrical energy: ∫ u_j i_j dt [J] delivered to armature j (trapezoidal rule on the
   samples; negative when the motor regenerates);
 * converged: every joint settled within the run.
@@ -84,8 +88,8 @@ def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_B
         raise ParameterError(f"band must be below 1 (a share of the step); got {band!r}")
     p = traj.peaks
     (m,) = batch_metrics(
-        traj.t, traj.q[None], traj.current[None], traj.voltage[None], q_desired, band=band,
-        peaks=None if p is None else (p.voltage[None], p.current[None]),
+        traj.t, traj.q[None], traj.dq[None], traj.current[None], traj.voltage[None],
+        q_desired, band=band, peaks=None if p is None else (p.voltage[None], p.current[None]),
     )  # fmt: skip
     return m
 
@@ -93,6 +97,7 @@ def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_B
 def batch_metrics(
     t: FloatArray,
     q: FloatArray,
+    dq: FloatArray,
     current: FloatArray,
     voltage: FloatArray,
     q_desired: FloatArray,
@@ -106,8 +111,9 @@ def batch_metrics(
     ----------
     t : ndarray, shape (T,)
         Sample times [s].
-    q, current, voltage : ndarray, shape (S, T, n)
-        Positions [rad], currents [A] and applied voltages [V] of each run.
+    q, dq, current, voltage : ndarray, shape (S, T, n)
+        Positions [rad], rates [rad/s], currents [A] and applied voltages [V] of each
+        run.
     q_desired : ndarray, shape (n,)
         Desired positions [rad].
     band : float
@@ -118,7 +124,7 @@ def batch_metrics(
     """
     from rled.sim.metrics_kernel import metric_rows
 
-    rows = metric_rows(t, q, current, voltage, q_desired, band)
+    rows = metric_rows(t, q, dq, current, voltage, q_desired, band)
     return from_rows(rows, peaks)
 
 

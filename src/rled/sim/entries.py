@@ -252,7 +252,8 @@ def summaries_of(integrate: Any, voltage: Any) -> Any:
             for k in range(times.shape[0]):
                 voltage(states[k], args, u[k])
             run_metrics(
-                times, states[:, n : 2 * n], states[:, :n], u, q_desired, band, results[s]
+                times, states[:, n : 2 * n], states[:, 2 * n : 3 * n], states[:, :n], u,
+                q_desired, band, results[s],
             )  # fmt: skip
 
     return specialised(summaries, integrate)
