@@ -279,3 +279,30 @@ def test_cli_compare_robustness_runs_every_law_on_the_same_plants(
     for a, b in zip(heads[0][1:], heads[1][1:], strict=True):
         assert [a.split(",")[c] for c in params] == [b.split(",")[c] for c in params]
     assert "converged" in capsys.readouterr().out
+
+
+def test_robustness_runs_the_given_gains_and_never_mixes_them(tmp_path: Path) -> None:
+    """A law with other gains (as --tune gives) runs on the same plants, its rows differ
+    from the design's, and a resume with the design's gains is refused, not mixed."""
+    from dataclasses import replace
+
+    from rled.io.montecarlo import robustness
+
+    text = rled.embedded_scenarios()["paper"].replace("duration = 50.0", "duration = 1.0")
+    sc = rled.parse_scenario(text)
+    design = sc.regulator("pd_gravity")
+    stiffer = replace(design, Kp=2.0 * design.Kp)  # type: ignore[type-var]
+    kw = {"samples": 2, "seed": 5}
+    ran = robustness(sc, ["pd_gravity"], out=tmp_path / "design", **kw)  # type: ignore[arg-type]
+    tuned = robustness(sc, ["pd_gravity"], out=tmp_path / "tuned",
+                       laws={"pd_gravity": stiffer}, **kw)  # type: ignore[arg-type]  # fmt: skip
+    rows = [(tmp_path / f / "pd_gravity" / "samples.csv").read_text().splitlines()
+            for f in ("design", "tuned")]  # fmt: skip
+    cols = rows[0][0].split(",")
+    drawn = [c for c, name in enumerate(cols) if name.startswith("motors.")]
+    assert rows[0][0] == rows[1][0] and drawn
+    for a, b in zip(rows[0][1:], rows[1][1:], strict=True):  # the same plants, other runs
+        assert [a.split(",")[c] for c in drawn] == [b.split(",")[c] for c in drawn] and a != b
+    assert ran["pd_gravity"].samples == tuned["pd_gravity"].samples == 2
+    with pytest.raises(rled.ParameterError, match="another scenario"):
+        robustness(sc, ["pd_gravity"], out=tmp_path / "tuned", **kw)  # type: ignore[arg-type]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,7 @@ from rled.cli.common import (
     whole,
 )
 from rled.cli.tuned import tune_laws
+from rled.control.protocol import Controller
 from rled.control.registry import KINDS
 from rled.core.validation import FloatArray, scalar
 from rled.io.files import claim, json_file, write_set
@@ -168,7 +170,7 @@ def command(args: argparse.Namespace) -> int:
     if tuned is not None:
         result["tuned"] = tuned
     if args.samples:
-        result["robustness"] = _robustness(sc, kinds, args, out / "robustness")
+        result["robustness"] = _robustness(sc, kinds, args, out / "robustness", laws)
     drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}
     fig = comparison_figure(
         drawn, sc.controller.q_desired, title=sc.title, labels=legend_labels(runs),
@@ -190,8 +192,12 @@ def command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _robustness(sc: Scenario, kinds: list[str], args: argparse.Namespace, folder: Path) -> Any:
-    """Run the Monte Carlo of every law, print its table, return its JSON."""
+def _robustness(
+    sc: Scenario, kinds: list[str], args: argparse.Namespace, folder: Path,
+    laws: Mapping[str, Controller] | None,
+) -> Any:  # fmt: skip
+    """Run the Monte Carlo of every law (the tuned ones where ``laws`` has them), print
+    its table, return its JSON."""
     import sys
 
     from tqdm import tqdm
@@ -206,11 +212,13 @@ def _robustness(sc: Scenario, kinds: list[str], args: argparse.Namespace, folder
 
     try:
         runs = robustness(sc, kinds, samples=args.samples, seed=args.seed, out=folder,
-                          workers=args.workers, progress=progress)  # fmt: skip
+                          workers=args.workers, progress=progress, laws=laws)  # fmt: skip
     finally:
         bar.close()
+    gains = ("the tuned gains where they met the budget, else the procedure's" if laws
+             else "the procedure's gains")  # fmt: skip
     print(f"\nover {args.samples} plants of the box ({sc.uncertainty.describe()}), seed "
-          f"{args.seed}; settling percentiles over the runs that converged:")  # fmt: skip
+          f"{args.seed}, {gains}; settling percentiles over the runs that converged:")  # fmt: skip
     print(f"{'controller':<13} {'converged':>10} {'settling p50 [s]':>18} {'p95 [s]':>15} "
           f"{'peak |u| p95 [V]':>18}")  # fmt: skip
     out: dict[str, Any] = {}

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
@@ -52,6 +52,8 @@ from rled.sim.scenario import Scenario
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+
+    from rled.control.protocol import Controller
 
 
 #: The run's own record in its folder (what --resume checks against).
@@ -271,12 +273,14 @@ def robustness(
     out: Path,
     workers: int = 1,
     progress: Callable[[str, int, int], None] | None = None,
+    laws: Mapping[str, Controller] | None = None,
 ) -> dict[str, MonteCarloRun]:
     """How each law degrades over the scenario's box: a Monte Carlo of ``samples``
     plants per law (:func:`rled.analysis.montecarlo.runner.montecarlo`), every law
-    designed for the nominal plant and run in continuous time, as :func:`compare` runs
-    it; the plants are the same for every law (one seed).  Each law's run goes to
-    ``out/<kind>/`` and is resumed there if it was cut short.
+    designed for the nominal plant (or given in ``laws``: tuned gains) and run in
+    continuous time; the plants are the same for every law (one seed).  Each law's run
+    goes to ``out/<kind>/`` and is resumed there if it was cut short (never with other
+    gains: they enter the scenario's digest, which the resume checks).
 
     Parameters
     ----------
@@ -294,10 +298,13 @@ def robustness(
         Worker processes.
     progress : callable, optional
         ``progress(kind, done, total)``.
+    laws : mapping of str to Controller, optional
+        Per kind, the continuous law to run instead of the design (tuned gains).
     """
     runs = {}
     for kind in kinds:
-        law = replace(sc, kind=kind, sample_time=None, sensors=None)  # continuous, as compare
+        law = replace(sc, kind=kind, sample_time=None, sensors=None,
+                      tuned=(laws or {}).get(kind))  # fmt: skip
         runs[kind] = montecarlo(
             law, samples=samples, seed=seed, out=out / kind, resume=True, workers=workers,
             progress=None if progress is None else partial(progress, kind),

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from rled.control.proposition1 import Proposition1
-from rled.control.protocol import Controller, DiscreteController, is_discrete
+from rled.control.protocol import Controller, DiscreteController, compiled_law, is_discrete
 from rled.control.registry import controller as registered_controller
 from rled.control.sampled import SampledProposition1
 from rled.core.validation import FloatArray
@@ -66,6 +66,10 @@ class Scenario:
         Encoder and noise model of the sampled loop.
     document : Mapping
         The parsed TOML document it was built from (for writing a modified copy).
+    tuned : Controller or None
+        A continuous law that runs in place of the registry's design of ``kind`` (a
+        baseline with tuned gains, for ``rled compare --tune --samples``); ``None``: the
+        design.  Its parameter block enters :meth:`digest`.
     """
 
     name: str
@@ -84,11 +88,17 @@ class Scenario:
     velocity: str = "measured"
     sensors: Sensors | None = None
     document: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    tuned: Controller | None = field(default=None, repr=False, compare=False)
 
     def digest(self) -> str:
         """SHA-256 of the parsed document (keys sorted): names this exact study in files
         that must not mix studies (Monte Carlo ``run.json``, exported controller code)."""
-        text = json.dumps(self.document, sort_keys=True, default=str)
+        doc: Mapping[str, Any] = self.document
+        if self.tuned is not None:
+            form = compiled_law(self.tuned)
+            gains = repr(self.tuned) if form is None else form.block.tolist()
+            doc = {**doc, "tuned": {"kind": self.kind, "gains": gains}}
+        text = json.dumps(doc, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()
 
     def regulator(self, kind: str) -> Controller:
@@ -102,11 +112,12 @@ class Scenario:
         return registered_controller(kind, self.plant, self.controller)
 
     def law(self) -> Controller | DiscreteController:
-        """The scenario's own regulator: ``controller.kind``, sampled when
-        ``controller.sample_time`` is set (a new one each call: a sampled one has state)."""
+        """The scenario's own regulator: ``controller.kind`` (its :attr:`tuned` law where
+        set), sampled when ``controller.sample_time`` is set (a new one each call: a
+        sampled one has state)."""
         if self.sample_time is not None:
             return SampledProposition1(self.controller, self.sample_time, velocity=self.velocity)
-        return self.regulator(self.kind)
+        return self.tuned if self.tuned is not None else self.regulator(self.kind)
 
     def simulate(
         self,
