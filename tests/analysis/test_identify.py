@@ -5,6 +5,7 @@ encoder's quantization; coverage of the intervals measured over seeds."""
 from __future__ import annotations
 
 import json
+import math
 import re
 from dataclasses import replace
 from pathlib import Path
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 
 import rled
+from rled.analysis.identify import motor
 from rled.analysis.identify.excitation import experiment
 from rled.analysis.identify.log import Log
 from rled.analysis.identify.motor import identify_motors
@@ -384,3 +386,44 @@ def test_the_chain_from_a_log_to_a_checked_box(
     capsys.readouterr()
     code = main(["check", str(out), "--json"])
     assert code == (0 if json.loads(capsys.readouterr().out)["all_hold"] else 1)
+
+
+@pytest.fixture(scope="module")
+def fast_log(record: tuple[rled.Scenario, rled.Trajectory]) -> rled.Trajectory:
+    """The same true plant under a 4 s experiment logged at 10 kHz."""
+    true, _ = record
+    T = 1e-4
+    ex = experiment(true, sample_time=T, duration=4.0, amplitude=20.0, seed=3)
+    law = Playback(voltages=ex.voltages, sample_time=T)
+    return rled.simulate(true.plant, law, true.initial_state, duration=4.0 - T,
+                         output_interval=T, solver=true.solver)  # fmt: skip
+
+
+def test_simex_removes_the_bias_of_the_position_error_at_10_khz(
+    record: tuple[rled.Scenario, rled.Trajectory],
+    fast_log: rled.Trajectory,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """2e-5 rad of white position noise at 10 kHz: an input error through the rates
+    Δq/T that biases L beyond its interval (the coverage table's 10 kHz cells, 0 of 20).
+    SIMEX (Cook & Stefanski 1994) corrects it: every true value in its box, and the
+    error of L smaller on every joint, for each of 3 seeds."""
+    true, _ = record
+    exact = truth(true)
+    rng = np.random.default_rng(0)
+    for seed in range(3):
+        base = measured(fast_log, seed)
+        noisy = replace(base, q=fast_log.q + rng.normal(0.0, 2e-5, fast_log.q.shape))
+        fit = identify_motors(noisy)
+        with monkeypatch.context() as m:
+            m.setattr(motor, "SIMEX_SHARE", math.inf)
+            plain = identify_motors(noisy)
+        held = [np.all((f.lo <= exact[j]) & (exact[j] <= f.hi)) for j, f in enumerate(fit.joints)]
+        assert all(held), (seed, [(f.lo, f.hi) for f in fit.joints], exact)
+        missed = [not np.all((f.lo <= exact[j]) & (exact[j] <= f.hi))
+                  for j, f in enumerate(plain.joints)]  # fmt: skip
+        assert any(missed), seed  # the bias the correction removes is real
+        for j, (f, p) in enumerate(zip(fit.joints, plain.joints, strict=True)):
+            assert f.position_noise_share > motor.SIMEX_SHARE and np.any(f.simex != 0)
+            assert abs(f.inductance - exact[j, 0]) < abs(p.inductance - exact[j, 0]), (seed, j)
+            assert np.all(p.simex == 0)

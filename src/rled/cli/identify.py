@@ -99,7 +99,11 @@ def command(args: argparse.Namespace) -> int:
               f"between samples, {fit.covariance} covariance")  # fmt: skip
         if np.any(fit.systematic > 0):
             parts = ", ".join(f"{x:.3g}" for x in fit.systematic)
-            print(f"  joint {j + 1} of each half-width, systematic (the inter-sample model): "
+            print(f"  joint {j + 1} of each half-width, systematic (the inter-sample model and "
+                  f"the SIMEX correction): {parts}")  # fmt: skip
+        if np.any(fit.simex != 0):
+            parts = ", ".join(f"{x:+.3g}" for x in fit.simex)
+            print(f"  joint {j + 1} SIMEX correction for the position error (L, R, K_b): "
                   f"{parts}")  # fmt: skip
         if fit.condition > POOR_EXCITATION:
             warnings.warn(
@@ -112,8 +116,10 @@ def command(args: argparse.Namespace) -> int:
             warnings.warn(
                 f"joint {j + 1}: the error in the logged positions (noise or quantization) "
                 f"explains {100 * fit.position_noise_share:.0f} % of the residual variance; "
-                "it biases the fit, so the intervals may not hold the true values (use a "
-                "finer encoder, log the motor-side encoder, or log at a lower rate)",
+                "it biases the fit, which SIMEX corrects and counts in the interval for an "
+                "error white from sample to sample (an encoder's steps on slow motion are "
+                "not: use a finer encoder, log the motor-side encoder, or log at a lower "
+                "rate)",
                 RLEDWarning,
                 stacklevel=1,
             )
@@ -246,6 +252,7 @@ def report_dict(ident: MotorIdentification, source: str, sc: Scenario) -> dict[s
                 "position_noise_share": f.position_noise_share,
                 "whiteness_p": f.whiteness_p, "inter_sample": f.inter_sample,
                 "covariance": f.covariance, "systematic": f.systematic.tolist(),
+                "simex": f.simex.tolist(),
             }
             for f in ident.joints
         ],

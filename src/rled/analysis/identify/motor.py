@@ -57,6 +57,9 @@ SAMPLES_PER_PARAMETER = 25
 #: Largest condition number of the scaled Jacobian for which all parameters count as
 #: identified.
 CONDITION = 1e8
+#: SIMEX (:func:`simex`): the position-error variances added, in units of σ_q², the
+#: replicates per level, and the position-noise share above which it runs.
+SIMEX_LEVELS, SIMEX_REPLICATES, SIMEX_SHARE = (0.5, 1.0, 1.5, 2.0), 3, 0.1
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,6 +101,10 @@ class MotorFit:
         (zero where u is held).
     covariance : {"white", "hac"}
         The intervals' covariance: Gauss-Newton's for white residuals, else Newey-West's.
+    simex : ndarray, shape (3,)
+        The errors-in-variables correction of L, R, K_b that :func:`simex` applied (zero
+        where the position error explains under :data:`SIMEX_SHARE` of the residual);
+        its size is also in ``systematic``.
     """
 
     inductance: float
@@ -116,6 +123,7 @@ class MotorFit:
     inter_sample: str
     covariance: str
     systematic: FloatArray
+    simex: FloatArray
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -301,9 +309,16 @@ def identify_motors(
         sigma_q = position_noise(log.q[:, j])
         a, beta = _held(L, R, T)
         share = sol.x[2] ** 2 * sigma_q**2 * 2.0 * beta**2 / ((1.0 + a) * T**2) / sigma2
+        correction = np.zeros(3)
+        if share > SIMEX_SHARE:
+            corrected = simex(log.q[:, j], i, log.u[:, j], T, sol.x, mode, sigma_q, seed=j)
+            correction = corrected - est
+            est = corrected
+            systematic = systematic + np.abs(correction)
         fits.append(
             MotorFit(
-                inductance=L, resistance=R, back_emf=float(sol.x[2]), std=std,
+                inductance=float(est[0]), resistance=float(est[1]), back_emf=float(est[2]),
+                std=std, simex=correction,
                 lo=est - quantile * std - systematic, hi=est + quantile * std + systematic,
                 systematic=systematic,
                 initial_current=float(sol.x[3]), residual_rms=float(np.sqrt(np.mean(r**2))),
@@ -315,6 +330,59 @@ def identify_motors(
     return MotorIdentification(joints=tuple(fits), confidence=confidence, samples=N)
 
 
+def simex(
+    q: FloatArray,
+    i: FloatArray,
+    u: FloatArray,
+    T: float,
+    p: FloatArray,
+    inter_sample: str,
+    sigma_q: float,
+    *,
+    seed: int,
+) -> FloatArray:
+    """(L, R, K_b) corrected for the error in the logged positions by simulation-
+    extrapolation (SIMEX: Cook & Stefanski, "Simulation-extrapolation estimation in
+    parametric measurement error models", JASA 89, 1994; Carroll, Ruppert, Stefanski &
+    Crainiceanu, *Measurement Error in Nonlinear Models*, 2nd ed., 2006, Ch. 5).
+
+    The position error of variance σ_q² enters the interval rates as an input error that
+    biases the output-error fit.  SIMEX adds more of it, white of variance λσ_q² for λ in
+    :data:`SIMEX_LEVELS` (:data:`SIMEX_REPLICATES` seeded draws each), refits, and
+    extrapolates the mean estimates, a quadratic in λ through λ = 0 (the fit itself), to
+    λ = −1: no position error.  The quadratic extrapolant is known to under-correct a
+    strongly curved bias; the caller counts the correction itself as systematic.
+
+    Parameters
+    ----------
+    q, i, u : ndarray, shape (N,)
+        Logged positions [rad], currents [A] and voltages [V] of one joint.
+    T : float
+        Sample time [s].
+    p : ndarray, shape (4,)
+        The fit (log L, log R, K_b, i₀): the refits' starting point.
+    inter_sample : {"held", "linear", "quadratic"}
+        The fit's inter-sample model.
+    sigma_q : float
+        σ_q [rad] (:func:`position_noise`).
+    seed : int
+        Seed of the added errors.
+    """
+    rng = np.random.default_rng(seed)
+    levels = [0.0, *SIMEX_LEVELS]
+    means = [_theta(p)[:3]]
+    for lam in SIMEX_LEVELS:
+        fits = []
+        for _ in range(SIMEX_REPLICATES):
+            noisy = q + rng.normal(0.0, math.sqrt(lam) * sigma_q, q.shape)
+            v = np.diff(noisy) / T
+            start = (math.exp(p[0]), math.exp(p[1]), float(p[2]))
+            fits.append(_theta(_output_error(i, u, v, T, start, inter_sample, p[3]).x)[:3])
+        means.append(np.mean(fits, axis=0))
+    coef = np.polynomial.polynomial.polyfit(levels, np.array(means), 2)  # (3, 3)
+    return np.asarray(coef[0] - coef[1] + coef[2])
+
+
 def _output_error(
     i: FloatArray,
     u: FloatArray,
@@ -322,13 +390,15 @@ def _output_error(
     T: float,
     start: tuple[float, float, float],
     inter_sample: str,
+    i0: float | None = None,
 ) -> Any:
-    """The least-squares fit of :func:`predict` to i in (log L, log R, K_b, i₀)."""
+    """The least-squares fit of :func:`predict` to i in (log L, log R, K_b, i₀), from
+    ``start`` (L, R, K_b) and i₀ (default: the first current sample)."""
 
     def residual(p: FloatArray) -> FloatArray:
         return predict(_theta(p), u, v, T, inter_sample) - i
 
-    p0 = np.array([math.log(start[0]), math.log(start[1]), start[2], i[0]])
+    p0 = np.array([math.log(start[0]), math.log(start[1]), start[2], i[0] if i0 is None else i0])
     return least_squares(residual, p0, method="lm", x_scale="jac")
 
 
