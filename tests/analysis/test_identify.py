@@ -299,6 +299,8 @@ def test_the_position_error_is_found_only_where_the_log_has_it() -> None:
     noisy = q + np.random.default_rng(3).normal(0.0, 2e-5, q.shape)
     assert position_noise(noisy) == pytest.approx(2e-5, rel=0.05)
     assert position_noise(q) < 1e-8
+    slow = 1e-3 * np.sin(0.2 * t)  # about 2 encoder steps over 8 s: Δ³q is mostly zero
+    assert position_noise(np.round(slow / step) * step) == pytest.approx(step / np.sqrt(12))
 
 
 def test_identify_never_writes_over_its_log_or_into_a_missing_folder(

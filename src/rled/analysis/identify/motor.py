@@ -208,16 +208,29 @@ def position_noise(q: FloatArray) -> float:
     smallest change in q for an encoder step, as before, reported 168 % and 803 % on logs
     with no quantization at all.)
 
+    Where the motion is slow against an encoder's step, most third differences are zero
+    and their median says nothing; a log whose positions all lie on the lattice of its
+    smallest step Δ (within 1e-6 of a step) is an encoder's, and then σ_q is at least
+    Δ/√12, the error of a uniform quantizer (Widrow & Kollár, *Quantization Noise*, 2008).
+
     Parameters
     ----------
     q : ndarray, shape (N,)
         Logged positions [rad].
     """
-    d3 = np.diff(np.asarray(q, dtype=float), 3)
+    q = np.asarray(q, dtype=float)
+    d3 = np.diff(q, 3)
     if d3.size == 0:
         return 0.0
-    mad = float(np.median(np.abs(d3 - np.median(d3))))
-    return 1.4826 * mad / math.sqrt(20.0)
+    mad = 1.4826 * float(np.median(np.abs(d3 - np.median(d3)))) / math.sqrt(20.0)
+    moves = np.abs(np.diff(q))
+    moves = moves[moves > 0]
+    if moves.size:
+        quantum = float(moves.min())
+        counts = q / quantum
+        if np.all(np.abs(counts - np.round(counts)) < 1e-6):
+            return max(mad, quantum / math.sqrt(12.0))
+    return mad
 
 
 def identify_motors(
