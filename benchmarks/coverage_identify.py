@@ -15,7 +15,7 @@ log it cannot use), the share warned (position noise over 20 % of the residual, 
 residuals that fail the whiteness test), and the largest mean relative error of L, R
 and K_b.
 
-Run by hand: ``python benchmarks/coverage_identify.py --seeds 20`` (2 workers; about 15
+Run by hand: ``python benchmarks/coverage_identify.py --seeds 20`` (2 workers; about 25
 minutes on this machine).  Not a speed benchmark: it measures what the intervals are
 worth.
 """

@@ -25,8 +25,10 @@ probability at least c.
 Assumptions (what biases it): white current-sensor noise; u as applied (the driver's
 output equals the command, PWM averaged); eq. (1) itself (no brush drop, no
 temperature drift of R within the log); q̇ linear within an interval (error of order
-K_b q⃛ T³/τ), and encoder quantization small against the motion (it enters v_k as an
-input error).
+K_b q⃛ T³/τ).  The error in the logged positions enters v_k as an input error, which
+biases an output-error fit; where it explains over :data:`SIMEX_SHARE` of the residual,
+:func:`simex` corrects the estimate for it (white from sample to sample, of the size
+:func:`position_noise` finds) and the correction also widens the interval.
 """
 
 from __future__ import annotations
