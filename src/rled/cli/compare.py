@@ -124,7 +124,7 @@ def command(args: argparse.Namespace) -> int:
     if args.tune:
         tuned, laws, extra = tune_laws(sc, kinds, args, ratings, figure_kinds)
     loop = ("continuous time" if sc.sample_time is None
-            else f"sampled at T = {sc.sample_time * 1e3:g} ms (Proposition 1 Tustin, the "
+            else f"the sampled loop at T = {sc.sample_time * 1e3:g} ms (Proposition 1 Tustin, the "
             "others emulated), through the scenario's sensors")  # fmt: skip
     if args.current_sample_time is not None:
         loop += (f", the current loops at {args.current_sample_time * 1e3:g} ms (the cascade "
