@@ -32,7 +32,7 @@ from rled.control.protocol import Controller, DiscreteController, is_discrete, m
 from rled.control.registry import KINDS
 from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError, SimulationError
-from rled.core.validation import FloatArray, scalar
+from rled.core.validation import FloatArray, scalar, whole_multiple
 from rled.sim.api import simulate
 from rled.sim.trajectory import Trajectory
 
@@ -161,8 +161,7 @@ def current_rate(sc: Scenario, current_sample_time: float) -> float:
             "--current-sample-time needs a sampled loop (controller.sample_time); the "
             "scenario runs in continuous time"
         )
-    m = sc.sample_time / ti
-    if abs(m - round(m)) > 1e-9 * m or round(m) < 1:
+    if not whole_multiple(sc.sample_time, ti):
         raise ParameterError(
             f"--current-sample-time must divide controller.sample_time ({sc.sample_time:g} s) "
             f"a whole number of times; got {ti:g} s"

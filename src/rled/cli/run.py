@@ -18,7 +18,7 @@ from typing import IO, TYPE_CHECKING, Any
 from rled.analysis.metrics import metrics
 from rled.cli.common import add_format, add_scenario, add_solver, load, output_folder, path
 from rled.core.errors import RLEDError, RLEDWarning
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, whole_multiple
 from rled.io.files import claim, write_metrics, write_set, write_trajectory
 from rled.io.plots import figure_files, formats
 from rled.io.scenario import Scenario
@@ -164,8 +164,7 @@ def _library(sc: Scenario, path: Path, prefix: str | None) -> CompiledRegulator:
             f"controller.sample_time is {sc.sample_time:g} s (export it again, or run the "
             "scenario it was exported from)"
         )
-    ratio = sc.output_interval / law.sample_time
-    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+    if not whole_multiple(sc.output_interval, law.sample_time):
         raise RLEDError(
             f"--controller-lib samples every {law.sample_time:g} s; simulation.output_interval "
             f"({sc.output_interval:g} s) must be a whole multiple of it"

@@ -28,7 +28,7 @@ import numpy as np
 from rled.control.baselines.cascade import Cascade
 from rled.control.protocol import Controller, measures_current
 from rled.core.errors import ParameterError
-from rled.core.validation import FloatArray, scalar
+from rled.core.validation import FloatArray, scalar, whole_multiple
 
 
 @dataclass
@@ -126,13 +126,12 @@ class MultirateCascade:
     def __post_init__(self) -> None:
         self.sample_time = scalar("current loop's sample time", self.sample_time)
         T = scalar("controller.sample_time", self.position_sample_time)
-        m = T / self.sample_time
-        if abs(m - round(m)) > 1e-9 * m or round(m) < 1:
+        self._ratio = whole_multiple(T, self.sample_time)
+        if not self._ratio:
             raise ParameterError(
                 f"controller.sample_time ({T:g} s) must be a whole multiple of the current "
                 f"loop's sample time; got {self.sample_time:g} s"
             )
-        self._ratio = round(m)
         self.reset()
 
     @property

@@ -148,6 +148,20 @@ def scalar(name: str, value: Any, *, sign: str = "positive") -> float:
     return out
 
 
+def whole_multiple(longer: float, shorter: float) -> int:
+    """``longer / shorter`` where it is a whole number of at least 1 (to 1e-9 of the
+    ratio, or of 1 below it), else 0: how many sample periods fit in an interval.
+
+    Parameters
+    ----------
+    longer, shorter : float
+        Two positive durations [s].
+    """
+    ratio = longer / shorter
+    k = round(ratio)
+    return k if k >= 1 and abs(ratio - k) <= 1e-9 * max(1.0, ratio) else 0
+
+
 def integer(name: str, value: Any, *, low: int = 1) -> int:
     """Return ``value`` if it is an integer ≥ ``low`` (booleans refused), else raise.
 

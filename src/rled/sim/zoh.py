@@ -32,7 +32,7 @@ from rled.control.protocol import DiscreteController, measures_current
 from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError
 from rled.core.interrupts import check as check_interrupt
-from rled.core.validation import FloatArray, scalar, vector
+from rled.core.validation import FloatArray, scalar, vector, whole_multiple
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.failures import Failure, failure
@@ -93,13 +93,12 @@ def simulate_sampled(
     x = vector("initial state", x0, length=3 * n, sign="finite", per="(i, q, dq)").copy()
     duration = scalar("simulation.duration", duration)
     T = regulator.sample_time
-    every = scalar("simulation.output_interval", output_interval) / T
-    if abs(every - round(every)) > 1e-9 * max(1.0, every) or round(every) < 1:
+    stride = whole_multiple(scalar("simulation.output_interval", output_interval), T)
+    if not stride:
         raise ParameterError(
             f"simulation.output_interval must be a whole multiple of controller.sample_time "
             f"({T:g} s); got {output_interval!r}"
         )
-    stride = round(every)
     steps = int(np.floor(duration / T * (1 + 1e-12)))
     regulator.reset()
     current = measures_current(regulator)

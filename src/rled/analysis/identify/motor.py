@@ -386,12 +386,12 @@ def simex(
     rng = np.random.default_rng(seed)
     levels = [0.0, *SIMEX_LEVELS]
     means = [_theta(p)[:3]]
+    start = (math.exp(p[0]), math.exp(p[1]), float(p[2]))
     for lam in SIMEX_LEVELS:
         fits = []
         for _ in range(SIMEX_REPLICATES):
             noisy = q + rng.normal(0.0, math.sqrt(lam) * sigma_q, q.shape)
             v = np.diff(noisy) / T
-            start = (math.exp(p[0]), math.exp(p[1]), float(p[2]))
             fits.append(_theta(_output_error(i, u, v, T, start, inter_sample, p[3]).x)[:3])
         means.append(np.mean(fits, axis=0))
     coef = np.polynomial.polynomial.polyfit(levels, np.array(means), 2)  # (3, 3)

@@ -52,7 +52,7 @@ from rled.control.proposition1 import GAIN_NAMES, Proposition1
 from rled.control.registry import KINDS
 from rled.control.sampled import VELOCITY_SOURCES
 from rled.core.errors import ParameterError, ScenarioError
-from rled.core.validation import FloatArray, required, scalar, vector
+from rled.core.validation import FloatArray, required, scalar, vector, whole_multiple
 from rled.io.scenario.schema import KEYS, check_keys, present, suggest, table
 from rled.model.drives import Drives
 from rled.model.friction import Friction
@@ -218,8 +218,7 @@ def _build(doc: Mapping[str, Any], name: str, base_dir: Path) -> Scenario:
     check_output_size(duration, interval)
     if sample_time is not None:
         check_output_size(duration, sample_time)  # the sampled loop keeps every sample
-        ratio = interval / sample_time
-        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        if not whole_multiple(interval, sample_time):
             raise ScenarioError(
                 "simulation.output_interval must be a whole multiple of controller.sample_time "
                 f"({sample_time:g} s); got {interval!r}"
