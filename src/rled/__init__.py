@@ -18,19 +18,21 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "AdaptivePD": "rled.control.baselines.adaptive_pd",
     "Batch": "rled.sim.trajectory",
+    "CheckReport": "rled.analysis.certify.check",
     "CompiledRegulator": "rled.export.loader",
     "Controller": "rled.control.protocol",
     "DiscreteController": "rled.control.protocol",
     "Drives": "rled.model.drives",
+    "Failure": "rled.sim.failures",
     "Friction": "rled.model.friction",
     "Metrics": "rled.analysis.metrics",
     "MissingDependencyError": "rled.core.errors",
     "OpenLoop": "rled.control.open_loop",
-    "ParameterError": "rled.core.errors",
     "PD": "rled.control.baselines.pd",
     "PDGravity": "rled.control.baselines.pd_gravity",
     "PI2D": "rled.control.baselines.pi2d",
     "PID": "rled.control.baselines.pid",
+    "ParameterError": "rled.core.errors",
     "PlanarTwoLink": "rled.model.robots.planar2",
     "Plant": "rled.model.plant",
     "Proposition1": "rled.control.proposition1",
@@ -45,6 +47,8 @@ _EXPORTS = {
     "SolverOptions": "rled.sim.options",
     "SolverStats": "rled.sim.trajectory",
     "Trajectory": "rled.sim.trajectory",
+    "TuneResult": "rled.analysis.tune",
+    "TuneSettings": "rled.analysis.tune",
     "URDFRobot": "rled.model.robots.urdf",
     "Uncertainty": "rled.model.uncertainty",
     "check": "rled.analysis.certify.check",
@@ -55,6 +59,7 @@ _EXPORTS = {
     "parse_scenario": "rled.io.scenario",
     "simulate": "rled.sim.api",
     "simulate_many": "rled.sim.api",
+    "summarise_many": "rled.sim.api",
     "tune": "rled.analysis.tune",
 }
 
@@ -64,10 +69,12 @@ __all__ = [
     "PID",
     "AdaptivePD",
     "Batch",
+    "CheckReport",
     "CompiledRegulator",
     "Controller",
     "DiscreteController",
     "Drives",
+    "Failure",
     "Friction",
     "Metrics",
     "MissingDependencyError",
@@ -88,6 +95,8 @@ __all__ = [
     "SolverOptions",
     "SolverStats",
     "Trajectory",
+    "TuneResult",
+    "TuneSettings",
     "URDFRobot",
     "Uncertainty",
     "check",
@@ -98,6 +107,7 @@ __all__ = [
     "parse_scenario",
     "simulate",
     "simulate_many",
+    "summarise_many",
     "tune",
 ]
 
@@ -116,9 +126,9 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
-    from rled.analysis.certify.check import check
+    from rled.analysis.certify.check import CheckReport, check
     from rled.analysis.metrics import Metrics, metrics
-    from rled.analysis.tune import tune
+    from rled.analysis.tune import TuneResult, TuneSettings, tune
     from rled.control.baselines.adaptive_pd import AdaptivePD
     from rled.control.baselines.pd import PD
     from rled.control.baselines.pd_gravity import PDGravity
@@ -147,6 +157,7 @@ if TYPE_CHECKING:
     from rled.model.robots.urdf import URDFRobot
     from rled.model.sensors import Sensors
     from rled.model.uncertainty import Uncertainty
-    from rled.sim.api import simulate, simulate_many
+    from rled.sim.api import simulate, simulate_many, summarise_many
+    from rled.sim.failures import Failure
     from rled.sim.options import SolverOptions
     from rled.sim.trajectory import Batch, SolverStats, Trajectory

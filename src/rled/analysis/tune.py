@@ -129,7 +129,22 @@ class TuneSettings:
 
 @dataclass(frozen=True, kw_only=True)
 class TuneResult:
-    """The winner, its run, and the search's work."""
+    """The winner, its run, and the search's work.
+
+    Attributes
+    ----------
+    controller : Proposition1
+        The winning gains (with the scenario's q_d, Φ(q_d) and voltage limit).
+    metrics : Metrics
+        Its run on the nominal plant (true peaks, settling off the signal).
+    decay_rate : float
+        The slowest closed-loop eigenvalue's real part at the equilibrium, negated [1/s]
+        (:func:`rled.analysis.linearize.decay_rate`).
+    candidates_checked : int
+        Gain sets whose conditions the search evaluated over the box.
+    simulations : int
+        Closed-loop runs the search made (every plant of ``hold_on`` counted).
+    """
 
     controller: Proposition1
     metrics: Metrics
@@ -423,25 +438,3 @@ def tune_scenario(
         bound_norm=sc.bound_norm,
     )  # fmt: skip
     return ScenarioTune(result=res, settings=settings, original=original, tuned=tuned, report=rep)
-
-
-def settling_comparison(original: float, tuned: float) -> str:
-    """One line comparing the slowest joints' 2 % settling times (inf: not settled).
-
-    Parameters
-    ----------
-    original, tuned : float
-        Settling times [s] of the original and tuned gains.
-    """
-    if not math.isfinite(tuned):
-        return (
-            "tuned gains do not settle within the run's duration (slowest joint); "
-            "lengthen simulation.duration"
-        )
-    if not math.isfinite(original):
-        return "the original gains do not settle within the run; the tuned ones do"
-    if tuned <= original:
-        how = f"{original / tuned:.2f}x faster"
-    else:
-        how = f"{tuned / original:.2f}x slower"
-    return f"tuned gains settle {how} than the original (slowest joint)"

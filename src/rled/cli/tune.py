@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -10,7 +11,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from rled.analysis.tune import settling_comparison, tune_scenario
+from rled.analysis.tune import tune_scenario
 from rled.cli.check import print_report
 from rled.cli.common import (
     MAX_GENERATIONS,
@@ -147,3 +148,25 @@ def command(args: argparse.Namespace) -> int:
     print(f"  epsilon {c.epsilon:.6g}")
     print(f"wrote {out}")
     return 0 if found.report.all_hold else 1
+
+
+def settling_comparison(original: float, tuned: float) -> str:
+    """One line comparing the slowest joints' 2 % settling times (inf: not settled).
+
+    Parameters
+    ----------
+    original, tuned : float
+        Settling times [s] of the original and tuned gains.
+    """
+    if not math.isfinite(tuned):
+        return (
+            "tuned gains do not settle within the run's duration (slowest joint); "
+            "lengthen simulation.duration"
+        )
+    if not math.isfinite(original):
+        return "the original gains do not settle within the run; the tuned ones do"
+    if tuned <= original:
+        how = f"{original / tuned:.2f}x faster"
+    else:
+        how = f"{tuned / original:.2f}x slower"
+    return f"tuned gains settle {how} than the original (slowest joint)"

@@ -72,7 +72,28 @@ class InitialState:
 
 @dataclass(frozen=True, kw_only=True)
 class CheckReport:
-    """Everything ``rled check`` reports."""
+    """Everything ``rled check`` reports.
+
+    Attributes
+    ----------
+    conditions : tuple of ConditionResult
+        Every condition of Proposition 1 and Remark 2, worst case over the box, as
+        "lhs > rhs" with its margin.
+    derived : Derived
+        Remark 2's matrices (Ψ, F1-F4, K_v, K̲_P, K̲_D), each an interval over the box.
+    bounds : RobotBounds
+        The robot bounds the conditions use: k_g, k_c of (5)-(6), λ_m and λ_M of D(q).
+    radius : float
+        The certified radius, the largest r of (30) [-].
+    design_radius : float
+        The radius asked for (``design.radius``).
+    method : str
+        How the bounds were computed, in words.
+    initial : InitialState
+        Norms of the proof's initial error state x(0) (nominal and worst over the box).
+    violations : tuple of str
+        Assumptions 1-3 the plant breaks (empty when they hold).
+    """
 
     conditions: tuple[ConditionResult, ...]
     derived: Derived

@@ -226,8 +226,8 @@ class CompiledTorqueLaw(TorqueLaw):
         """The block's rows after R̂, K̂_m, K̂_b and q_d, n each; defined by each law."""
         raise NotImplementedError
 
-    #: The model terms the law's kernels read (:attr:`~rled.control.protocol.CompiledLaw.
-    #: uses`; none by default).
+    #: The model terms the law's kernels read
+    #: (:attr:`~rled.control.protocol.CompiledLaw.uses`; none by default).
     uses: ClassVar[tuple[str, ...]] = ()
 
     @property
