@@ -228,10 +228,10 @@ def test_sensitivity_slopes_and_ranking(
         assert k.cap_exact == pytest.approx(s.cap + weights[k.kind] * k.half_width)
 
 
-def test_the_readme_example_box_loads_and_checks(
+def test_the_documented_example_box_loads_and_checks(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    readme = (Path(__file__).parents[2] / "docs" / "howto" / "uncertainty.md").read_text()
     start = readme.index("```toml\n[uncertainty]\ntorque_constant") + len("```toml\n")
     block = readme[start : readme.index("```", start)]
     path = scenario_with(tmp_path, block.removeprefix("[uncertainty]\n"))

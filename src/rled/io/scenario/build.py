@@ -6,33 +6,9 @@ the file; this module checks every key once (against :mod:`.schema`) and turns e
 problem into one
 :class:`ScenarioError` line that names the key, what was expected and what was found.
 
-Keys (lists have one entry per joint unless stated)::
-
-    title = "..."
-    [robot]       model = "planar2", masses, lengths, com, inertias, gravity (9.81)
-    [motors]      torque_constant, resistance, inductance, rotor_inertia, gear_ratio,
-                  back_emf_constant (optional, defaults to torque_constant)
-    [controller]  KP, KD, KV, Gamma (one per column of Φ, or one number for all), A, B,
-                  epsilon, q_desired
-    [motors]      optional: voltage_limit, current_limit (per joint), viscous_friction,
-                  coulomb_friction (per joint), friction_side ("link"), friction_width
-                  (0.01 rad/s)
-    [controller]  optional: kind (one of rled.control.registry.KINDS: "proposition1",
-                  "pd_gravity", "pid", "pi2d", "adaptive_pd", "pd", "cascade", "tarn",
-                  "backstepping"), sample_time (s; absent: continuous), velocity ("measured",
-                  "difference", "filter"), anti_windup (false)
-    [sensors]     counts_per_revolution, encoder_side ("motor"), noise (rad),
-                  velocity_noise (rad/s), current_noise (A), seed (0); sampled loop only
-    [simulation]  duration (50 s), output_interval (0.01 s),
-                  initial = { q, dq, i } (zeros), solver ("compiled" or "reference"),
-                  method ("RODAS" or "LSODA" compiled; "LSODA", "Radau" or "BDF"
-                  reference), kernel ("auto", "generated" or "generic", RODAS's),
-                  rtol (1e-8), atol (1e-10), max_evaluations (2e6)
-    [uncertainty] motors (0), robot (0); per kind, each a relative half-width, one per
-                  joint, or [[lo, hi], ...] absolute intervals: torque_constant,
-                  resistance, inductance, back_emf_constant, rotor_inertia, masses,
-                  com, inertias (rled.model.uncertainty)
-    [design]      radius (1.0), bounds ("paper" or "frobenius": the form of k_g, k_c)
+The keys, with their types, units, defaults and allowed values, are the records of
+:data:`rled.io.scenario.schema.SCHEMA`; the documentation's scenario reference is
+generated from them, so it lists exactly what this module accepts.
 """
 
 from __future__ import annotations

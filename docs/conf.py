@@ -1,0 +1,98 @@
+"""Sphinx configuration of rled's documentation site.
+
+Built by ``sphinx-build -W -n -b html docs docs/_build/html`` (warnings are errors, every
+cross-reference must resolve).  The tutorials are sphinx-gallery scripts under
+``docs/examples``, run at build time in this process, so their figures and printed output
+are the build's own; the CLI reference is read off ``rled.cli.parser()`` by sphinx-argparse
+and the scenario reference off ``rled.io.scenario.schema.SCHEMA``.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE))
+
+from schema_page import write_schema_page  # noqa: E402
+
+project = "rled"
+author = "the rled developers"
+copyright = "2026, the rled developers"
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "numpydoc",
+    "myst_parser",
+    "sphinx_gallery.gen_gallery",
+    "sphinxarg.ext",
+    "sphinx_copybutton",
+]
+
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+exclude_patterns = ["_build", "examples/*.md", "examples/GALLERY_HEADER.rst"]
+myst_enable_extensions = ["dollarmath"]
+myst_heading_anchors = 3
+
+# -- the API reference: autosummary pages from the numpydoc docstrings -----------------
+autosummary_generate = True
+autodoc_typehints = "none"  # the numpydoc sections give types, shapes and units
+autodoc_default_options = {"members": True, "inherited-members": False}
+numpydoc_show_class_members = False
+numpydoc_xref_param_type = False
+# No intersphinx (the build runs without a network): names from numpy, scipy and the
+# standard library are plain text, not missing references of rled.
+# The reference documents the public API (``rled.__all__``); a docstring that names an
+# internal module or function (``rled.sim.rodas.resolved_method``, or a bare ``KINDS``)
+# renders it as code; a name of the public API (``rled.simulate``) must resolve.
+nitpick_ignore_regex = [
+    ("py:.*", r"(numpy|np|scipy|numba|dask|collections|typing|enum|pathlib|argparse)\..*"),
+    ("py:.*", r"rled\.(core|model|control|sim|analysis|io|export|cli)(\..*)?"),
+    ("py:.*", r"(?!rled\.)[A-Za-z_]\w*(\.\w+)?"),
+]
+templates_path = ["_templates"]
+# |u| and |i| in the CLI's help are absolute values, not reStructuredText substitutions
+rst_prolog = "\n".join(
+    f".. |{name}| replace:: \\|{name}\\|" for name in ("u", "i", "q - q_d", "q - q(0)")
+)
+
+# -- the tutorials: scripts run at build time -----------------------------------------
+sphinx_gallery_conf = {
+    "examples_dirs": "examples",
+    "gallery_dirs": "tutorials",
+    "filename_pattern": r"/\d\d_",
+    "within_subsection_order": "FileNameSortKey",
+    "download_all_examples": False,
+    "show_memory": False,
+    "remove_config_comments": True,
+    "abort_on_example_error": True,
+}
+
+# -- the site ------------------------------------------------------------------------
+html_theme = "pydata_sphinx_theme"
+html_title = "rled"
+html_static_path = ["_static"]
+html_theme_options = {
+    "navigation_depth": 2,
+    "show_toc_level": 2,
+    "navbar_align": "left",
+}
+html_sidebars: dict[str, list[str]] = {}
+
+
+def _absolute_values(
+    app: Any, what: str, name: str, obj: Any, options: Any, lines: list[str]
+) -> None:
+    """Escape ``|x|`` (an absolute value in rled's docstrings) so reST reads no substitution."""
+    lines[:] = [re.sub(r"(?<!\\)\|", r"\\|", line) for line in lines]
+
+
+def setup(app: Any) -> None:
+    """Write the scenario reference from the schema; escape absolute values in docstrings."""
+    write_schema_page(HERE / "reference" / "scenario-keys.md")
+    app.connect("autodoc-process-docstring", _absolute_values)

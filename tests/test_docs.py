@@ -1,0 +1,137 @@
+"""The documentation site covers what rled offers: every public name, subcommand and
+scenario key has its reference entry, and the README stays a front page whose links land.
+
+The site itself is built (with its tutorials run) by ``.ci/run``; these checks read its
+sources, so a missing entry fails the suite before the build.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import re
+import tomllib
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import tomli_w
+
+import rled
+from rled.cli import parser
+
+ROOT = Path(__file__).parents[1]
+DOCS = ROOT / "docs"
+
+
+def _schema_page() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("schema_page", DOCS / "schema_page.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _keys(doc: dict[str, Any], table: str = "") -> set[tuple[str, str]]:
+    """(table, key) of every key of a parsed scenario, nested tables by their dotted name."""
+    out = set()
+    for key, value in doc.items():
+        out.add((table, key))
+        inner = f"{table}.{key}" if table else key
+        if isinstance(value, dict) and key not in ("locked",):  # robot.locked: joint names
+            out |= _keys(value, inner)
+    return out
+
+
+def test_every_public_name_has_its_reference_entry() -> None:
+    listed = re.findall(r"^   (\w+)$", (DOCS / "reference" / "api.rst").read_text(), re.M)
+    assert sorted(listed) == sorted(rled.__all__)
+    for name in ("TuneSettings", "TuneResult", "CheckReport", "Failure", "summarise_many"):
+        assert name in rled.__all__
+
+
+def test_the_cli_reference_is_the_parser_main_runs() -> None:
+    page = (DOCS / "reference" / "cli.rst").read_text()
+    assert ":module: rled.cli" in page and ":func: parser" in page
+    commands = next(a for a in parser()._actions if isinstance(a, argparse._SubParsersAction))
+    table = (ROOT / "README.md").read_text()
+    for name in commands.choices:  # every subcommand is also on the front page's table
+        assert f"| `rled {name}" in table or f"`rled {name} " in table, name
+
+
+def test_every_key_of_every_embedded_scenario_is_in_the_scenario_reference() -> None:
+    page = _schema_page().schema_page()
+    sections = dict(re.findall(r"^## (.+)\n\n((?:.*\n)*?)\n", page + "\n", re.M))
+    for name, text in rled.embedded_scenarios().items():
+        for table, key in _keys(tomllib.loads(text)):
+            heading = f"`[{table}]`" if table else "Top level"
+            assert f"| `{key}` |" in sections[heading], (name, table, key)
+
+
+def test_the_documented_defaults_are_the_ones_the_loader_takes(tmp_path: Path) -> None:
+    doc = tomllib.loads(rled.embedded_scenarios()["paper"])
+    for table in ("simulation", "design"):
+        doc.pop(table, None)
+    path = tmp_path / "bare.toml"
+    path.write_text(tomli_w.dumps(doc))
+    sc = rled.load_scenario(path)
+    schema = _schema_page().SCHEMA
+    default = {(t, k.name): k.default for t, keys in schema.items() for k in keys}
+    taken = {
+        ("simulation", "duration"): sc.duration,
+        ("simulation", "output_interval"): sc.output_interval,
+        ("simulation", "rtol"): sc.solver.rtol,
+        ("simulation", "atol"): sc.solver.atol,
+        ("simulation", "max_evaluations"): sc.solver.max_evaluations,
+        ("design", "radius"): sc.radius,
+    }
+    for key, value in taken.items():
+        assert float(default[key]) == value, key
+    assert default["simulation", "kernel"] == repr(sc.solver.kernel)
+    assert default["design", "bounds"] == repr(sc.bound_norm)
+    assert default["controller", "kind"] == repr(sc.kind)
+
+
+def test_the_readme_is_a_front_page_whose_links_land() -> None:
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 200
+    links = re.findall(r"\]\(((?:docs|benchmarks)/[^)#]+)(?:#[^)]*)?\)", readme)
+    assert links
+    for link in links:
+        assert (ROOT / link).is_file(), link
+
+
+def test_the_how_to_scenario_from_scratch_loads_as_written(tmp_path: Path) -> None:
+    page = (DOCS / "howto" / "scenario.md").read_text()
+    block = re.search(r"```toml\n(.*?)```", page, re.S)
+    assert block is not None
+    path = tmp_path / "my.toml"
+    path.write_text(block.group(1))
+    sc = rled.load_scenario(path)
+    assert sc.title == "my arm" and sc.plant.n == 2
+
+
+def test_the_documented_signs_are_the_ones_the_loader_enforces(tmp_path: Path) -> None:
+    """Zero is refused where the reference says "> 0" and accepted where it says "≥ 0"."""
+    schema = _schema_page().SCHEMA
+    paper = tomllib.loads(rled.embedded_scenarios()["paper"])
+    checked = 0
+    for table in ("robot", "motors", "simulation", "sensors", "design"):
+        for k in schema[table]:
+            if k.allowed not in ("> 0", "≥ 0") or (table == "robot" and k.name not in paper[table]):
+                continue
+            doc = tomllib.loads(rled.embedded_scenarios()["paper"])
+            if table == "sensors":
+                doc["controller"]["sample_time"] = 1e-3
+            zero: Any = [0.0, 0.0] if "per joint" in k.kind else 0 if k.kind == "int" else 0.0
+            doc.setdefault(table, {})[k.name] = zero
+            path = tmp_path / f"{table}-{k.name}.toml"
+            path.write_text(tomli_w.dumps(doc))
+            try:
+                rled.load_scenario(path)
+                refused = False
+            except rled.ScenarioError:
+                refused = True
+            assert refused == (k.allowed == "> 0"), (table, k.name)
+            checked += 1
+    assert checked >= 20
