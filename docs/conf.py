@@ -17,6 +17,7 @@ from typing import Any
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
 
+from paths_page import write_paths_table  # noqa: E402
 from schema_page import write_schema_page  # noqa: E402
 
 project = "rled"
@@ -35,7 +36,12 @@ extensions = [
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = ["_build", "examples/*.md", "examples/GALLERY_HEADER.rst"]
+exclude_patterns = [
+    "_build",
+    "examples/*.md",
+    "examples/GALLERY_HEADER.rst",
+    "explanation/paths-table.md",
+]
 myst_enable_extensions = ["dollarmath"]
 myst_heading_anchors = 3
 
@@ -93,6 +99,7 @@ def _absolute_values(
 
 
 def setup(app: Any) -> None:
-    """Write the scenario reference from the schema; escape absolute values in docstrings."""
+    """Write the scenario reference and the paths table; escape absolute values in docstrings."""
     write_schema_page(HERE / "reference" / "scenario-keys.md")
+    write_paths_table(HERE / "explanation" / "paths-table.md")
     app.connect("autodoc-process-docstring", _absolute_values)

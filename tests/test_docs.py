@@ -135,3 +135,17 @@ def test_the_documented_signs_are_the_ones_the_loader_enforces(tmp_path: Path) -
             assert refused == (k.allowed == "> 0"), (table, k.name)
             checked += 1
     assert checked >= 20
+
+
+def test_the_paths_table_says_what_runs(paper_run: rled.Trajectory) -> None:
+    """The explanation's table is plan()'s own word, and it names the path that ran."""
+    spec = importlib.util.spec_from_file_location("paths_page", DOCS / "paths_page.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rows = {r.split(" | ")[0].lstrip("| "): r.split(" | ")[1:] for r in
+            module.paths_table().splitlines()[2:]}  # fmt: skip
+    default = rows["Proposition 1"][0]
+    st = paper_run.stats
+    assert st.solver in default and st.integrator in default and st.kernel in default
+    assert rows["Proposition 1, 24 V supply"][3].startswith("**refused**")
