@@ -1,7 +1,7 @@
-"""The README's table of the computed certificate (issue 31): for the gains of the
-``paper-fast`` scenario (a plain search, no certificate) and the paper's own, from a step
-short of q_d, on the nominal plant and the ±10 % motor box, what ``rled check
---certificate computed`` proves, with its time.
+"""The computed certificate's table (``docs/explanation/computed-certificate.md``, issue 31):
+for the gains of the ``paper-fast`` scenario (a plain search, no certificate) and the
+paper's own, from a step short of q_d, on the nominal plant and the ±10 % motor box,
+what ``rled check --certificate computed`` proves, with its time.
 
     python benchmarks/study_computed_certificate.py
 """

@@ -77,12 +77,12 @@ sphinx_gallery_conf = {
     "show_memory": False,
     "remove_config_comments": True,
     "abort_on_example_error": True,
+    "capture_repr": (),  # a cell's last value (an exit status) is not echoed
 }
 
 # -- the site ------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"
 html_title = "rled"
-html_static_path = ["_static"]
 html_theme_options = {
     "navigation_depth": 2,
     "show_toc_level": 2,

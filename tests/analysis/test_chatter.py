@@ -81,11 +81,11 @@ def test_the_sampled_cascade_chatters_at_the_supply_while_its_position_settles(
     paper: rled.Scenario,
 ) -> None:
     """The cascade's discrete current loop is unstable beyond T ≈ 0.87 ms on joint 2
-    (README: its 2 × 2 difference equation); at T = 1 ms with a 48 V supply the
-    oscillation is clipped into a limit cycle between the rails, while q settles within
-    2 %.  PD + g, sampled the same way, holds a constant voltage.  ``compare`` runs the
-    scenario's sampled loop (the path that ran is the sampled one), on a grid of one
-    sample."""
+    (docs/explanation/comparison.md: its 2 × 2 difference equation); at T = 1 ms with a
+    48 V supply the oscillation is clipped into a limit cycle between the rails, while q
+    settles within 2 %.  PD + g, sampled the same way, holds a constant voltage.
+    ``compare`` runs the scenario's sampled loop (the path that ran is the sampled one), on
+    a grid of one sample."""
     sc = replace(paper, duration=2.5, sample_time=1e-3, output_interval=0.01,
                  plant=replace(paper.plant, voltage_limit=np.full(2, 48.0)),
                  solver=rled.SolverOptions(max_evaluations=20_000_000))  # fmt: skip

@@ -11,10 +11,11 @@ widths), a point of the frontier holds
   re-simulated with the scenario's own solver settings (the cap's gains themselves where
   the tune finds nothing); ``inf`` where no certified gain set keeps its run within umax.
 
-Shorter searches were measured and dropped (``benchmarks/bench_frontier.py``, README):
-a 40-generation tune from the neighbouring point's winner gave 41 s at ±10 % (that
-winner is not certified on the wider box), a 150-generation one from the cap's gains
-20.7 s and took longer in all than nine full tunes; the full tune gives 13.85 s.
+Shorter searches were measured and dropped (``benchmarks/bench_frontier.py``,
+``docs/reference/benchmarks.md``): a 40-generation tune from the neighbouring point's
+winner gave 41 s at ±10 % (that winner is not certified on the wider box), a
+150-generation one from the cap's gains 20.7 s and took longer in all than nine full
+tunes; the full tune gives 13.85 s.
 * the binding conditions at the cap, and the tuned gains.
 
 :func:`largest_uncertainty` answers the inverse question from the frontier: the

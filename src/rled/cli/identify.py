@@ -212,7 +212,7 @@ def identified_box(ident: MotorIdentification, sc: Scenario) -> dict[str, Any]:
 
 
 def _refuse_a_misfit(ident: MotorIdentification, source: str) -> None:
-    """The rule for a box rled cannot stand behind (README, "From a robot's logs"):
+    """The rule for a box rled cannot stand behind (docs/explanation/identification.md):
     residuals that fail the whiteness test get Newey-West intervals and a warning; a
     lag-1 autocorrelation above :data:`MISFIT_LAG1` means eq. (1) under the inter-sample
     assumption does not explain the log, and no box is written."""

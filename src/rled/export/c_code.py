@@ -354,8 +354,9 @@ Check the code that will run (also after any hand edit) in rled's loop:
     rled run SCENARIO --controller-lib lib{P}.so
 
 The certificate of Proposition 1 is for the continuous-time regulator; it does not
-cover this sampled loop.  rled's README (sampled-data section) says which sample times
-the Section 4 example survives.
+cover this sampled loop.  The documentation's limits-and-sensors page
+(``docs/howto/limits-and-sensors.md``) says which sample times the Section 4 example
+survives.
 """
 
 

@@ -123,7 +123,7 @@ class SolverOptions:
     def compiled_method(self) -> str | None:
         """The method the compiled path runs, or ``None`` when none was named: then each
         loop runs RODAS where its generated kernels apply (faster than LSODA at every
-        tolerance measured, and more accurate per tolerance: the README's benchmarks),
+        tolerance measured, and more accurate per tolerance: docs/reference/benchmarks.md),
         else LSODA (:func:`rled.sim.rodas.resolved_method`)."""
         return None if self.method is None else str(self.method)
 
