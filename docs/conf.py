@@ -17,8 +17,8 @@ from typing import Any
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
 
-from paths_page import write_paths_table  # noqa: E402
-from schema_page import write_schema_page  # noqa: E402
+from paths_page import paths_table  # noqa: E402
+from schema_page import schema_page  # noqa: E402
 
 project = "rled"
 author = "the rled developers"
@@ -48,7 +48,6 @@ myst_heading_anchors = 3
 # -- the API reference: autosummary pages from the numpydoc docstrings -----------------
 autosummary_generate = True
 autodoc_typehints = "none"  # the numpydoc sections give types, shapes and units
-autodoc_default_options = {"members": True, "inherited-members": False}
 numpydoc_show_class_members = False
 numpydoc_xref_param_type = False
 # No intersphinx (the build runs without a network): names from numpy, scipy and the
@@ -98,8 +97,14 @@ def _absolute_values(
     lines[:] = [re.sub(r"(?<!\\)\|", r"\\|", line) for line in lines]
 
 
+def _write_if_changed(path: Path, text: str) -> None:
+    """Write a generated page only when its text changed (keeps Sphinx's cache of it)."""
+    if not path.exists() or path.read_text(encoding="utf-8") != text:
+        path.write_text(text, encoding="utf-8")
+
+
 def setup(app: Any) -> None:
     """Write the scenario reference and the paths table; escape absolute values in docstrings."""
-    write_schema_page(HERE / "reference" / "scenario-keys.md")
-    write_paths_table(HERE / "explanation" / "paths-table.md")
+    _write_if_changed(HERE / "reference" / "scenario-keys.md", schema_page())
+    _write_if_changed(HERE / "explanation" / "paths-table.md", paths_table())
     app.connect("autodoc-process-docstring", _absolute_values)

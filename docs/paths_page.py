@@ -8,7 +8,6 @@ loop and writes its kernel module but compiles nothing, so the table costs secon
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -61,10 +60,3 @@ def paths_table() -> str:
         cells = (_cell(plant, law, kw).replace("|", "\\|") for _, kw in OPTIONS)
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"
-
-
-def write_paths_table(path: Path) -> None:
-    """Write :func:`paths_table` to ``path`` when its text changed."""
-    text = paths_table()
-    if not path.exists() or path.read_text(encoding="utf-8") != text:
-        path.write_text(text, encoding="utf-8")

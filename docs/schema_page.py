@@ -6,8 +6,6 @@ refuses or miss one it accepts.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from rled.io.scenario.schema import SCHEMA
 
 
@@ -33,10 +31,3 @@ def schema_page() -> str:
             out.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         out.append("")
     return "\n".join(out)
-
-
-def write_schema_page(path: Path) -> None:
-    """Write :func:`schema_page` to ``path`` when its text changed (keeps Sphinx's cache)."""
-    text = schema_page()
-    if not path.exists() or path.read_text(encoding="utf-8") != text:
-        path.write_text(text, encoding="utf-8")

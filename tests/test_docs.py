@@ -19,13 +19,15 @@ import tomli_w
 
 import rled
 from rled.cli import parser
+from rled.io.scenario.schema import SCHEMA
 
 ROOT = Path(__file__).parents[1]
 DOCS = ROOT / "docs"
 
 
-def _schema_page() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("schema_page", DOCS / "schema_page.py")
+def _docs_module(name: str) -> ModuleType:
+    """A page generator of ``docs/`` (not a package), loaded from its file."""
+    spec = importlib.util.spec_from_file_location(name, DOCS / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -60,7 +62,7 @@ def test_the_cli_reference_is_the_parser_main_runs() -> None:
 
 
 def test_every_key_of_every_embedded_scenario_is_in_the_scenario_reference() -> None:
-    page = _schema_page().schema_page()
+    page = _docs_module("schema_page").schema_page()
     sections = dict(re.findall(r"^## (.+)\n\n((?:.*\n)*?)\n", page + "\n", re.M))
     for name, text in rled.embedded_scenarios().items():
         for table, key in _keys(tomllib.loads(text)):
@@ -75,8 +77,7 @@ def test_the_documented_defaults_are_the_ones_the_loader_takes(tmp_path: Path) -
     path = tmp_path / "bare.toml"
     path.write_text(tomli_w.dumps(doc))
     sc = rled.load_scenario(path)
-    schema = _schema_page().SCHEMA
-    default = {(t, k.name): k.default for t, keys in schema.items() for k in keys}
+    default = {(t, k.name): k.default for t, keys in SCHEMA.items() for k in keys}
     taken = {
         ("simulation", "duration"): sc.duration,
         ("simulation", "output_interval"): sc.output_interval,
@@ -113,11 +114,10 @@ def test_the_how_to_scenario_from_scratch_loads_as_written(tmp_path: Path) -> No
 
 def test_the_documented_signs_are_the_ones_the_loader_enforces(tmp_path: Path) -> None:
     """Zero is refused where the reference says "> 0" and accepted where it says "≥ 0"."""
-    schema = _schema_page().SCHEMA
     paper = tomllib.loads(rled.embedded_scenarios()["paper"])
     checked = 0
     for table in ("robot", "motors", "simulation", "sensors", "design"):
-        for k in schema[table]:
+        for k in SCHEMA[table]:
             if k.allowed not in ("> 0", "≥ 0") or (table == "robot" and k.name not in paper[table]):
                 continue
             doc = tomllib.loads(rled.embedded_scenarios()["paper"])
@@ -139,10 +139,7 @@ def test_the_documented_signs_are_the_ones_the_loader_enforces(tmp_path: Path) -
 
 def test_the_paths_table_says_what_runs(paper_run: rled.Trajectory) -> None:
     """The explanation's table is plan()'s own word, and it names the path that ran."""
-    spec = importlib.util.spec_from_file_location("paths_page", DOCS / "paths_page.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _docs_module("paths_page")
     rows = {r.split(" | ")[0].lstrip("| "): r.split(" | ")[1:] for r in
             module.paths_table().splitlines()[2:]}  # fmt: skip
     default = rows["Proposition 1"][0]
