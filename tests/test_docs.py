@@ -8,6 +8,7 @@ sources, so a missing entry fails the suite before the build.
 from __future__ import annotations
 
 import argparse
+import copy
 import importlib.util
 import re
 import tomllib
@@ -70,13 +71,11 @@ def test_every_key_of_every_embedded_scenario_is_in_the_scenario_reference() -> 
             assert f"| `{key}` |" in sections[heading], (name, table, key)
 
 
-def test_the_documented_defaults_are_the_ones_the_loader_takes(tmp_path: Path) -> None:
+def test_the_documented_defaults_are_the_ones_the_loader_takes() -> None:
     doc = tomllib.loads(rled.embedded_scenarios()["paper"])
     for table in ("simulation", "design"):
         doc.pop(table, None)
-    path = tmp_path / "bare.toml"
-    path.write_text(tomli_w.dumps(doc))
-    sc = rled.load_scenario(path)
+    sc = rled.parse_scenario(tomli_w.dumps(doc))
     default = {(t, k.name): k.default for t, keys in SCHEMA.items() for k in keys}
     taken = {
         ("simulation", "duration"): sc.duration,
@@ -102,17 +101,15 @@ def test_the_readme_is_a_front_page_whose_links_land() -> None:
         assert (ROOT / link).is_file(), link
 
 
-def test_the_how_to_scenario_from_scratch_loads_as_written(tmp_path: Path) -> None:
+def test_the_how_to_scenario_from_scratch_loads_as_written() -> None:
     page = (DOCS / "howto" / "scenario.md").read_text()
     block = re.search(r"```toml\n(.*?)```", page, re.S)
     assert block is not None
-    path = tmp_path / "my.toml"
-    path.write_text(block.group(1))
-    sc = rled.load_scenario(path)
+    sc = rled.parse_scenario(block.group(1))
     assert sc.title == "my arm" and sc.plant.n == 2
 
 
-def test_the_documented_signs_are_the_ones_the_loader_enforces(tmp_path: Path) -> None:
+def test_the_documented_signs_are_the_ones_the_loader_enforces() -> None:
     """Zero is refused where the reference says "> 0" and accepted where it says "≥ 0"."""
     paper = tomllib.loads(rled.embedded_scenarios()["paper"])
     checked = 0
@@ -120,15 +117,13 @@ def test_the_documented_signs_are_the_ones_the_loader_enforces(tmp_path: Path) -
         for k in SCHEMA[table]:
             if k.allowed not in ("> 0", "≥ 0") or (table == "robot" and k.name not in paper[table]):
                 continue
-            doc = tomllib.loads(rled.embedded_scenarios()["paper"])
+            doc = copy.deepcopy(paper)
             if table == "sensors":
                 doc["controller"]["sample_time"] = 1e-3
             zero: Any = [0.0, 0.0] if "per joint" in k.kind else 0 if k.kind == "int" else 0.0
             doc.setdefault(table, {})[k.name] = zero
-            path = tmp_path / f"{table}-{k.name}.toml"
-            path.write_text(tomli_w.dumps(doc))
             try:
-                rled.load_scenario(path)
+                rled.parse_scenario(tomli_w.dumps(doc))
                 refused = False
             except rled.ScenarioError:
                 refused = True
