@@ -16,8 +16,9 @@ import pytest
 import rled
 from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
 from rled.cli import main
+from rled.control.registry import controller
 from rled.control.sampled import SampledProposition1
-from rled.sim import generated, kernels, trace
+from rled.sim import entries, generated, kernels, trace
 from rled.sim.packing import CompiledModel, laws_of
 
 DATA = Path(__file__).parent.parent / "data"
@@ -82,9 +83,10 @@ def test_generated_kernels_are_the_generic_kernel_and_its_derivative(
         y = rng.normal(size=w) * np.r_[np.full(n, 5.0), np.ones(n), np.full(n, 2.0),
                                        np.full(w - 3 * n, 0.5)]  # fmt: skip
         f, jac, u = np.empty(w), np.empty((w, w)), np.empty(n)
-        module.rhs(y, args, f)
-        module.jac(y, args, jac)
-        module.voltage(y, args, u)
+        rhs_c, jac_c, voltage_c, _ = module.callbacks()
+        entries.call(rhs_c, y, args, f)
+        entries.call(jac_c, y, args, jac)
+        entries.call(voltage_c, y, args, u)
         ref = generic(y)
         np.testing.assert_allclose(f, ref, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
         h = 1e-6 * np.maximum(1.0, np.abs(y))
@@ -106,6 +108,21 @@ def test_rodas_on_generated_kernels_is_the_path_that_ran(paper: rled.Scenario) -
         traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, solver=opts, **kw)
         assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", kernel)
         assert np.abs(traj.q - ref.q).max() < 1e-8
+
+
+def test_every_loop_runs_on_one_compiled_integrator(paper: rled.Scenario) -> None:
+    """Proposition 1 on its generated kernels, on its generic ones, and PD + g: three
+    kernel modules, and the shared RODAS entry point compiled for one signature only, so
+    a new loop structure compiles its own kernels and not the integrator again."""
+    pd = controller("pd_gravity", paper.plant, paper.controller)
+    runs = [(paper.controller, "generated"), (paper.controller, "generic"), (pd, "generated")]
+    for law, kernel in runs:
+        opts = rled.SolverOptions(method="RODAS", kernel=kernel)
+        traj = rled.simulate(paper.plant, law, paper.initial_state, duration=0.2, solver=opts)
+        assert traj.stats.kernel == kernel
+    shared = generated.shared_module()
+    assert len(shared.loops.signatures) == 1
+    assert len(shared.voltages.signatures) == 1
 
 
 def test_a_loop_that_does_not_trace_keeps_the_generic_kernels(paper: rled.Scenario) -> None:

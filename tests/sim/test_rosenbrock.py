@@ -101,7 +101,23 @@ def _solve_vdp_exact(mu, y0, times, rtol, atol):  # type: ignore[no-untyped-def]
     return out, status, stats
 
 
+@numba.njit
+def _flag_says_exact(args):  # type: ignore[no-untyped-def]
+    return args[1] > 0.0
+
+
+@numba.njit
+def _solve_vdp_either(mu, exact, y0, times, rtol, atol):  # type: ignore[no-untyped-def]
+    out = np.empty((times.size, y0.size))
+    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
+    status, _ = _VAN_DER_POL_EITHER(np.array([mu, exact]), y0, times, rtol,
+                              atol, 1e-6, False, 1e9, 1e300, out, record, stats)  # fmt: skip
+    return out, status, stats
+
+
 _LINEAR = ros.make_integrator(_linear, _no_observer)
+_VAN_DER_POL_EITHER = ros.make_integrator(_van_der_pol, _no_observer, _van_der_pol_jacobian,
+                                          _flag_says_exact)  # fmt: skip
 _VAN_DER_POL_EXACT = ros.make_integrator(_van_der_pol, _no_observer, _van_der_pol_jacobian)
 _ROBERTSON = ros.make_integrator(_robertson, _no_observer)
 _VAN_DER_POL = ros.make_integrator(_van_der_pol, _no_observer)
@@ -187,6 +203,22 @@ def test_an_exact_jacobian_replaces_the_differences() -> None:
     assert status == 0
     assert np.abs(out[:, 0] - _van_der_pol_radau()).max() < 1e-5
     assert stats[ros.NFEV] == stats[ros.NJEV] + 5 * stats[ros.NLU]
+
+
+def test_the_jacobian_is_chosen_at_run_time_where_asked() -> None:
+    """With ``exact`` given, each run takes the Jacobian its ``args`` ask for: the same
+    steps, states and counts as the integrator bound to the exact Jacobian, or as the one
+    that differences f."""
+    times = VDP_TIMES[:20]
+    for flag, solve in ((1.0, _solve_vdp_exact), (0.0, None)):
+        out, status, stats = _solve_vdp_either(1000.0, flag, VDP_START, times, 1e-8, 1e-8)
+        if solve is not None:
+            ref, ref_status, ref_stats = solve(1000.0, VDP_START, times, 1e-8, 1e-8)
+        else:
+            ref, ref_status, ref_stats, _ = _solve_vdp(1000.0, VDP_START, times, 1e-8, 1e-8, 1e9)
+        assert status == ref_status == 0
+        np.testing.assert_array_equal(out, ref)
+        np.testing.assert_array_equal(stats, ref_stats)
 
 
 def test_dense_output_between_steps() -> None:

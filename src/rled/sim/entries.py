@@ -1,10 +1,17 @@
-"""The compiled entry points' factories, over a loop's kernels
-(:func:`rled.sim.kernels.loop_kernels`) and an integrator
-(:func:`rled.sim.rosenbrock.make_integrator`): the stacked loops and their banded
-Jacobian for LSODA, the true-peak observer, one loop, a batch, and a batch reduced to
-its metrics.  Each factory binds the functions it is given (numba caches a caller of
-bound functions, not of functions passed as values) and names its closures after them
-(:func:`rled.sim.rosenbrock.specialised`).
+"""The compiled entry points' factories: the stacked loops and their banded Jacobian
+for LSODA, over a law's ``rhs`` (:func:`rled.sim.kernels.loop_kernels`), and, over the
+RODAS integrator (:func:`rled.sim.rosenbrock.make_integrator`), the true-peak observer,
+one loop, a batch, and a batch reduced to its metrics.
+
+The RODAS entries are compiled **once for every loop**, not once per loop structure:
+a loop's kernels reach them as values, the tuple ``kern`` = (rhs, jac, voltage, exact)
+of compiled C callbacks of one signature, :data:`KERNEL` (numba's first-class
+functions; ``exact`` says whether ``jac`` is the exact Jacobian or RODAS differences
+``rhs``).  Bound into the integrator instead, the kernels made numba type and lower
+RODAS, its observer and the metrics again for every structure, 25-50 s each (measured,
+issue 27).  An entry that takes ``kern`` is typed by the callbacks' signature alone, so
+its compiled (and cached) code serves every law and robot.  Each factory names its
+closures after what it binds (:func:`rled.sim.rosenbrock.specialised`).
 """
 
 from __future__ import annotations
@@ -12,12 +19,72 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba.extending import register_jitable
+from numba import types
+from numba.extending import intrinsic, register_jitable
 
 from rled.core.validation import FloatArray, IntArray
 from rled.sim.kernels import work_size
 from rled.sim.metrics_kernel import run_metrics
-from rled.sim.rosenbrock import dense_value, specialised
+from rled.sim.rosenbrock import dense_value, make_integrator, specialised
+
+_POINTER = types.CPointer(types.float64)  # type: ignore[no-untyped-call]
+_INT_POINTER = types.CPointer(types.int64)  # type: ignore[no-untyped-call]
+#: A loop's kernel as a C callback, ``f(y, p, ints, work, mass, out, w, n_p, n_i, n_w)``:
+#: the data of the loop state y (w,), its parameter row (n_p,), its structure (n_i,),
+#: scratch of :func:`rled.sim.kernels.work_size` (n_w,), an (n, n) scratch, and ``out``:
+#: f(y) (w,) for ``rhs``, ∂f/∂y (w, w) for ``jac``, the applied voltage (n,) for
+#: ``voltage``.  Raw pointers, so that a call costs what a C call costs (an array
+#: argument made numba count references on every call: measured, 2x the run time).
+KERNEL = types.void(_POINTER, _POINTER, _INT_POINTER, _POINTER, _POINTER, _POINTER,
+                    types.int64, types.int64, types.int64, types.int64)  # fmt: skip
+
+
+@intrinsic
+def _at(typingctx: Any, array: Any, offset: Any) -> Any:
+    """A pointer to element ``offset`` of a C-contiguous array's data, no view made (a
+    view costs numba a reference count, measured at 70 ns a row)."""
+    signature = types.CPointer(array.dtype)(array, offset)  # type: ignore[no-untyped-call]
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        return builder.gep(context.make_array(array)(context, builder, args[0]).data, [args[1]])
+
+    return signature, codegen
+
+
+@register_jitable(inline="always", error_model="numpy")
+def _call(f: Any, y: FloatArray, k: int, args: Any, out: FloatArray, j: int) -> None:
+    """``f`` (a :data:`KERNEL` callback) at row k of the C-contiguous states ``y``
+    (T, w), or at y (w,) for k = 0, into row j of ``out``; ``args`` = (p, ints, work,
+    mass, ...)."""
+    p, ints, work, mass = args[0], args[1], args[2], args[3]
+    w = y.shape[-1]
+    at: Any = _at  # an intrinsic: typed by numba, not by its Python signature
+    f(at(y, k * w), at(p, 0), at(ints, 0), at(work, 0), at(mass, 0), at(out, j * out.shape[-1]),
+      w, p.shape[0], ints.shape[0], work.shape[0])  # fmt: skip
+
+
+def call(callback: Any, y: FloatArray, args: tuple[Any, ...], out: FloatArray) -> None:
+    """A :data:`KERNEL` callback called from Python (tests, linearisation): y (w,),
+    ``args`` = (p, ints, work, mass) as numpy arrays, ``out`` receiving its result.
+
+    Parameters
+    ----------
+    callback : numba cfunc
+        A kernel module's ``rhs``, ``jac`` or ``voltage``.
+    y : ndarray, shape (w,)
+        Loop state.
+    args : tuple of ndarray
+        Parameter row, structure, scratch, (n, n) scratch.
+    out : ndarray
+        Receives the result (C-contiguous).
+    """
+    arrays = [np.ascontiguousarray(a) for a in (y, *args[:4])]
+    if not (out.flags.c_contiguous and out.flags.writeable):
+        raise ValueError("out must be a writeable C-contiguous array")
+    function = callback.ctypes
+    types6 = function.argtypes[:6]
+    pointers = [a.ctypes.data_as(t) for a, t in zip((*arrays, out), types6, strict=True)]
+    function(*pointers, arrays[0].size, arrays[1].size, arrays[2].size, arrays[3].size)
 
 
 def batch_of(rhs: Any) -> tuple[Any, Any]:
@@ -170,90 +237,120 @@ def peaks_of(voltage: Any) -> Any:
     return specialised(observe, voltage)
 
 
-def loop_of(integrate: Any) -> Any:
-    """One closed loop (parameter row ``p``) on ``integrate`` (a
-    :func:`rled.sim.rosenbrock.make_integrator` result) from y0 over ``times``, first step
-    h0 [s]: states into ``out`` (T, w), peaks into ``record`` (4n,), counts into
-    ``stats`` (5,); returns the integrator's status code and the time reached.  Jitable."""
-
-    @register_jitable(error_model="numpy")
-    def loop(
-        p: FloatArray, ints: IntArray, y0: FloatArray, times: FloatArray, rtol: float,
-        atol: float, h0: float, max_evaluations: float, divergence_limit: float,
-        out: FloatArray, record: FloatArray, stats: IntArray,
-    ) -> tuple[int, float]:  # fmt: skip
-        n = ints[0]
-        args = (p, ints, np.empty(work_size(ints)), np.empty((n, n)))
-        return integrate(  # type: ignore[no-any-return]
-            args, y0, times, rtol, atol, h0, False, max_evaluations, divergence_limit, out,
-            record, stats,
-        )  # fmt: skip
-
-    return specialised(loop, integrate)
+@register_jitable(error_model="numpy")
+def _rhs(y: FloatArray, args: Any, out: FloatArray) -> None:
+    """ẏ by the loop's ``rhs`` callback; ``args`` = (p, ints, work, mass, kern)."""
+    _call(args[4][0], y, 0, args, out, 0)
 
 
-def loops_of(integrate: Any) -> Any:
-    """S closed loops, each on its own steps of ``integrate`` (:func:`loop_of`), one after
-    the other; jitable.
+@register_jitable(error_model="numpy")
+def _jacobian(y: FloatArray, args: Any, out: FloatArray) -> None:
+    """∂f/∂y by the loop's ``jac`` callback."""
+    _call(args[4][1], y, 0, args, out, 0)
+
+
+@register_jitable(error_model="numpy")
+def applied_voltage(y: FloatArray, args: Any, out: FloatArray) -> None:
+    """The applied voltage by the loop's ``voltage`` callback."""
+    _call(args[4][2], y, 0, args, out, 0)
+
+
+@register_jitable(error_model="numpy")
+def applied_voltages(states: FloatArray, args: Any, out: FloatArray) -> None:
+    """The applied voltage (T, n) of every row of the states (T, w), C-contiguous."""
+    for k in range(states.shape[0]):
+        _call(args[4][2], states, k, args, out, k)
+
+
+@register_jitable(error_model="numpy")
+def _exact(args: Any) -> bool:
+    """Whether the loop's ``jac`` is its exact Jacobian (else RODAS differences ``rhs``)."""
+    return args[4][3]  # type: ignore[no-any-return]
+
+
+#: RODAS over any loop's callbacks, its peaks tracked (:func:`peaks_of`); jitable.
+integrate = make_integrator(_rhs, peaks_of(applied_voltage), _jacobian, _exact)
+
+
+@register_jitable(error_model="numpy")
+def loop_args(p: FloatArray, ints: IntArray, kern: Any) -> tuple[Any, ...]:
+    """The ``args`` of one loop's callbacks: its row, structure, scratch and ``kern``."""
+    n = ints[0]
+    return p, ints, np.empty(work_size(ints)), np.empty((n, n)), kern
+
+
+@register_jitable(error_model="numpy")
+def loop(
+    p: FloatArray, ints: IntArray, y0: FloatArray, times: FloatArray, rtol: float,
+    atol: float, h0: float, max_evaluations: float, divergence_limit: float,
+    out: FloatArray, record: FloatArray, stats: IntArray, kern: Any,
+) -> tuple[int, float]:  # fmt: skip
+    """One closed loop (parameter row ``p``, callbacks ``kern``) on RODAS from y0 over
+    ``times``, first step h0 [s]: states into ``out`` (T, w), peaks into ``record``
+    (4n,), counts into ``stats`` (5,); returns the integrator's status code and the time
+    reached."""
+    return integrate(  # type: ignore[no-any-return]
+        loop_args(p, ints, kern), y0, times, rtol, atol, h0, False, max_evaluations,
+        divergence_limit, out, record, stats,
+    )  # fmt: skip
+
+
+@register_jitable(error_model="numpy")
+def loops(
+    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
+    atol: float, max_evaluations: float, divergence_limit: float, out: FloatArray,
+    records: FloatArray, status: FloatArray, stats: IntArray, kern: Any,
+) -> None:  # fmt: skip
+    """S closed loops, each on its own steps (:func:`loop`), one after the other.
 
     Not ``prange``: numba's thread pools do not survive the fork of the Monte Carlo's
     worker processes (measured: the pool's workers die), and those processes already
     use the cores.  Arguments: parameter rows P (S, p), ints, initial states Y0 (S, w),
     output times, rtol, atol, max_evaluations, divergence_limit, then ``out`` (S, T, w)
     receiving the states, ``records`` (S, 4n) the peaks, ``status`` (S, 2) each loop's
-    integrator code and time reached, ``stats`` (S, 5) its counts.
+    integrator code and time reached, ``stats`` (S, 5) its counts; ``kern`` the
+    callbacks.
     """
-    loop = loop_of(integrate)
-
-    @register_jitable(error_model="numpy")
-    def loops(
-        P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
-        atol: float, max_evaluations: float, divergence_limit: float, out: FloatArray,
-        records: FloatArray, status: FloatArray, stats: IntArray,
-    ) -> None:  # fmt: skip
-        for s in range(P.shape[0]):
-            code, t = loop(
-                P[s], ints, Y0[s], times, rtol, atol, 1e-6, max_evaluations,
-                divergence_limit, out[s], records[s], stats[s],
-            )  # fmt: skip
-            status[s, 0], status[s, 1] = code, t
-
-    return specialised(loops, integrate)
+    for s in range(P.shape[0]):
+        code, t = loop(
+            P[s], ints, Y0[s], times, rtol, atol, 1e-6, max_evaluations, divergence_limit,
+            out[s], records[s], stats[s], kern,
+        )  # fmt: skip
+        status[s, 0], status[s, 1] = code, t
 
 
-def summaries_of(integrate: Any, voltage: Any) -> Any:
-    """S closed loops, each on its own steps of ``integrate`` (:func:`loop_of`), each
-    reduced to its set-point metrics (:func:`rled.sim.metrics_kernel.run_metrics`)
-    on its samples as soon as it is integrated, so no trajectory is kept; ``voltage`` as
-    :func:`peaks_of`'s.  Jitable.
+@register_jitable(error_model="numpy")
+def summaries(
+    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
+    atol: float, max_evaluations: float, divergence_limit: float, q_desired: FloatArray,
+    band: float, results: FloatArray, records: FloatArray, status: FloatArray,
+    stats: IntArray, kern: Any,
+) -> None:  # fmt: skip
+    """S closed loops, each on its own steps (:func:`loop`), each reduced to its
+    set-point metrics (:func:`rled.sim.metrics_kernel.run_metrics`) on its samples as
+    soon as it is integrated, so no trajectory is kept.
 
-    Arguments as :func:`loops_of`'s, but for ``out``: ``q_desired`` (n,) [rad] and
-    ``band`` (the relative settling band), then ``results`` (S, 6, n) receiving the
-    metrics (:data:`rled.sim.metrics_kernel.FIELDS`).
+    Arguments as :func:`loops`'s, but for ``out``: ``q_desired`` (n,) [rad] and ``band``
+    (the relative settling band), then ``results`` (S, 6, n) receiving the metrics
+    (:data:`rled.sim.metrics_kernel.FIELDS`).
     """
-    loop = loop_of(integrate)
+    n = ints[0]
+    states, u = np.empty((times.shape[0], Y0.shape[1])), np.empty((times.shape[0], n))
+    for s in range(P.shape[0]):
+        code, t = loop(
+            P[s], ints, Y0[s], times, rtol, atol, 1e-6, max_evaluations, divergence_limit,
+            states, records[s], stats[s], kern,
+        )  # fmt: skip
+        status[s, 0], status[s, 1] = code, t
+        applied_voltages(states, loop_args(P[s], ints, kern), u)
+        run_metrics(
+            times, states[:, n : 2 * n], states[:, 2 * n : 3 * n], states[:, :n], u,
+            q_desired, band, results[s],
+        )  # fmt: skip
 
-    @register_jitable(error_model="numpy")
-    def summaries(
-        P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
-        atol: float, max_evaluations: float, divergence_limit: float, q_desired: FloatArray,
-        band: float, results: FloatArray, records: FloatArray, status: FloatArray,
-        stats: IntArray,
-    ) -> None:  # fmt: skip
-        n = ints[0]
-        states, u = np.empty((times.shape[0], Y0.shape[1])), np.empty((times.shape[0], n))
-        for s in range(P.shape[0]):
-            code, t = loop(
-                P[s], ints, Y0[s], times, rtol, atol, 1e-6, max_evaluations,
-                divergence_limit, states, records[s], stats[s],
-            )  # fmt: skip
-            status[s, 0], status[s, 1] = code, t
-            args = (P[s], ints)
-            for k in range(times.shape[0]):
-                voltage(states[k], args, u[k])
-            run_metrics(
-                times, states[:, n : 2 * n], states[:, 2 * n : 3 * n], states[:, :n], u,
-                q_desired, band, results[s],
-            )  # fmt: skip
 
-    return specialised(summaries, integrate)
+@register_jitable(error_model="numpy")
+def voltages(Y: FloatArray, P: FloatArray, ints: IntArray, U: FloatArray, kern: Any) -> None:
+    """Applied voltages ``U`` (S, T, n) of the loop states ``Y`` (S, T, w), rows P (S, p)."""
+    for s in range(P.shape[0]):
+        applied_voltages(Y[s], loop_args(P[s], ints, kern), U[s])

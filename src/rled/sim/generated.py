@@ -17,7 +17,14 @@ cache directory (``$RLED_CACHE_DIR``, else ``$XDG_CACHE_HOME/rled`` or
 Where that folder cannot be written, a warning says so and the modules are compiled in
 a temporary folder, again in each process.
 
-RODAS (:mod:`rled.sim.rosenbrock`) then runs on them; a loop the trace cannot
+RODAS (:mod:`rled.sim.rosenbrock`) then runs on them through one more module, the
+entry points every loop shares (:func:`shared_module`, :mod:`rled.sim.entries`), to
+which a module hands its kernels as callbacks (``KERNELS``): RODAS, its observers and
+the metrics compile once per machine, and a new structure compiles only its own
+kernels (measured: the first run of PID on the paper's arm 3.1 s, of PD + g 2.0 s,
+against 27.6 s and 19.8 s when each module compiled the integrator with its kernels;
+the runs are about 10 % slower, 2.2 against 2.0 ms a plant at rtol 1e-6, the price of
+calls that cannot be inlined).  A loop the trace cannot
 specialise (a finite driver limit, conditional integration, Coulomb friction that
 varies between loops) keeps the generic kernels, and the run's
 :class:`~rled.sim.trajectory.SolverStats` says which ran.
@@ -27,24 +34,24 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import math
 import os
 import sys
 import tempfile
 import warnings
 from pathlib import Path
-from types import ModuleType
+from types import ModuleType, SimpleNamespace
 from typing import Any
 
 import numpy as np
+from numba.core.errors import NumbaExperimentalFeatureWarning
 
-from rled.control import sampled as control_sampled
 from rled.control.protocol import LawKernel
 from rled.core import linalg
 from rled.core.errors import RLEDWarning
 from rled.core.validation import FloatArray, IntArray
-from rled.model import friction, plant, rigid_body
-from rled.sim import entries, kernels, metrics_kernel, rosenbrock, sampled_kernel, trace
+from rled.model import friction, rigid_body
+from rled.sim import kernels, trace
+from rled.sim.kernel_source import SHARED, generic_source, law_modules, shared_source, source
 
 #: Largest trace (nodes of f, ∂f/∂y and the voltage) generated unless asked for
 #: (``simulation.kernel = "generated"``).  Beyond it the Jacobian's straight-line code
@@ -115,188 +122,47 @@ def traced_loop(
     mass = np.zeros((n, n), dtype=object)
     out = np.zeros(width, dtype=object)
     rhs, _ = kernels.loop_kernels(law)
-    with trace.tracing([rigid_body, linalg, friction, *_law_modules(law)]):
+    with trace.tracing([rigid_body, linalg, friction, *law_modules(law)]):
         rhs(y, (p, ints, work, mass), out)
     outputs = list(out)
     return outputs, trace.jacobian(outputs, width), list(work[n : 2 * n])
 
 
-def _law_modules(law: LawKernel) -> list[ModuleType]:
-    """The modules of ``law``'s functions (their ``math`` is traced too)."""
-    names = {f.__module__ for f in (law.voltage, law.rate, *law.helpers)}
-    return [sys.modules[name] for name in sorted(names)]
+def shared_module() -> SimpleNamespace:
+    """The shared entry points (:func:`rled.sim.kernel_source.shared_source`), written
+    and imported once per process, compiled once per machine.  Each is called through
+    :class:`_QuietAtFirst`."""
+    if not _SHARED_MODULE:
+        module = _cached(shared_source())
+        names = {name: _QuietAtFirst(getattr(module, name)) for name in SHARED}
+        _SHARED_MODULE.append(SimpleNamespace(**names))
+    return _SHARED_MODULE[0]
 
 
-def _expr(v: Any) -> str:
-    if isinstance(v, trace.Node):
-        return f"t{v.index}"
-    x = float(v)
-    return repr(x) if math.isfinite(x) else ("math.inf" if x > 0 else "-math.inf")
+class _QuietAtFirst:
+    """A numba dispatcher, called without numba's note that first-class functions are
+    experimental while it types or loads its code (its first call in a process; the CLI
+    prints every warning).  rled's tests run every entry point on every path against
+    the reference path, which is what that note asks of a user."""
+
+    def __init__(self, entry: Any) -> None:
+        self.entry = entry
+
+    @property
+    def signatures(self) -> list[Any]:
+        """The signatures the dispatcher has compiled or loaded."""
+        return list(self.entry.signatures)
+
+    def __call__(self, *args: Any) -> Any:
+        if self.entry.signatures:
+            return self.entry(*args)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", _NOTE, NumbaExperimentalFeatureWarning)
+            return self.entry(*args)
 
 
-_INFIX = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
-
-
-def _lines(values: list[Any]) -> list[str]:
-    """Assignments of every node the values depend on, in order."""
-    out = []
-    for node in trace.live(values):
-        op, a = node.op, node.args
-        if op in ("y", "p"):
-            rhs = f"{op}[{a[0]}]"
-        elif op in _INFIX:
-            rhs = f"{_expr(a[0])} {_INFIX[op]} {_expr(a[1])}"
-        elif op == "neg":
-            rhs = f"-{_expr(a[0])}"
-        elif op == "abs":
-            rhs = f"abs({_expr(a[0])})"
-        else:
-            rhs = f"math.{op}({_expr(a[0])})"
-        out.append(f"    t{node.index} = {rhs}")
-    return out
-
-
-def _function(
-    name: str, values: list[Any], targets: list[str], preamble: tuple[str, ...] = ()
-) -> list[str]:
-    """A compiled ``name(y, args, out)`` that runs ``preamble``, then writes ``values`` to
-    ``out[target]``.  Compiled and cached on its own, not inlined into each entry point:
-    a large loop's Jacobian (the UR5's 26,000 lines) then compiles once, not once per
-    entry (measured: 77 s for a second entry inlined, 11 s calling it)."""
-    head = ["", "", '@numba.njit(cache=True, error_model="numpy")', f"def {name}(y, args, out):",
-            "    p = args[0]", *preamble]  # fmt: skip
-    body = [f"    out[{t}] = {_expr(v)}" for t, v in zip(targets, values, strict=True)]
-    return head + _lines(values) + body
-
-
-def _entries(held: bool) -> list[str]:
-    """The compiled entry points of a kernel module, over its ``rhs``, ``voltage`` and
-    ``_integrate``: ``loop``, ``batch``, ``summaries`` and ``voltages`` (the factories of
-    :mod:`rled.sim.kernels`), and ``sampled`` for the held plant
-    (:func:`rled.sim.sampled_kernel.sampled_of`)."""
-    sampled = [
-        "", "", "_sampled = sampled_of(_integrate, voltage)", "", "",
-        '@numba.njit(cache=True, error_model="numpy")',
-        f"def sampled({', '.join(sampled_kernel.ARGUMENTS)}):",
-        f"    return _sampled({', '.join(sampled_kernel.ARGUMENTS)})",
-    ]  # fmt: skip
-    return [
-        "", "", "_loop, _loops = loop_of(_integrate), loops_of(_integrate)",
-        "_summaries = summaries_of(_integrate, voltage)", "", "",
-        '@numba.njit(cache=True, error_model="numpy")',
-        "def loop(p, ints, y0, times, rtol, atol, h0, max_evaluations, divergence_limit, out,",
-        "         record, stats):",
-        "    return _loop(p, ints, y0, times, rtol, atol, h0, max_evaluations,",
-        "                 divergence_limit, out, record, stats)", "", "",
-        '@numba.njit(cache=True, error_model="numpy")',
-        "def batch(P, ints, Y0, times, rtol, atol, max_evaluations, divergence_limit, out,",
-        "          records, status, stats):",
-        "    _loops(P, ints, Y0, times, rtol, atol, max_evaluations, divergence_limit, out,",
-        "           records, status, stats)", "", "",
-        '@numba.njit(cache=True, error_model="numpy")',
-        "def summaries(P, ints, Y0, times, rtol, atol, max_evaluations, divergence_limit,",
-        "              q_desired, band, results, records, status, stats):",
-        "    _summaries(P, ints, Y0, times, rtol, atol, max_evaluations, divergence_limit,",
-        "               q_desired, band, results, records, status, stats)", "", "",
-        '@numba.njit(cache=True, error_model="numpy")',
-        "def voltages(Y, P, ints, U):",
-        "    for s in range(P.shape[0]):",
-        "        args = (P[s], ints)",
-        "        for k in range(Y.shape[1]):",
-        "            voltage(Y[s, k], args, U[s, k])",
-        *(sampled if held else []), "",
-    ]  # fmt: skip
-
-
-def _head(law: LawKernel, what: str) -> list[str]:
-    """The first lines of a kernel module of ``law``."""
-    return [
-        f'"""{what} of {law.name}, made by rled.sim.generated; do not edit."""',
-        f"# built on {_fingerprint(law)}",
-        "import math", "import numba", "import numpy as np",
-        "from rled.sim.entries import batch_of, loop_of, loops_of, peaks_of, summaries_of",
-        "from rled.sim.kernels import loop_kernels",
-        "from rled.sim.rosenbrock import make_integrator",
-        "from rled.sim.sampled_kernel import sampled_of",
-    ]  # fmt: skip
-
-
-def source(law: LawKernel, outputs: list[Any], jac: list[list[Any]], voltage: list[Any]) -> str:
-    """The generated module of a loop of ``law``: ``rhs``, ``jac``, ``voltage`` as
-    straight-line code, the entry points of :func:`_entries` and ``jacobian(y, p, out)``,
-    ∂f/∂y at y for the parameter row p.
-
-    Parameters
-    ----------
-    law : LawKernel
-        The law traced.
-    outputs : list
-        Traced f(y), length w.
-    jac : list of list
-        Traced ∂f/∂y, w × w.
-    voltage : list
-        Traced applied voltage, length n.
-    """
-    w = len(outputs)
-    entries = [(i, k, v) for i, row in enumerate(jac) for k, v in enumerate(row)
-               if not (not isinstance(v, trace.Node) and float(v) == 0.0)]  # fmt: skip
-    rhs = _function("rhs", outputs, [str(i) for i in range(w)])
-    jacobian = _function("jac", [v for _, _, v in entries], [f"{i}, {k}" for i, k, _ in entries],
-                         ("    out[:, :] = 0.0",))  # fmt: skip
-    applied = _function("voltage", voltage, [str(j) for j in range(len(voltage))])
-    tail = [
-        "", "", "_integrate = make_integrator(rhs, peaks_of(voltage), jac)",
-        *_entries(law is kernels.HELD), "",
-        '@numba.njit(cache=True, error_model="numpy")',
-        "def jacobian(y, p, out):",
-        "    jac(y, (p,), out)", "",
-    ]  # fmt: skip
-    return "\n".join(_head(law, "Kernels generated for one loop structure") + rhs + jacobian
-                     + applied + tail)  # fmt: skip
-
-
-def generic_source(law: LawKernel) -> str:
-    """The generic kernel module of ``law``: its loop (:func:`rled.sim.kernels.
-    loop_kernels`) under RODAS with a forward-difference Jacobian (the entry points of
-    :func:`_entries`), and ``lsoda_rhs``, ``lsoda_jacobian`` for LSODA
-    (:func:`rled.sim.entries.batch_of`).
-
-    Parameters
-    ----------
-    law : LawKernel
-        The law.
-    """
-    module, attribute = law.name.split(":")
-    lsoda = ", ".join(("y", "t", "P", "ints", "status", "limits", "out"))
-    body = [
-        f"from {module} import {attribute} as _law", "",
-        "rhs, voltage = loop_kernels(_law)",
-        "_integrate = make_integrator(rhs, peaks_of(voltage))",
-        "_batch_rhs, _batch_jacobian = batch_of(rhs)",
-        *_entries(law is kernels.HELD), "",
-        '@numba.njit(cache=True, error_model="numpy")',
-        f"def lsoda_rhs({lsoda}):", f"    return _batch_rhs({lsoda})", "", "",
-        '@numba.njit(cache=True, error_model="numpy")',
-        f"def lsoda_jacobian({lsoda}):", f"    return _batch_jacobian({lsoda})", "",
-    ]  # fmt: skip
-    return "\n".join(_head(law, "Generic kernels") + body)
-
-
-def _fingerprint(law: LawKernel) -> str:
-    """SHA-256 of the sources a kernel module of ``law`` compiles in (the model's and
-    the law's kernels, the integrator, the observers): part of its text, so an upgraded
-    rled never loads a stale compiled copy (numba's cache checks only the file that
-    holds the function, not what it calls)."""
-    key = id(law)
-    if key not in _FINGERPRINTS:
-        sources = (kernels, entries, rosenbrock, metrics_kernel, sampled_kernel, control_sampled,
-                   rigid_body, plant, friction, linalg, *_law_modules(law))  # fmt: skip
-        text = b"".join(Path(m.__file__ or "").read_bytes() for m in sources)
-        _FINGERPRINTS[key] = hashlib.sha256(text).hexdigest()[:16]
-    return _FINGERPRINTS[key]
-
-
-_FINGERPRINTS: dict[int, str] = {}
+_NOTE = "First-class function type feature is experimental"
+_SHARED_MODULE: list[SimpleNamespace] = []
 
 
 def _load(text: str, folder: Path) -> ModuleType:

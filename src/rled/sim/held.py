@@ -105,7 +105,7 @@ def held_plant(
     args = (model.params, model.ints, status, limits, np.empty(w))
     record, counts = np.zeros(4 * n), np.zeros(5, dtype=np.int64)
     method, found = plan.integrator, plan.kernels
-    rodas_loop = found.module.loop
+    rodas_loop, callbacks = found.entries.loop, found.callbacks
 
     def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:
         y[: 3 * n], y[3 * n :] = x, u
@@ -113,7 +113,7 @@ def held_plant(
             Y = np.empty((times.size, w))
             code, _ = rodas_loop(
                 model.params[0], model.ints, y, times, options.rtol, options.atol,
-                times[-1] - times[0], 1e9, math.inf, Y, record, counts,
+                times[-1] - times[0], 1e9, math.inf, Y, record, counts, *callbacks,
             )  # fmt: skip
             check_interrupt()
             message = "" if code == 0 else RODAS_FAILURES[code][1] or "the state became non-finite"
@@ -184,7 +184,7 @@ def held_regulator_run(
     rows_k, gphi_t, phi, T, half_eps_t, velocity = regulator.recursion()
     y, state, nfev = np.zeros(4 * n), regulator.rest_state(), np.zeros(1)
     y[: 3 * n] = x0
-    run = found.module.sampled
+    run = found.entries.sampled
     resolution = np.zeros(n) if res is None else np.asarray(res, dtype=float)
     chunk = max(1, -(-steps // 200))  # ceiling: about 200 calls, a progress report each
     status, k = 0, 0
@@ -196,6 +196,7 @@ def held_regulator_run(
             stride, options.rtol, options.atol, float(options.max_evaluations),
             options.divergence_limit, rows_k, gphi_t, phi, half_eps_t, velocity, resolution,
             q_noise, dq_noise, out["x"], out["u"], out["theta_hat"], out["peaks"], nfev,
+            *found.callbacks,
         )  # fmt: skip
         check_interrupt()
     if status == 0 and progress is not None:

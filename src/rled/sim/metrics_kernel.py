@@ -2,7 +2,7 @@
 
 The one definition of the metrics :mod:`rled.analysis.metrics` states in its module
 docstring: :func:`rled.analysis.metrics.batch_metrics` runs it on a batch's samples,
-and the compiled path's summarising kernels (:func:`rled.sim.entries.summaries_of`) run
+and the compiled path's summarising kernels (:func:`rled.sim.entries.summaries`) run
 it on each loop's samples as soon as that loop is integrated, so a Monte Carlo block
 never holds its trajectories.
 """

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -50,20 +51,32 @@ class KernelSet:
     kind : {"generic", "generated"}
         Which.
     module : module
-        Its entry points (``loop``, ``batch``, ``summaries``, ``voltages``; the generic
-        module also ``lsoda_rhs`` and ``lsoda_jacobian``, the held plant's ``sampled``).
+        Its kernels: ``callbacks()``, the ``kern`` the shared entry points
+        (:func:`rled.sim.generated.shared_module`) take; the generic module also
+        ``lsoda_rhs`` and ``lsoda_jacobian``, a generated one ``jacobian``.
     """
 
     kind: str
     module: ModuleType
+
+    @property
+    def callbacks(self) -> tuple[Any, ...]:
+        """The ``kern`` tuple (rhs, jac, voltage, exact) of :mod:`rled.sim.entries`,
+        compiled on first use."""
+        return self.module.callbacks()  # type: ignore[no-any-return]
+
+    @property
+    def entries(self) -> Any:
+        """The entry points every loop shares (``loop``, ``loops``, ``summaries``,
+        ``voltages``, ``sampled``), each taking :attr:`callbacks` last, one by one."""
+        return generated.shared_module()
 
 
 def run_rodas(
     params: FloatArray, ints: IntArray, y0: FloatArray, t_eval: FloatArray,
     options: SolverOptions, kernels: KernelSet,
 ) -> Batch:  # fmt: skip
-    """S packed closed loops on RODAS (the ``batch`` entry of ``kernels``, made by
-    :func:`rled.sim.entries.loops_of`).
+    """S packed closed loops on RODAS (:func:`rled.sim.entries.loops` on ``kernels``).
 
     Parameters
     ----------
@@ -90,9 +103,10 @@ def run_rodas(
     records = np.zeros((S, 4 * n))
     status = np.zeros((S, 2))
     counts = np.zeros((S, 5), dtype=np.int64)
-    kernels.module.batch(
+    kernels.entries.loops(
         params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit, Y, records, status, counts,
+        *kernels.callbacks,
     )  # fmt: skip
     check_interrupt()
     errors, peaks, stats = _outcomes(status, records, counts, options, kernels)
@@ -114,7 +128,7 @@ def run_summaries(
     options: SolverOptions, kernels: KernelSet, q_desired: FloatArray, band: float,
 ) -> Summaries:  # fmt: skip
     """:func:`run_rodas`, each loop reduced to its set-point metrics on its samples as
-    soon as it is integrated (:func:`rled.sim.entries.summaries_of`), keeping no
+    soon as it is integrated (:func:`rled.sim.entries.summaries`), keeping no
     trajectory.
 
     Parameters
@@ -131,11 +145,11 @@ def run_summaries(
     records = np.zeros((S, 4 * n))
     status = np.zeros((S, 2))
     counts = np.zeros((S, 5), dtype=np.int64)
-    kernels.module.summaries(
+    kernels.entries.summaries(
         params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit,
         np.ascontiguousarray(q_desired, dtype=float), float(band), rows, records, status,
-        counts,
+        counts, *kernels.callbacks,
     )  # fmt: skip
     check_interrupt()
     errors, peaks, stats = _outcomes(status, records, counts, options, kernels)
@@ -196,7 +210,7 @@ def voltages(
         The entry points.
     """
     u = np.empty((*states.shape[:2], n))
-    kernels.module.voltages(np.ascontiguousarray(states), params, ints, u)
+    kernels.entries.voltages(np.ascontiguousarray(states), params, ints, u, *kernels.callbacks)
     return u
 
 

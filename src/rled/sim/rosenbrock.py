@@ -138,14 +138,15 @@ def _solve(a: FloatArray, piv: np.ndarray, b: FloatArray) -> None:
         b[i] = s / a[i, i]
 
 
-def make_integrator(fun: Any, observe: Any, jacobian: Any = None) -> Any:
+def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = None) -> Any:
     """RODAS specialised for a right-hand side and a step observer (module docstring).
 
-    The functions are bound here, not passed as values, so that a caller's compiled
-    entry point that uses the result can be cached by numba (a function passed as an
-    argument is a dynamic global to numba's cache).  The closures made here are named
-    after ``fun`` (:func:`specialised`), so that two cached callers compiled in different
-    processes never link each other's integrator.
+    The functions are bound here, so the integrator is plain compiled code with no call
+    through a pointer of its own; ``fun`` may itself call callbacks that ride in
+    ``args`` (numba's first-class functions, typed by their signature), which is how
+    :mod:`rled.sim.entries` gets one integrator for every loop.  The closures made here
+    are named after ``fun`` (:func:`specialised`), so that two cached callers compiled in
+    different processes never link each other's integrator.
 
     Parameters
     ----------
@@ -158,6 +159,9 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None) -> Any:
     jacobian : compiled function, optional
         ``jacobian(y, args, out)``: writes ∂f/∂y, shape (w, w), into ``out``; without it,
         forward differences of ``fun``.
+    exact : compiled function, optional
+        ``exact(args) -> bool``: whether to call ``jacobian`` for these ``args`` (else
+        forward differences), decided at run time; without it, always.
 
     Returns
     -------
@@ -189,7 +193,15 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None) -> Any:
         jacobian(y, args, jac)
         return 0
 
-    _jacobian = _differences if jacobian is None else _exact
+    @register_jitable(error_model="numpy")
+    def _either(y: FloatArray, f0: FloatArray, args: Any, jac: FloatArray,
+                scratch: FloatArray) -> int:  # fmt: skip
+        """``jacobian`` where ``exact(args)``, else forward differences."""
+        if exact(args):
+            return _exact(y, f0, args, jac, scratch)
+        return _differences(y, f0, args, jac, scratch)
+
+    _jacobian = _differences if jacobian is None else (_exact if exact is None else _either)
 
     @register_jitable(error_model="numpy")
     def _stages(
@@ -386,7 +398,7 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None) -> Any:
         out[nxt:] = y
         return 0, t
 
-    for f in (_differences, _exact, _stages):
+    for f in (_differences, _exact, _either, _stages):
         specialised(f, fun)
     return specialised(integrate, fun)
 

@@ -9,7 +9,7 @@ definition (:func:`~rled.analysis.certify.remark2.piece`,
 (hull, λm, λM) are written here, as loops.  What it saves is numpy's temporaries: the
 vectorised form makes a dozen array passes per interval product over every piece of
 every candidate; the loop keeps each piece in registers.  One thread, not ``prange``:
-the Monte Carlo's reason (:func:`rled.sim.entries.loops_of`: numba's thread pools do not
+the Monte Carlo's reason (:func:`rled.sim.entries.loops`: numba's thread pools do not
 survive a fork) holds for a search run in a forked worker too, and two threads saved
 only 0.3 s of a 2 s search.
 
