@@ -45,10 +45,13 @@ _registered: set[int] = set()
 
 
 def register(*functions: Any) -> None:
-    """Register loop-form kernels with numba (once each), inlined where called."""
+    """Register loop-form kernels with numba (once each), compiled once and called where
+    used (inlined into each caller, numba typed them again in every one: measured, the
+    generic kernels of adaptive PD compiled in 140 s inlined and 72 s called, for runs
+    within the machine's noise on LSODA and about 10 % slower on RODAS)."""
     for f in functions:
         if id(f) not in _registered:
-            register_jitable(inline="always", error_model="numpy")(f)
+            register_jitable(error_model="numpy")(f)
             _registered.add(id(f))
 
 
