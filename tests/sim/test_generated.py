@@ -111,18 +111,24 @@ def test_rodas_on_generated_kernels_is_the_path_that_ran(paper: rled.Scenario) -
 
 
 def test_every_loop_runs_on_one_compiled_integrator(paper: rled.Scenario) -> None:
-    """Proposition 1 on its generated kernels, on its generic ones, and PD + g: three
-    kernel modules, and the shared RODAS entry point compiled for one signature only, so
-    a new loop structure compiles its own kernels and not the integrator again."""
+    """Proposition 1 on its generated kernels, on its generic ones, and PD + g, run and
+    summarised (q_d writable and read-only): three kernel modules, and each shared RODAS entry
+    point compiled for one signature only, so a new loop structure compiles its own
+    kernels and not the integrator again."""
     pd = controller("pd_gravity", paper.plant, paper.controller)
     runs = [(paper.controller, "generated"), (paper.controller, "generic"), (pd, "generated")]
     for law, kernel in runs:
         opts = rled.SolverOptions(method="RODAS", kernel=kernel)
         traj = rled.simulate(paper.plant, law, paper.initial_state, duration=0.2, solver=opts)
         assert traj.stats.kernel == kernel
+    frozen = paper.controller.q_desired.copy()
+    frozen.flags.writeable = False  # as a frozen record holds it
+    for q_d in (paper.controller.q_desired.copy(), frozen):
+        rled.summarise_many([paper.plant] * 2, [pd] * 2, paper.initial_state, q_desired=q_d,
+                            band=0.02, duration=0.2)  # fmt: skip
     shared = generated.shared_module()
-    assert len(shared.loops.signatures) == 1
-    assert len(shared.voltages.signatures) == 1
+    for entry in (shared.loops, shared.voltages, shared.summaries):
+        assert len(entry.signatures) == 1
 
 
 def test_a_loop_that_does_not_trace_keeps_the_generic_kernels(paper: rled.Scenario) -> None:

@@ -131,19 +131,21 @@ def traced_loop(
 def shared_module() -> SimpleNamespace:
     """The shared entry points (:func:`rled.sim.kernel_source.shared_source`), written
     and imported once per process, compiled once per machine.  Each is called through
-    :class:`_QuietAtFirst`."""
+    :class:`_Quiet`."""
     if not _SHARED_MODULE:
         module = _cached(shared_source())
-        names = {name: _QuietAtFirst(getattr(module, name)) for name in SHARED}
+        names = {name: _Quiet(getattr(module, name)) for name in SHARED}
         _SHARED_MODULE.append(SimpleNamespace(**names))
     return _SHARED_MODULE[0]
 
 
-class _QuietAtFirst:
-    """A numba dispatcher, called without numba's note that first-class functions are
-    experimental while it types or loads its code (its first call in a process; the CLI
-    prints every warning).  rled's tests run every entry point on every path against
-    the reference path, which is what that note asks of a user."""
+class _Quiet:
+    """A numba dispatcher of the shared entries, called without
+    numba's note that first-class functions are experimental (the CLI prints every
+    warning; rled's tests run every entry point on every path against the reference
+    path, which is what that note asks of a user).  Callers pass writable arrays: numba
+    compiles an entry again for a read-only one (``test_generated`` checks one signature
+    each)."""
 
     def __init__(self, entry: Any) -> None:
         self.entry = entry
@@ -154,8 +156,6 @@ class _QuietAtFirst:
         return list(self.entry.signatures)
 
     def __call__(self, *args: Any) -> Any:
-        if self.entry.signatures:
-            return self.entry(*args)
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", _NOTE, NumbaExperimentalFeatureWarning)
             return self.entry(*args)

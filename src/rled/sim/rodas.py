@@ -148,7 +148,7 @@ def run_summaries(
     kernels.entries.summaries(
         params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit,
-        np.ascontiguousarray(q_desired, dtype=float), float(band), rows, records, status,
+        np.array(q_desired, dtype=float), float(band), rows, records, status,
         counts, *kernels.callbacks,
     )  # fmt: skip
     check_interrupt()
