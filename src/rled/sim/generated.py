@@ -1,8 +1,8 @@
 """The closed loop's right-hand side and Jacobian as generated straight-line code, per
 loop structure (issue 16).
 
-Every law's loop (:func:`rled.sim.kernels.loop_kernels`) gets a module of compiled entry
-points, its *generic* kernels (:func:`generic_module`).  Its right-hand side costs about
+Every law's loop (:func:`rled.sim.kernels.loop_kernels`) gets a module of compiled
+kernels, its *generic* kernels (:func:`generic_module`).  Its right-hand side costs about
 0.7 µs a call, of which 0.15 µs is arithmetic: the rest is numba reference-counting the
 array views it cuts from the parameter row on every call.  Here the same function is
 also traced once per loop structure
@@ -19,7 +19,7 @@ a temporary folder, again in each process.
 
 RODAS (:mod:`rled.sim.rosenbrock`) then runs on them through one more module, the
 entry points every loop shares (:func:`shared_module`, :mod:`rled.sim.entries`), to
-which a module hands its kernels as callbacks (``KERNELS``): RODAS, its observers and
+which a module hands its kernels as callbacks (``callbacks()``): RODAS, its observers and
 the metrics compile once per machine, and a new structure compiles only its own
 kernels (measured: the first run of PID on the paper's arm 3.1 s, of PD + g 2.0 s,
 against 27.6 s and 19.8 s when each module compiled the integrator with its kernels;

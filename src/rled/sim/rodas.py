@@ -43,7 +43,7 @@ RODAS_FAILURES = {
 
 @dataclass(frozen=True, eq=False)
 class KernelSet:
-    """The compiled entry points one run calls: a law's generic kernels or those generated
+    """The compiled kernels one run calls: a law's generic kernels or those generated
     for its loop structure (:mod:`rled.sim.generated`).
 
     Parameters
