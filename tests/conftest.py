@@ -127,13 +127,16 @@ def _by_definition(
     u: np.ndarray,
     q_d: np.ndarray,
     peaks: tuple[np.ndarray, np.ndarray] | None = None,
+    energy: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """rled.analysis.metrics' definitions (its module docstring), written out here for
     one run (q, dq, i, u of shape (T, n)) with SciPy's cubic Hermite spline of q and q̇
     for the signal between the samples: the settling time its last crossing of the band's
     edges (PPoly.solve), the overshoot its largest value past q_d (at the roots of its
     derivative); ``peaks`` (|u|, |i|) where the run has true peaks, else the samples'
-    maxima."""
+    maxima; ``energy`` where the run has the signal's own, else the samples' trapezoid
+    (the signal's energy is checked against the power balance and a fine grid by
+    tests/sim/test_energy.py)."""
     e = q - q_d
     step = np.abs(q_d - q[0])
     band = 0.02 * np.where(step > 0, step, step.max())
@@ -156,7 +159,7 @@ def _by_definition(
         "peak_voltage": np.abs(u).max(axis=0) if peaks is None else peaks[0],
         "peak_current": np.abs(i).max(axis=0) if peaks is None else peaks[1],
         "overshoot": np.maximum(overshoot, 0.0),
-        "electrical_energy": np.trapezoid(u * i, t, axis=0),
+        "electrical_energy": np.trapezoid(u * i, t, axis=0) if energy is None else energy,
     }  # fmt: skip
 
 

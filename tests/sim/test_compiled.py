@@ -59,6 +59,10 @@ def test_nominal_paper_run_matches_the_reference(paper: rled.Scenario, method: s
     assert np.abs(ours.voltage - theirs.voltage).max() < 1e-5
     th = ours.controller_states["theta_hat"] - theirs.controller_states["theta_hat"]
     assert np.abs(th).max() < 1e-5
+    # the signal's energy: the RODAS observer's Simpson sums or LSODA's energy states,
+    # against Gauss-Legendre on SciPy's dense output
+    assert ours.energy is not None and theirs.energy is not None
+    np.testing.assert_allclose(ours.energy, theirs.energy, rtol=1e-6)
 
 
 def test_perturbed_batch_matches_each_reference_run(paper: rled.Scenario) -> None:
@@ -111,6 +115,9 @@ def test_limits_friction_and_anti_windup_match_the_reference(paper: rled.Scenari
     assert np.abs(ours.current).max(axis=0)[1] == pytest.approx(3.0, abs=1e-2)
     assert np.abs(ours.q - theirs.q).max() < 1e-6
     assert np.abs(ours.current - theirs.current).max() < 1e-2
+    # the limited voltage's energy: 1e-2 A of chatter on 3-20 A, so 1e-3 relative
+    assert ours.energy is not None and theirs.energy is not None
+    np.testing.assert_allclose(ours.energy, theirs.energy, rtol=1e-3)
 
 
 def test_a_diverging_plant_is_reported_and_spares_its_batch(paper: rled.Scenario) -> None:
@@ -163,7 +170,8 @@ def test_an_lsoda_failure_holds_the_last_reached_state(paper: rled.Scenario) -> 
     args = (model.params, model.ints, np.zeros((2, 2)), limits, np.empty(2 * w))
     t = np.linspace(0.0, 1.0, 11)
     found = KernelSet("generic", generic_module(model.kernel))
-    Y, message, t_stop = _integrate(found, y0.ravel(), t, args, w, SolverOptions(max_evaluations=5))
+    Y, _, message, t_stop = _integrate(found, y0.ravel(), t, args, w,
+                                       SolverOptions(max_evaluations=5))  # fmt: skip
     assert message.startswith("LSODA: ") and Y.shape == (2, 11, w) and 0.0 < t_stop < 1.0
     assert np.all(np.isfinite(Y))
     # odeint leaves the rows it never reached unset; ours repeat the last state reached
@@ -220,3 +228,7 @@ def test_sampled_loop_on_the_compiled_plant_matches_the_reference(
     assert (theirs.stats.integrator, theirs.stats.held) == ("LSODA", "reference")
     assert np.abs(ours.q - theirs.q).max() < tol
     assert np.abs(ours.voltage - theirs.voltage).max() < volts  # 1e-5 V of 157 V
+    # ∫ u i dt summed over the holds: the observer's Simpson sums or LSODA's energy
+    # states, against the Python plant's odeint with its own energy states
+    assert ours.energy is not None and theirs.energy is not None
+    np.testing.assert_allclose(ours.energy, theirs.energy, rtol=1e-6)

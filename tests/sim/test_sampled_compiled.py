@@ -49,6 +49,8 @@ def test_the_compiled_loop_is_the_python_loop(paper: rled.Scenario, velocity: st
     assert whole.peaks is not None and python.peaks is not None
     np.testing.assert_allclose(whole.peaks.voltage, python.peaks.voltage, rtol=1e-6)
     np.testing.assert_allclose(whole.peaks.current, python.peaks.current, rtol=1e-6)
+    assert whole.energy is not None and python.energy is not None
+    np.testing.assert_allclose(whole.energy, python.energy, rtol=1e-6)
 
 
 def test_anti_windup_under_a_voltage_limit(paper: rled.Scenario) -> None:

@@ -46,7 +46,8 @@ def test_summaries_are_the_metrics_of_the_batch(
     for s, m in enumerate(got):
         q_d = paper.controller.q_desired
         want = by_definition(batch.t, batch.q[s], batch.dq[s], batch.current[s],
-                             batch.voltage[s], q_d, peaks=(peak_u[s], peak_i[s]))  # fmt: skip
+                             batch.voltage[s], q_d, peaks=(peak_u[s], peak_i[s]),
+                             energy=batch.energy[s])  # fmt: skip
         for key, value in want.items():
             rtol = definition_rtol.get(key, 1e-12)
             np.testing.assert_allclose(getattr(m, key), value, rtol=rtol, err_msg=key)

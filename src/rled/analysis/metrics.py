@@ -14,8 +14,10 @@ Metrics follow the usual definitions for a set-point response:
   samples);
 * overshoot: how far q_j goes past q_dj, in % of the joint's step (0 if never), on the
   same interpolant;
-* electrical energy: ∫ u_j i_j dt [J] delivered to armature j (trapezoidal rule on the
-  samples; negative when the motor regenerates);
+* electrical energy: ∫ u_j i_j dt [J] delivered to armature j, of the simulated
+  signal (each path integrates it on its own solution between the samples,
+  :attr:`rled.sim.trajectory.Trajectory.energy`; a hand-made trajectory without it uses
+  the trapezoidal rule on its samples); negative when the motor regenerates;
 * converged: every joint settled within the run.
 """
 
@@ -86,10 +88,11 @@ def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_B
     band = scalar("band", band)
     if band >= 1.0:
         raise ParameterError(f"band must be below 1 (a share of the step); got {band!r}")
-    p = traj.peaks
+    p, e = traj.peaks, traj.energy
     (m,) = batch_metrics(
         traj.t, traj.q[None], traj.dq[None], traj.current[None], traj.voltage[None],
         q_desired, band=band, peaks=None if p is None else (p.voltage[None], p.current[None]),
+        energy=None if e is None else e[None],
     )  # fmt: skip
     return m
 
@@ -104,6 +107,7 @@ def batch_metrics(
     *,
     band: float = SETTLING_BAND,
     peaks: tuple[FloatArray, FloatArray] | None = None,
+    energy: FloatArray | None = None,
 ) -> list[Metrics]:
     """:func:`metrics` of S runs on one time grid at once (the Monte Carlo's batches).
 
@@ -121,10 +125,13 @@ def batch_metrics(
     peaks : (ndarray, ndarray), each shape (S, n), optional
         True peak |u| and |i| between the samples (:mod:`rled.sim.peaks`; NaN where
         unknown); without them the peaks are the largest samples.
+    energy : ndarray, shape (S, n), optional
+        Each run's energy of the simulated signal (:attr:`rled.sim.trajectory.
+        Batch.energy`; NaN where unknown); without it, the samples' trapezoid.
     """
     from rled.sim.metrics_kernel import metric_rows
 
-    rows = metric_rows(t, q, dq, current, voltage, q_desired, band)
+    rows = metric_rows(t, q, dq, current, voltage, q_desired, band, energy)
     return from_rows(rows, peaks)
 
 

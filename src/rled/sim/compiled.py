@@ -95,7 +95,7 @@ def run_batch(
     limits = np.array([options.divergence_limit, float(options.max_evaluations), 0.0])
     out = np.empty(S * w)
     args = (model.params, model.ints, status, limits, out)
-    Y, message, t_fail = _integrate(kernels, y0.ravel(), t_eval, args, w, options)
+    Y, energy, message, t_fail = _integrate(kernels, y0.ravel(), t_eval, args, w, options)
     check_interrupt()
     if message:
         status[status[:, 0] == 0.0] = (3.0, t_fail)
@@ -127,6 +127,7 @@ def run_batch(
         errors=errors,
         stats=stats,
         peaks=peaks,
+        energy=np.where((status[:, 0] != 0.0)[:, None], np.nan, energy),
     )
 
 
@@ -178,6 +179,50 @@ def lsoda(
             mxstep=options.max_evaluations if mxstep is None else mxstep, full_output=True,
         )  # fmt: skip
     return Y, info
+
+
+def lsoda_energy(
+    found: KernelSet, y0: FloatArray, times: FloatArray, args: tuple[Any, ...], w: int,
+    options: SolverOptions, mxstep: int | None = None,
+) -> tuple[FloatArray, FloatArray, dict[str, Any]]:  # fmt: skip
+    """:func:`lsoda` with the electrical energy ∫ u_j i_j dt of each of the S loops
+    integrated beside them: S·n states appended after the loops', of rates u_j i_j (the
+    applied voltage by the same kernels, i the loop's first n states), by LSODA's own
+    multistep formulas on the loops' steps.
+
+    The energy is left out of LSODA's error test (its absolute tolerance is 1e300): the
+    loops take the very steps they take without it (a switching current limit made
+    the energy's error test exhaust the step budget of a 1 ms hold), and the energy, a
+    quadrature of the loops' states, is as accurate as they are (agreeing with the
+    RODAS observer's and the reference path's to 1e-8 on Section 4).  Its rows of the
+    banded Jacobian are zero: only LSODA's Newton iteration matrix uses them, and no
+    state depends on the energy, so the corrector converges as before.  Returns the loops' states
+    (T, S·w), the energies (T, S, n) from 0 at ``times[0]``, and ``odeint``'s info."""
+    P, ints = args[0], args[1]
+    S, n = P.shape[0], int(ints[0])
+    N = S * w
+    rhs, jacobian = found.module.lsoda_rhs, found.module.lsoda_jacobian
+    pad = np.zeros((2 * w - 1, S * n))
+
+    def power(y: FloatArray) -> FloatArray:
+        loops = np.ascontiguousarray(y[:N]).reshape(S, 1, w)
+        return (voltages(loops, P, ints, n, found)[:, 0] * loops[:, 0, :n]).ravel()
+
+    def f(y: FloatArray, t: float, *rest: Any) -> FloatArray:
+        return np.concatenate((rhs(y[:N], t, *rest), power(y)))
+
+    def jac(y: FloatArray, t: float, *rest: Any) -> FloatArray:
+        return np.hstack((jacobian(y[:N], t, *rest), pad))
+
+    atol = np.concatenate((np.full(N, options.atol), np.full(S * n, 1e300)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ODEintWarning)
+        Y, info = odeint(
+            f, np.concatenate((y0, np.zeros(S * n))), times, args=args, Dfun=jac,
+            rtol=options.rtol, atol=atol, ml=w - 1, mu=w - 1,
+            mxstep=options.max_evaluations if mxstep is None else mxstep, full_output=True,
+        )  # fmt: skip
+    return Y[:, :N], Y[:, N:].reshape(times.size, S, n), info
 
 
 def _first_levels(
@@ -242,12 +287,13 @@ def _integrate(
     args: tuple[Any, ...],
     w: int,
     opts: SolverOptions,
-) -> tuple[FloatArray, str, float]:
+) -> tuple[FloatArray, FloatArray, str, float]:
     """S stacked loops over all of t_eval by ``odeint`` (LSODA, compiled banded Jacobian
     of half-bandwidth w − 1; for S = 1 that is the full matrix).  Returns the states,
-    shape (S, T, w), LSODA's message ("" on success) and the time it stopped at; after
-    a failure every later output holds the last state LSODA reached."""
-    Y, info = lsoda(found, y0, t_eval, args, w, opts)  # its message goes into the run's error
+    shape (S, T, w), each loop's energy at the end (S, n; :func:`lsoda_energy`), LSODA's
+    message ("" on success) and the time it stopped at; after a failure every later
+    output holds the last state LSODA reached."""
+    Y, E, info = lsoda_energy(found, y0, t_eval, args, w, opts)  # message: the run's error
     message, t_fail = str(info["message"]), math.nan
     if message == "Integration successful.":
         message = ""
@@ -259,4 +305,5 @@ def _integrate(
         t_fail = float(info["tcur"][k - 1])
         message = f"LSODA: {message}"
     S = y0.size // w
-    return np.ascontiguousarray(Y.reshape(t_eval.size, S, w).transpose(1, 0, 2)), message, t_fail
+    states = np.ascontiguousarray(Y.reshape(t_eval.size, S, w).transpose(1, 0, 2))
+    return states, E[-1], message, t_fail

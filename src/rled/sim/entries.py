@@ -24,7 +24,7 @@ from numba.extending import intrinsic, register_jitable
 
 from rled.core.validation import FloatArray, IntArray
 from rled.sim.kernels import work_size
-from rled.sim.metrics_kernel import run_metrics
+from rled.sim.metrics_kernel import ENERGY_FIELD, run_metrics
 from rled.sim.rosenbrock import dense_value, make_integrator, specialised
 
 _POINTER = types.CPointer(types.float64)  # type: ignore[no-untyped-call]
@@ -163,9 +163,12 @@ def batch_of(rhs: Any) -> tuple[Any, Any]:
 
 # --- The closed loop under RODAS (rled.sim.rosenbrock), one loop per thread -----------
 
-#: Layout of a loop's peak record, each (n,): max |u_j| [V], its time, max |i_j| [A], its
-#: time.
-PEAK_FIELDS = ("voltage", "voltage_time", "current", "current_time")
+#: Layout of a loop's record, each row (n,): max |u_j| [V], its time, max |i_j| [A], its
+#: time, the electrical energy ∫ u_j i_j dt so far [J], and u_j i_j at the last step's
+#: end [W] (the next step's first Simpson point).
+RECORD_FIELDS = ("voltage", "voltage_time", "current", "current_time", "energy", "power")
+#: Rows of the record, and the row of the energy.
+RECORD_ROWS, ENERGY = len(RECORD_FIELDS), RECORD_FIELDS.index("energy")
 #: Points of an accepted step where the peaks are sampled (its end included); a sample
 #: inside the step that beats the record is refined by golden-section search on the
 #: dense output.
@@ -176,10 +179,15 @@ GOLDEN_ITERATIONS = 40
 
 def peaks_of(voltage: Any) -> Any:
     """A step observer for :func:`rled.sim.rosenbrock.make_integrator` that tracks max |u_j|
-    and max |i_j| of the simulated signal in ``record`` (:data:`PEAK_FIELDS`, shape (4n,)):
-    at the start (h = 0), then on each accepted step's dense output at
+    and max |i_j| of the simulated signal in ``record`` (:data:`RECORD_FIELDS`, shape
+    (6n,)): at the start (h = 0), then on each accepted step's dense output at
     :data:`PEAK_SAMPLES` points, refined by golden-section search where a sample inside
-    the step beats the record.  ``voltage(y, args, out)`` gives the applied voltage."""
+    the step beats the record.  ``voltage(y, args, out)`` gives the applied voltage.
+
+    It also integrates the electrical energy ∫ u_j i_j dt of the same signal: on each
+    step, composite Simpson on those samples and the step's start (8 panels of h/8; its
+    error, h⁵ max|(ui)⁗| / 737,280 a step, is that of a quartic's fourth difference on
+    the dense output, far below the integrator's own), with no further evaluation."""
 
     @register_jitable(error_model="numpy")
     def signal(cont: FloatArray, theta: float, args: Any, y: FloatArray, ua: FloatArray,
@@ -193,11 +201,12 @@ def peaks_of(voltage: Any) -> Any:
 
     @register_jitable(error_model="numpy")
     def observe(t0: float, h: float, cont: FloatArray, args: Any, record: FloatArray) -> None:
-        n = record.shape[0] // 4
+        n = record.shape[0] // RECORD_ROWS
         y, ua = np.empty(cont.shape[1]), np.empty(n)
-        rec = record.reshape((4, n))
+        rec = record.reshape((RECORD_ROWS, n))
         best, at = np.full((2, n), -1.0), np.zeros((2, n), dtype=np.int64)
         samples = 1 if h == 0.0 else PEAK_SAMPLES
+        panel = h / (3.0 * PEAK_SAMPLES)  # Simpson: (Δ/3)(p₀ + 4p₁ + 2p₂ + … + p₈)
         for k in range(1, samples + 1):
             dense_value(cont, k / samples, y)
             voltage(y, args, ua)
@@ -205,6 +214,14 @@ def peaks_of(voltage: Any) -> Any:
                 for which, v in ((0, abs(ua[j])), (1, abs(y[j]))):
                     if v > best[which, j]:
                         best[which, j], at[which, j] = v, k
+                power = ua[j] * y[j]
+                if h == 0.0:
+                    rec[ENERGY, j], rec[ENERGY + 1, j] = 0.0, power
+                elif k == samples:
+                    rec[ENERGY, j] += panel * (rec[ENERGY + 1, j] + power)
+                    rec[ENERGY + 1, j] = power
+                else:
+                    rec[ENERGY, j] += panel * (4.0 if k % 2 else 2.0) * power
         golden = 0.6180339887498949
         for which in range(2):
             for j in range(n):
@@ -286,9 +303,9 @@ def loop(
     out: FloatArray, record: FloatArray, stats: IntArray, kern: Any,
 ) -> tuple[int, float]:  # fmt: skip
     """One closed loop (parameter row ``p``, callbacks ``kern``) on RODAS from y0 over
-    ``times``, first step h0 [s]: states into ``out`` (T, w), peaks into ``record``
-    (4n,), counts into ``stats`` (5,); returns the integrator's status code and the time
-    reached."""
+    ``times``, first step h0 [s]: states into ``out`` (T, w), peaks and energy into
+    ``record`` (6n, :data:`RECORD_FIELDS`), counts into ``stats`` (5,); returns the
+    integrator's status code and the time reached."""
     return integrate(  # type: ignore[no-any-return]
         loop_args(p, ints, kern), y0, times, rtol, atol, h0, False, max_evaluations,
         divergence_limit, out, record, stats,
@@ -307,9 +324,9 @@ def loops(
     worker processes (measured: the pool's workers die), and those processes already
     use the cores.  Arguments: parameter rows P (S, p), ints, initial states Y0 (S, w),
     output times, rtol, atol, max_evaluations, divergence_limit, then ``out`` (S, T, w)
-    receiving the states, ``records`` (S, 4n) the peaks, ``status`` (S, 2) each loop's
-    integrator code and time reached, ``stats`` (S, 5) its counts; ``kern`` the
-    callbacks.
+    receiving the states, ``records`` (S, 6n) the peaks and energies
+    (:data:`RECORD_FIELDS`), ``status`` (S, 2) each loop's integrator code and time
+    reached, ``stats`` (S, 5) its counts; ``kern`` the callbacks.
     """
     for s in range(P.shape[0]):
         code, t = loop(
@@ -332,7 +349,8 @@ def summaries(
 
     Arguments as :func:`loops`'s, but for ``out``: ``q_desired`` (n,) [rad] and ``band``
     (the relative settling band), then ``results`` (S, 6, n) receiving the metrics
-    (:data:`rled.sim.metrics_kernel.FIELDS`).
+    (:data:`rled.sim.metrics_kernel.FIELDS`), the energy that of the signal (the
+    record's, :func:`peaks_of`).
     """
     n = ints[0]
     states, u = np.empty((times.shape[0], Y0.shape[1])), np.empty((times.shape[0], n))
@@ -347,6 +365,8 @@ def summaries(
             times, states[:, n : 2 * n], states[:, 2 * n : 3 * n], states[:, :n], u,
             q_desired, band, results[s],
         )  # fmt: skip
+        for j in range(n):  # the signal's energy, not the samples' trapezoid
+            results[s, ENERGY_FIELD, j] = records[s, ENERGY * n + j]
 
 
 @register_jitable(error_model="numpy")

@@ -21,11 +21,16 @@ from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim import rosenbrock
-from rled.sim.compiled import METHOD, lsoda
+from rled.sim.compiled import METHOD, lsoda_energy
+from rled.sim.entries import ENERGY, RECORD_ROWS
 from rled.sim.options import SolverOptions
 from rled.sim.packing import CompiledModel
 from rled.sim.rodas import RODAS_FAILURES, KernelSet, resolved_method
 from rled.sim.trajectory import HeldMethod
+
+#: ``advance(x, u, times) -> (states, evaluations, message, energy)``: the held plant
+#: over ``times`` (:func:`held_plant`).
+Advance = Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str, FloatArray]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,9 +77,7 @@ def held_plan(plant: Plant, options: SolverOptions, *, whole: bool) -> HeldPlan:
                     whole=whole and integrator == "RODAS")  # fmt: skip
 
 
-def held_plant(
-    plan: HeldPlan, options: SolverOptions
-) -> tuple[Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]], HeldMethod]:
+def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMethod]:
     """The compiled plant under a zero-order hold, for the sampled-data loop.
 
     Parameters
@@ -87,13 +90,15 @@ def held_plant(
     Returns
     -------
     advance : callable
-        ``advance(x, u, times) -> (states, evaluations, message)``: eq. (1)-(2) from
+        ``advance(x, u, times) -> (states, evaluations, message, energy)``: eq. (1)-(2) from
         x (i, q, q̇), shape (3n,), at ``times[0]``, with the voltage u, shape (n,), held,
         states (i, q, q̇) at each of ``times`` (shape (len(times), 3n); ``[0, T]`` for one
         sample interval), by ``options.method`` (RODAS in numba, on the generated
         kernels where ``options.kernel`` asks for them and the plant traces, or LSODA
         through ``odeint``) with the compiled right-hand side; ``message`` is empty on
-        success.
+        success; ``energy`` (n,) is ∫ u_j i_j dt over the interval [J], of the applied
+        voltage and the simulated current (the RODAS observer's Simpson sums, or LSODA's
+        energy states: :func:`rled.sim.compiled.lsoda_energy`).
     method : HeldMethod
         What integrates the plant.
     """
@@ -103,11 +108,13 @@ def held_plant(
     status = np.zeros((1, 2))
     limits = np.array([math.inf, math.inf, 0.0])
     args = (model.params, model.ints, status, limits, np.empty(w))
-    record, counts = np.zeros(4 * n), np.zeros(5, dtype=np.int64)
+    record, counts = np.zeros(RECORD_ROWS * n), np.zeros(5, dtype=np.int64)
     method, found = plan.integrator, plan.kernels
     rodas_loop, callbacks = found.entries.loop, found.callbacks
 
-    def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:
+    def advance(
+        x: FloatArray, u: FloatArray, times: FloatArray
+    ) -> tuple[FloatArray, int, str, FloatArray]:
         y[: 3 * n], y[3 * n :] = x, u
         if method == "RODAS":
             Y = np.empty((times.size, w))
@@ -117,9 +124,10 @@ def held_plant(
             )  # fmt: skip
             check_interrupt()
             message = "" if code == 0 else RODAS_FAILURES[code][1] or "the state became non-finite"
-            return Y[:, : 3 * n], int(counts[rosenbrock.NFEV]), message
+            energy = record[ENERGY * n : (ENERGY + 1) * n].copy()
+            return Y[:, : 3 * n], int(counts[rosenbrock.NFEV]), message, energy
         limits[2] = 0.0
-        Y, info = lsoda(found, y, times, args, w, options, mxstep=100_000)  # message returned
+        Y, E, info = lsoda_energy(found, y, times, args, w, options, mxstep=100_000)
         message = str(info["message"])
         if status[0, 0] != 0.0:
             status[:] = 0.0
@@ -127,7 +135,7 @@ def held_plant(
         elif message == "Integration successful.":
             message = ""
         check_interrupt()
-        return Y[:, : 3 * n], int(limits[2]), message
+        return Y[:, : 3 * n], int(limits[2]), message, E[-1, 0]
 
     if method != "RODAS":
         return advance, HeldMethod(integrator=method, kernel="", held="compiled", text=METHOD)
@@ -171,13 +179,15 @@ def held_regulator_run(
     -------
     (outputs, (status, k, nfev), method)
         ``x`` (K, 3n), ``u`` (K, n) applied voltages, ``theta_hat`` (K, m) and
-        ``peaks`` (4n,); the kernel's status (:mod:`rled.sim.sampled_kernel`), the sample
+        ``peaks`` (6n, :data:`rled.sim.entries.RECORD_FIELDS`: peaks and energy); the
+        kernel's status (:mod:`rled.sim.sampled_kernel`), the sample
         it stopped at and its evaluations; what integrated the plant.
     """
     model, found = plan.model, plan.kernels
     n, m, rows = plant.n, regulator.regulator.m, steps // stride + 1
     out = {"x": np.zeros((rows, 3 * n)), "u": np.zeros((rows, n)),
-           "theta_hat": np.zeros((rows, m)), "peaks": np.full(4 * n, -1.0)}  # fmt: skip
+           "theta_hat": np.zeros((rows, m)), "peaks": np.full(RECORD_ROWS * n, -1.0)}  # fmt: skip
+    out["peaks"][ENERGY * n :] = 0.0  # the energy is summed over the intervals
     zeros = np.zeros((steps + 1, n))
     q_noise, dq_noise = (zeros, zeros) if sensors is None else sensors.noise_table(steps + 1, n)
     res = None if sensors is None else sensors.resolution

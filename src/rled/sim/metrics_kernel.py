@@ -22,6 +22,8 @@ FIELDS = (
     "final_error", "settling_time", "peak_voltage", "peak_current", "overshoot",
     "electrical_energy",
 )  # fmt: skip
+#: The row of the electrical energy.
+ENERGY_FIELD = FIELDS.index("electrical_energy")
 
 
 #: Bisection steps of a band crossing inside one output interval (2⁻⁶⁰ of it).
@@ -119,7 +121,10 @@ def run_metrics(
     largest step of the run, or 1 rad; t₀ when inside throughout; ``inf`` when outside at
     the last sample); the largest sampled |u_j| and |i_j|; the overshoot,
     100·max(e·sign(q_dj − q_j(t₀)))/s_j when positive, else 0 [%]; and the electrical
-    energy ∫ u_j i_j dt by the trapezoidal rule [J].
+    energy ∫ u_j i_j dt by the trapezoidal rule on the samples [J], which stands only
+    where the path kept no energy of its own (a hand-made record): every simulation
+    path integrates it on its own solution (:attr:`rled.sim.trajectory.Trajectory.
+    energy`), and its callers put that in its place.
 
     The settling time and the overshoot are read off the signal, not the samples: between
     two samples e is the cubic Hermite interpolant of e and q̇ at both (the state holds
@@ -203,10 +208,13 @@ def sampled_metrics(
 
 def metric_rows(
     t: FloatArray, q: FloatArray, dq: FloatArray, current: FloatArray, voltage: FloatArray,
-    q_desired: FloatArray, band: float,
+    q_desired: FloatArray, band: float, energy: FloatArray | None = None,
 ) -> FloatArray:  # fmt: skip
     """:func:`sampled_metrics` of S runs' samples, returned as an array (S, 6, n) of
-    :data:`FIELDS`; the arguments as :func:`rled.analysis.metrics.batch_metrics`'s."""
+    :data:`FIELDS`; the arguments as :func:`rled.analysis.metrics.batch_metrics`'s.
+    ``energy`` (S, n), where given, is each run's energy of the simulated signal
+    (:attr:`rled.sim.trajectory.Trajectory.energy`): it replaces the samples' trapezoid
+    wherever it is known (not NaN)."""
     q = np.ascontiguousarray(q, dtype=float)
     rows = np.empty((q.shape[0], len(FIELDS), q.shape[2]))
     sampled_metrics(
@@ -215,4 +223,7 @@ def metric_rows(
         np.ascontiguousarray(voltage, dtype=float), np.ascontiguousarray(q_desired, dtype=float),
         float(band), rows,
     )  # fmt: skip
+    if energy is not None:
+        known = np.isfinite(energy)
+        rows[:, ENERGY_FIELD][known] = np.asarray(energy)[known]
     return rows

@@ -132,7 +132,7 @@ class Path:
 
         batch = self.run(x0, duration=duration, output_interval=output_interval)
         rows = metric_rows(batch.t, batch.q, batch.dq, batch.current, batch.voltage, q_desired,
-                           band)  # fmt: skip
+                           band, batch.energy)  # fmt: skip
         peak_u, peak_i = batch.peak_arrays()
         return Summaries(rows=rows, peak_voltage=peak_u, peak_current=peak_i,
                          errors=batch.errors, stats=batch.stats)  # fmt: skip

@@ -6,6 +6,10 @@ stiffness-switching methods are offered (``Radau``, ``BDF``, ``LSODA`` of
 ``scipy.integrate.solve_ivp``).  The right-hand side is the plant's own
 (:meth:`rled.model.plant.Plant.dynamics`, the kernels the compiled path compiles) and
 the controller's; :func:`rled.simulate` is the public entry point.
+
+The peaks of |u| and |i| and the electrical energy ∫ u_j i_j dt are those of the
+solver's own dense output between its steps (:mod:`rled.sim.peaks`; the energy by
+Gauss–Legendre quadrature on every step, :func:`step_energy`), not of the samples.
 """
 
 from __future__ import annotations
@@ -24,6 +28,10 @@ from rled.sim.failures import Failure, failure
 from rled.sim.options import SolverOptions, output_times
 from rled.sim.peaks import true_peaks
 from rled.sim.trajectory import SolverStats, Trajectory
+
+#: Gauss–Legendre nodes per solver step of the energy's quadrature (exact for a
+#: polynomial power of degree 5 on the step; Radau's dense output is a cubic).
+ENERGY_NODES = 3
 
 
 class _BudgetExceededError(Exception):
@@ -113,6 +121,7 @@ def simulate_reference(
         return times, np.abs(_applied(plant, controller, times, states)), np.abs(states[:, :n])
 
     peaks = true_peaks(sol.t, u, y[:, :n], segment)  # type: ignore[arg-type]
+    energy = step_energy(sol.sol.ts, sol.sol, lambda t, x: _applied(plant, controller, t, x), n)
     stats = SolverStats(
         solver="reference", integrator=opts.reference_method, kernel="", held="",
         method=opts.reference_method, rtol=opts.rtol, atol=opts.atol,
@@ -127,7 +136,39 @@ def simulate_reference(
         controller_states=dict(controller.named_states(xc)),
         stats=stats,
         peaks=peaks,
+        energy=energy,
     )
+
+
+def step_energy(
+    steps: FloatArray,
+    dense: Callable[[FloatArray], FloatArray],
+    applied: Callable[[FloatArray, FloatArray], FloatArray],
+    n: int,
+) -> FloatArray:
+    """∫ u_j i_j dt over a solver's steps, by :data:`ENERGY_NODES`-point Gauss–Legendre
+    quadrature on each step of its dense output [J], shape (n,).
+
+    Parameters
+    ----------
+    steps : ndarray, shape (K + 1,)
+        The solver's step boundaries [s], increasing.
+    dense : callable
+        ``dense(times)`` -> states (w, len(times)), the solver's dense output.
+    applied : callable
+        ``applied(times, states)`` -> the applied voltages (len(times), n), states
+        (len(times), w) whose first n are the currents.
+    n : int
+        Joints.
+    """
+    nodes, weights = np.polynomial.legendre.leggauss(ENERGY_NODES)
+    h = np.diff(steps)
+    times = (steps[:-1, None] + 0.5 * h[:, None] * (nodes[None] + 1.0)).ravel()
+    if times.size == 0:
+        return np.zeros(n)
+    states = dense(times).T
+    power = (applied(times, states) * states[:, :n]).reshape(h.size, ENERGY_NODES, n)
+    return np.asarray(np.einsum("k,s,skj->j", weights, 0.5 * h, power))
 
 
 def _applied(plant: Plant, controller: Controller, t: FloatArray, y: FloatArray) -> FloatArray:

@@ -22,6 +22,7 @@ from rled.core.errors import ParameterError, SimulationError
 from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray, IntArray
 from rled.sim import generated, rosenbrock
+from rled.sim.entries import ENERGY, RECORD_ROWS
 from rled.sim.failures import Failure, failure
 from rled.sim.metrics_kernel import FIELDS
 from rled.sim.options import SolverOptions
@@ -100,7 +101,7 @@ def run_rodas(
     """
     S, n, w = y0.shape[0], int(ints[0]), y0.shape[1]
     Y = np.empty((S, t_eval.size, w))
-    records = np.zeros((S, 4 * n))
+    records = np.zeros((S, RECORD_ROWS * n))
     status = np.zeros((S, 2))
     counts = np.zeros((S, 5), dtype=np.int64)
     kernels.entries.loops(
@@ -109,7 +110,7 @@ def run_rodas(
         *kernels.callbacks,
     )  # fmt: skip
     check_interrupt()
-    errors, peaks, stats = _outcomes(status, records, counts, options, kernels)
+    errors, peaks, energy, stats = _outcomes(status, records, counts, options, kernels)
     return Batch(
         t=t_eval,
         q=Y[:, :, n : 2 * n],
@@ -120,6 +121,7 @@ def run_rodas(
         errors=errors,
         stats=stats,
         peaks=peaks,
+        energy=energy,
     )
 
 
@@ -142,7 +144,7 @@ def run_summaries(
     """
     S, n = y0.shape[0], int(ints[0])
     rows = np.empty((S, len(FIELDS), n))
-    records = np.zeros((S, 4 * n))
+    records = np.zeros((S, RECORD_ROWS * n))
     status = np.zeros((S, 2))
     counts = np.zeros((S, 5), dtype=np.int64)
     kernels.entries.summaries(
@@ -152,7 +154,7 @@ def run_summaries(
         counts, *kernels.callbacks,
     )  # fmt: skip
     check_interrupt()
-    errors, peaks, stats = _outcomes(status, records, counts, options, kernels)
+    errors, peaks, _, stats = _outcomes(status, records, counts, options, kernels)
     peak_u, peak_i = peak_arrays(peaks, n)
     return Summaries(
         rows=rows, peak_voltage=peak_u, peak_current=peak_i, errors=errors, stats=stats
@@ -162,9 +164,11 @@ def run_summaries(
 def _outcomes(
     status: FloatArray, records: FloatArray, counts: IntArray, options: SolverOptions,
     kernels: KernelSet,
-) -> tuple[tuple[SimulationError | None, ...], tuple[Peaks | None, ...], SolverStats]:  # fmt: skip
-    """Each loop's failure and peaks, and the batch's work, from RODAS's status (S, 2),
-    peak records (S, 4n) and counts (S, 5)."""
+) -> tuple[tuple[SimulationError | None, ...], tuple[Peaks | None, ...], FloatArray,
+           SolverStats]:  # fmt: skip
+    """Each loop's failure, peaks and energy (S, n; NaN where it failed), and the batch's
+    work, from RODAS's status (S, 2), records (S, 6n, :data:`rled.sim.entries.
+    RECORD_FIELDS`) and counts (S, 5)."""
     errors: list[SimulationError | None] = []
     for code, t_stop in status:
         if code == 0:
@@ -173,8 +177,8 @@ def _outcomes(
         kind, detail = RODAS_FAILURES[int(code)]
         errors.append(failure(kind, t=float(t_stop), path="compiled", options=options,
                               detail=detail))  # fmt: skip
-    S, n = records.shape[0], records.shape[1] // 4
-    rec = records.reshape(S, 4, n)
+    S, n = records.shape[0], records.shape[1] // RECORD_ROWS
+    rec = records.reshape(S, RECORD_ROWS, n)
     peaks = tuple(
         None if e is not None
         else Peaks(voltage=rec[s, 0], voltage_time=rec[s, 1], current=rec[s, 2],
@@ -190,7 +194,9 @@ def _outcomes(
         nfev=int(total[rosenbrock.NFEV]), njev=int(total[rosenbrock.NJEV]),
         nlu=int(total[rosenbrock.NLU]),
     )  # fmt: skip
-    return tuple(errors), peaks, stats
+    failed = np.array([e is not None for e in errors], dtype=bool)
+    energy = np.where(failed[:, None], np.nan, rec[:, ENERGY])
+    return tuple(errors), peaks, energy, stats
 
 
 def voltages(

@@ -21,7 +21,7 @@ from numba.extending import register_jitable
 
 from rled.control import sampled
 from rled.core.validation import FloatArray, IntArray
-from rled.sim.entries import applied_voltage, loop, loop_args
+from rled.sim.entries import ENERGY, RECORD_ROWS, applied_voltage, loop, loop_args
 
 sampled.compiled_step()  # registers the Tustin recursion for the compiled loop below
 
@@ -50,15 +50,16 @@ def sampled_loop(
     carried from call to call; every ``stride``-th sample goes into out_x (K, 3n),
     out_u (K, n, the applied voltage) and out_theta (K, m); the regulator's constants
     as ``tustin_step``'s; ``resolution`` (n,) the encoder's (0: none); the noises
-    (steps + 1, n) [rad], [rad/s]; ``peaks`` (4n,) as :data:`rled.sim.entries.PEAK_FIELDS`
-    (start at −1) and ``nfev`` (1,) the evaluations so far, both carried.  Returns the
-    status and the sample it stopped at.
+    (steps + 1, n) [rad], [rad/s]; ``peaks`` (6n,) as
+    :data:`rled.sim.entries.RECORD_FIELDS` (peaks start at −1, the energy at 0, summed
+    over the intervals) and ``nfev`` (1,) the evaluations so far, both carried.
+    Returns the status and the sample it stopped at.
     """
     n, m = state.shape[1], gphi_t.shape[0]
     Y = np.empty((2, 4 * n))  # the held loop: (i, q, q̇), then the held u
     qm, dqm, u, theta = np.empty(n), np.empty(n), np.empty(n), np.empty(m)
     work = np.zeros((3, n))
-    record, counts = np.zeros(4 * n), np.zeros(5, dtype=np.int64)
+    record, counts = np.zeros(RECORD_ROWS * n), np.zeros(5, dtype=np.int64)
     times = np.array([0.0, T])
     args = loop_args(p, ints, kern)
     for k in range(k_start, k_stop):
@@ -87,6 +88,8 @@ def sampled_loop(
                 if record[2 * f * n + j] > peaks[2 * f * n + j]:
                     peaks[2 * f * n + j] = record[2 * f * n + j]
                     peaks[(2 * f + 1) * n + j] = k * T + record[(2 * f + 1) * n + j]
+        for j in range(n):
+            peaks[ENERGY * n + j] += record[ENERGY * n + j]
         big = 0.0
         for i in range(3 * n):
             big = max(big, abs(Y[1, i]))

@@ -105,6 +105,10 @@ class Trajectory:
     peaks : Peaks, optional
         The true peaks of |u| and |i| between the samples (:mod:`rled.sim.peaks`);
         ``None`` for a hand-made record (metrics then read the samples).
+    energy : ndarray, shape (n,), optional
+        The electrical energy ∫ u_j i_j dt of the simulated signal [J], integrated on
+        the path's own solution between the samples (each path says how); ``None`` for
+        a hand-made record (metrics then use the trapezoidal rule on the samples).
     """
 
     t: FloatArray
@@ -115,9 +119,12 @@ class Trajectory:
     controller_states: Mapping[str, FloatArray]
     stats: SolverStats
     peaks: Peaks | None = None
+    energy: FloatArray | None = None
 
     def __post_init__(self) -> None:
         _freeze(self)
+        if self.energy is not None:
+            object.__setattr__(self, "energy", _read_only(self.energy))
 
     @property
     def n(self) -> int:
@@ -144,6 +151,9 @@ class Batch:
         The solver's work (shared by the runs of one compiled batch).
     peaks : tuple of (Peaks or None), length S
         Each run's true peaks (``None`` for a failed run).
+    energy : ndarray, shape (S, n)
+        Each run's electrical energy ∫ u_j i_j dt of the simulated signal [J] (as in
+        :class:`Trajectory`; NaN for a failed run).
     """
 
     t: FloatArray
@@ -155,9 +165,11 @@ class Batch:
     errors: tuple[SimulationError | None, ...]
     stats: SolverStats
     peaks: tuple[Peaks | None, ...]
+    energy: FloatArray
 
     def __post_init__(self) -> None:
         _freeze(self)
+        object.__setattr__(self, "energy", _read_only(self.energy))
 
     @classmethod
     def of(
@@ -216,7 +228,11 @@ class Batch:
             errors=errors,
             stats=stats,
             peaks=tuple(r.peaks if isinstance(r, Trajectory) else None for r in runs),
-        )
+            energy=np.array(
+                [r.energy if isinstance(r, Trajectory) and r.energy is not None
+                 else np.full(n, np.nan) for r in runs]
+            ).reshape(len(runs), n),
+        )  # fmt: skip
 
     @property
     def size(self) -> int:
@@ -240,6 +256,7 @@ class Batch:
             controller_states={k: v[s] for k, v in self.controller_states.items()},
             stats=self.stats,
             peaks=self.peaks[s],
+            energy=None if np.isnan(self.energy[s]).any() else self.energy[s],
         )
 
     def peak_arrays(self) -> tuple[FloatArray, FloatArray]:
@@ -259,10 +276,10 @@ class Summaries:
     Parameters
     ----------
     rows : ndarray, shape (S, 6, n)
-        Each run's metrics on its samples
-        (:data:`rled.sim.metrics_kernel.FIELDS`: final error [rad], settling time
-        [s], largest sampled |u| [V] and |i| [A], overshoot [%], energy [J]); a failed
-        run's rows are those of the samples it reached.
+        Each run's metrics (:data:`rled.sim.metrics_kernel.FIELDS`: final error [rad],
+        settling time [s], largest sampled |u| [V] and |i| [A], overshoot [%], and the
+        energy of the simulated signal [J]); a failed run's rows are of what it
+        reached (its energy, on a path that kept none, the samples' trapezoid).
     peak_voltage, peak_current : ndarray, shape (S, n)
         True peak |u| [V] and |i| [A] between the samples (NaN for a failed run).
     errors : tuple of (SimulationError or None), length S

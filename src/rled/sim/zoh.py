@@ -36,7 +36,7 @@ from rled.core.validation import FloatArray, scalar, vector, whole_multiple
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.failures import Failure, failure
-from rled.sim.held import HeldPlan, held_plant, held_regulator_run
+from rled.sim.held import Advance, HeldPlan, held_plant, held_regulator_run
 from rled.sim.options import SolverOptions
 from rled.sim.peaks import Peaks, true_peaks, unresolved
 from rled.sim.trajectory import HeldMethod, SolverStats, Trajectory
@@ -122,6 +122,7 @@ def simulate_sampled(
     step_x = np.empty((steps + 1, 3 * n))  # every sample, for the true peaks
     step_u = np.empty((steps + 1, n))
     nfev = 0
+    energy = np.zeros(n)  # ∫ u i dt, summed over the holds
     row = 0
     report_every = max(1, -(-steps // 200))  # ceiling: at most about 200 reports
     for k in range(steps + 1):
@@ -143,8 +144,9 @@ def simulate_sampled(
             row += 1
         if k == steps:
             break
-        states, evaluations, message = advance(x, u, np.array([0.0, T]))
+        states, evaluations, message, held_energy = advance(x, u, np.array([0.0, T]))
         x = states[-1]
+        energy += held_energy
         if message:
             raise failure(
                 Failure.INTEGRATOR,
@@ -178,6 +180,7 @@ def simulate_sampled(
             nfev=nfev,
         ),
         peaks=peaks,
+        energy=energy,
     )
 
 
@@ -188,6 +191,7 @@ def _compiled_run(
     """The trajectory of :func:`rled.sim.held.held_regulator_run`, or the failure it
     met, raised as the Python loop raises it."""
     from rled.sim import sampled_kernel
+    from rled.sim.entries import ENERGY, RECORD_ROWS
     from rled.sim.rodas import RODAS_FAILURES
 
     out, (status, k, nfev), held = found
@@ -199,7 +203,7 @@ def _compiled_run(
         raise failure(Failure.DIVERGED, t=k * T, path="sampled", options=opts)
     if status == sampled_kernel.BUDGET:
         raise failure(Failure.BUDGET, t=k * T, path="sampled", options=opts)
-    x, p = out["x"], out["peaks"].reshape(4, n)
+    x, p = out["x"], out["peaks"].reshape(RECORD_ROWS, n)
     return Trajectory(
         t=T * stride * np.arange(x.shape[0], dtype=float),
         q=x[:, n : 2 * n],
@@ -218,12 +222,13 @@ def _compiled_run(
             nfev=int(nfev),
         ),
         peaks=Peaks(voltage=p[0], voltage_time=p[1], current=p[2], current_time=p[3]),
+        energy=p[ENERGY],
     )
 
 
 def _held_peaks(
     plant: Plant,
-    advance: Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]],
+    advance: Advance,
     T: float,
     step_x: FloatArray,
     step_u: FloatArray,
@@ -241,7 +246,7 @@ def _held_peaks(
     def segment(k: int, ta: float, tb: float, count: int) -> tuple[FloatArray, ...]:
         times = np.linspace(ta, tb, count)
         grid = times - k * T if ta == k * T else np.concatenate(([0.0], times - k * T))
-        states, _, message = advance(step_x[k], step_u[k], grid)
+        states, _, message, _ = advance(step_x[k], step_u[k], grid)
         if message:  # odeint's rows past a failure are unset
             return times, *unresolved(count, n)
         states = states[grid.size - count :]
@@ -252,21 +257,33 @@ def _held_peaks(
     return true_peaks(t, volts, step_x[:, :n], segment)  # type: ignore[arg-type]
 
 
-def _held_reference(
-    plant: Plant, opts: SolverOptions
-) -> Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str]]:
+def _held_reference(plant: Plant, opts: SolverOptions) -> Advance:
     """:func:`rled.sim.held.held_plant` on the reference path: ``odeint`` calling the
-    plant's Python right-hand side (the cross-check of the compiled one)."""
+    plant's Python right-hand side (the cross-check of the compiled one), the energy
+    ∫ u_j i_j dt of the applied voltage integrated beside it as n more states, left out
+    of the error test as in :func:`rled.sim.compiled.lsoda_energy` (so the plant takes
+    the steps it takes without them)."""
+    n = plant.n
+    limited = plant.voltage_limit is not None or plant.current_limit is not None
+    atol = np.concatenate((np.full(3 * n, opts.atol), np.full(n, 1e300)))
 
-    def advance(x: FloatArray, u: FloatArray, times: FloatArray) -> tuple[FloatArray, int, str]:
+    def advance(
+        x: FloatArray, u: FloatArray, times: FloatArray
+    ) -> tuple[FloatArray, int, str, FloatArray]:
+        def rhs(y: FloatArray, t: float) -> FloatArray:
+            plant_x = y[: 3 * n]
+            applied = plant.applied_voltage(plant_x, u) if limited else u
+            return np.concatenate((plant._dynamics(plant_x, u), applied * plant_x[:n]))
+
         with warnings.catch_warnings():  # its message is returned
             warnings.simplefilter("ignore", ODEintWarning)
             y, info = odeint(
-                lambda y, t: plant._dynamics(y, u), x, times, rtol=opts.rtol, atol=opts.atol,
+                rhs, np.concatenate((x, np.zeros(n))), times, rtol=opts.rtol, atol=atol,
                 full_output=True, mxstep=100_000,
             )  # fmt: skip
         check_interrupt()
         message = str(info["message"])
-        return y, int(info["nfe"][-1]), "" if message == "Integration successful." else message
+        message = "" if message == "Integration successful." else message
+        return y[:, : 3 * n], int(info["nfe"][-1]), message, y[-1, 3 * n :]
 
     return advance
