@@ -13,12 +13,17 @@ at T_i; the laws that read no current stay at T.  Every run is read on a grid th
 resolves it (:func:`resolving_interval`), so that the chatter detector
 (:mod:`rled.analysis.chatter`) and the settling times see the signal, not an alias of
 it.
+
+A second task, beside the step: a smooth point-to-point move (:func:`compare_move`),
+every law's set point moved to q_d along a minimum-jerk path
+(:mod:`rled.control.reference`), since the peak figures of a step and of a smooth
+start are not comparable.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -29,6 +34,7 @@ from rled.control.baselines.cascade import Cascade
 from rled.control.emulated import Emulated, MultirateCascade
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import Controller, DiscreteController, is_discrete, measures_current
+from rled.control.reference import MinimumJerk, Moving
 from rled.control.registry import KINDS
 from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError, SimulationError
@@ -205,6 +211,59 @@ def compare(
         except SimulationError as exc:
             out.append(LawRun(kind=kind, trajectory=_until(sc, law, exc, step), metrics=None,
                               error=exc))  # fmt: skip
+            continue
+        m = metrics(traj, sc.controller.q_desired)
+        out.append(LawRun(kind=kind, trajectory=traj, metrics=m, error=None, chatter=chatter(traj)))
+    return out
+
+
+def compare_move(
+    sc: Scenario, kinds: Sequence[str], laws: Mapping[str, Controller] | None = None, *,
+    duration: float,
+) -> list[LawRun]:  # fmt: skip
+    """Run each law of ``kinds`` on the smooth move: its set point from the initial
+    position to q_d along the minimum-jerk path of ``duration`` seconds
+    (:class:`rled.control.reference.Moving`), on the scenario's plant with its limits,
+    from its state, for the scenario's duration, in continuous time.
+
+    The moving set point has no compiled form, so every run is on the reference path
+    (SciPy's LSODA at the scenario's tolerances); its metrics are the step's (settling
+    from t = 0, so it includes the move; true peaks; the signal's energy).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario (continuous time).
+    kinds : sequence of str
+        Controller kinds.
+    laws : mapping of str to Controller, optional
+        Per kind, the law to run instead of the procedure's (as :func:`compare`).
+    duration : float
+        The move's duration T [s], > 0.
+
+    Raises
+    ------
+    ParameterError
+        The scenario is sampled (``controller.sample_time``), or ``duration`` is not
+        positive.
+    """
+    if sc.sample_time is not None:
+        raise ParameterError(
+            f"--move runs the laws in continuous time; the scenario samples them "
+            f"(controller.sample_time = {sc.sample_time:g} s)"
+        )
+    n = sc.plant.n
+    path = MinimumJerk(start=sc.initial_state[n : 2 * n], goal=sc.controller.q_desired,
+                       duration=duration)  # fmt: skip
+    solver = replace(sc.solver, solver="reference", method=None, kernel="auto")
+    chosen, out = dict(laws or {}), []
+    for kind in kinds:
+        law = Moving(chosen.get(kind) or sc.regulator(kind), path, sc.plant.regressor)
+        try:
+            traj = simulate(sc.plant, law, sc.initial_state, duration=sc.duration,
+                            output_interval=resolving_interval(sc), solver=solver)  # fmt: skip
+        except SimulationError as exc:
+            out.append(LawRun(kind=kind, trajectory=None, metrics=None, error=exc))
             continue
         m = metrics(traj, sc.controller.q_desired)
         out.append(LawRun(kind=kind, trajectory=traj, metrics=m, error=None, chatter=chatter(traj)))

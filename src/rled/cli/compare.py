@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +11,9 @@ import numpy as np
 
 from rled.analysis.compare import (
     NEEDS,
+    LawRun,
     compare,
+    compare_move,
     comparison_dict,
     current_rate,
     legend_labels,
@@ -98,6 +100,13 @@ def add(sub: Any) -> None:
         "controller.sample_time, its PI every this), Tarn's law and backstepping whole at "
         "this rate (default: every law at controller.sample_time)",
     )  # fmt: skip
+    cmp.add_argument(
+        "--move", type=number(), default=None, metavar="T",
+        help="also run every law on a smooth point-to-point move: its set point from the "
+        "initial position to q_d along the minimum-jerk path of T seconds (rled.control."
+        "reference), in continuous time on the reference path; a second table, and "
+        "'move' in comparison.json (default: the step only)",
+    )  # fmt: skip
     cmp.add_argument("--workers", type=whole(1, MAX_WORKERS), default=1,
                      help="worker processes of those runs (default 1)")  # fmt: skip
 
@@ -115,6 +124,10 @@ def command(args: argparse.Namespace) -> int:
     sc = load(args)
     if args.current_sample_time is not None:
         current_rate(sc, args.current_sample_time)
+    if args.move is not None:
+        scalar("--move", args.move)
+        if sc.sample_time is not None:
+            compare_move(sc, [], duration=args.move)  # refuses a sampled loop, in one line
     out = output_folder(args.out, Path("rled-out") / sc.name / "compare")
     claim(out, "compare")
     print(sc.title)
@@ -140,6 +153,53 @@ def command(args: argparse.Namespace) -> int:
             else "gains by the stated procedure"
         )
     )
+    runs = compare(sc, kinds, laws, current_sample_time=args.current_sample_time)
+    _table(runs)
+    moved = None
+    if args.move is not None:
+        print(
+            f"\nthe smooth move: every law's set point from the initial position to q_d "
+            f"along the minimum-jerk path of {args.move:g} s (Flash & Hogan 1985; no "
+            "feed-forward), in continuous time on the reference path; settling from t = 0"
+        )
+        moved = compare_move(sc, kinds, laws, duration=args.move)
+        _table(moved)
+    print(f"\n{'controller':<13} {'measures':<10} needs to know")
+    for r in runs:
+        sensors, model = NEEDS[r.kind]
+        print(f"{r.kind:<13} {sensors:<10} {model}")
+    result = comparison_dict(runs)
+    if tuned is not None:
+        result["tuned"] = tuned
+    if moved is not None:
+        result["move"] = {"duration": args.move, "path": "minimum jerk (Flash & Hogan 1985)",
+                          "solver": "reference", "laws": comparison_dict(moved)}  # fmt: skip
+    if args.samples:
+        result["robustness"] = _robustness(sc, kinds, args, out / "robustness", laws)
+    drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}
+    fig = comparison_figure(
+        drawn, sc.controller.q_desired, title=sc.title, labels=legend_labels(runs),
+        failed=[r.kind for r in runs if r.error is not None],
+    )  # fmt: skip
+    files = {"comparison.json": json_file(result), **figure_files(fig, "comparison", figure_kinds),
+             **extra}  # fmt: skip
+    settings: dict[str, Any] = {"scenario": sc.name, "controllers": kinds, "seed": args.seed,
+                                "current_sample_time": args.current_sample_time,
+                                "move": args.move}  # fmt: skip
+    if args.tune:
+        settings["tune"] = {
+            "supply": args.supply, "current_rating": list(ratings), "tolerance": args.tolerance,
+            "generations": args.generations,
+        }  # fmt: skip
+    paths = write_set(out, files, settings, command="compare")
+    if args.samples:
+        paths.append(out / "robustness")
+    print(f"wrote {', '.join(map(str, paths))}")
+    return 0
+
+
+def _table(runs: Sequence[LawRun]) -> None:
+    """Print the runs' metrics, one law a row (its error where it failed)."""
     print(
         f"{'controller':<13} {'2% settling [s]':>17} {'overshoot [%]':>15} "
         f"{'final |err| [rad]':>20} {'peak |u| [V]':>15} {'peak |i| [A]':>14} "
@@ -149,7 +209,6 @@ def command(args: argparse.Namespace) -> int:
     def cells(v: FloatArray, fmt: str) -> str:
         return " ".join("inf" if not np.isfinite(x) else format(x, fmt) for x in v)
 
-    runs = compare(sc, kinds, laws, current_sample_time=args.current_sample_time)
     for r in runs:
         m, ch = r.metrics, r.chatter
         if m is None or ch is None:
@@ -162,34 +221,6 @@ def command(args: argparse.Namespace) -> int:
             f"{cells(m.peak_current, '.1f'):>14} {cells(m.electrical_energy, '.1f'):>15} "
             f"{('CHATTERS' if ch.any else 'none') + ' (' + ripple + ')':>34}"
         )
-    print(f"\n{'controller':<13} {'measures':<10} needs to know")
-    for r in runs:
-        sensors, model = NEEDS[r.kind]
-        print(f"{r.kind:<13} {sensors:<10} {model}")
-    result = comparison_dict(runs)
-    if tuned is not None:
-        result["tuned"] = tuned
-    if args.samples:
-        result["robustness"] = _robustness(sc, kinds, args, out / "robustness", laws)
-    drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}
-    fig = comparison_figure(
-        drawn, sc.controller.q_desired, title=sc.title, labels=legend_labels(runs),
-        failed=[r.kind for r in runs if r.error is not None],
-    )  # fmt: skip
-    files = {"comparison.json": json_file(result), **figure_files(fig, "comparison", figure_kinds),
-             **extra}  # fmt: skip
-    settings: dict[str, Any] = {"scenario": sc.name, "controllers": kinds, "seed": args.seed,
-                                "current_sample_time": args.current_sample_time}  # fmt: skip
-    if args.tune:
-        settings["tune"] = {
-            "supply": args.supply, "current_rating": list(ratings), "tolerance": args.tolerance,
-            "generations": args.generations,
-        }  # fmt: skip
-    paths = write_set(out, files, settings, command="compare")
-    if args.samples:
-        paths.append(out / "robustness")
-    print(f"wrote {', '.join(map(str, paths))}")
-    return 0
 
 
 def _robustness(
