@@ -167,58 +167,28 @@ def initial_states(model: CompiledModel, x0: FloatArray) -> FloatArray:
 def lsoda(
     found: KernelSet, y0: FloatArray, times: FloatArray, args: tuple[Any, ...], w: int,
     options: SolverOptions, mxstep: int | None = None,
-) -> tuple[FloatArray, dict[str, Any]]:  # fmt: skip
+) -> tuple[FloatArray, FloatArray, dict[str, Any]]:  # fmt: skip
     """``odeint`` of the stacked compiled kernels of ``found`` (a law's generic set:
     banded Jacobian of half-bandwidth w − 1), its warning silenced (every caller reads
-    the message itself)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ODEintWarning)
-        Y, info = odeint(
-            found.module.lsoda_rhs, y0, times, args=args, Dfun=found.module.lsoda_jacobian,
-            rtol=options.rtol, atol=options.atol, ml=w - 1, mu=w - 1,
-            mxstep=options.max_evaluations if mxstep is None else mxstep, full_output=True,
-        )  # fmt: skip
-    return Y, info
+    the message itself), with the electrical energy ∫ u_j i_j dt of each of the S loops
+    integrated beside them (:func:`rled.sim.entries.batch_of`: S·n states after the
+    loops', of rates u_j i_j, by LSODA's own multistep formulas on the loops' steps).
 
-
-def lsoda_energy(
-    found: KernelSet, y0: FloatArray, times: FloatArray, args: tuple[Any, ...], w: int,
-    options: SolverOptions, mxstep: int | None = None,
-) -> tuple[FloatArray, FloatArray, dict[str, Any]]:  # fmt: skip
-    """:func:`lsoda` with the electrical energy ∫ u_j i_j dt of each of the S loops
-    integrated beside them: S·n states appended after the loops', of rates u_j i_j (the
-    applied voltage by the same kernels, i the loop's first n states), by LSODA's own
-    multistep formulas on the loops' steps.
-
-    The energy is left out of LSODA's error test (its absolute tolerance is 1e300): the
-    loops take the very steps they take without it (a switching current limit made
-    the energy's error test exhaust the step budget of a 1 ms hold), and the energy, a
-    quadrature of the loops' states, is as accurate as they are (agreeing with the
-    RODAS observer's and the reference path's to 1e-8 on Section 4).  Its rows of the
-    banded Jacobian are zero: only LSODA's Newton iteration matrix uses them, and no
-    state depends on the energy, so the corrector converges as before.  Returns the loops' states
+    The energy is left out of LSODA's error test (absolute tolerance 1e300), so the
+    loops take the very steps they take without it (error-controlled, it made a
+    switching current limit exhaust the step budget of a 1 ms hold), and the energy, a
+    quadrature of the loops' states, is as accurate as they are: it agrees with the
+    RODAS observer's and the reference path's to 1e-8 on Section 4.  ``args`` = (P,
+    ints, status, limits, any) and y0 (S·w,): the loops'.  Returns the loops' states
     (T, S·w), the energies (T, S, n) from 0 at ``times[0]``, and ``odeint``'s info."""
-    P, ints = args[0], args[1]
-    S, n = P.shape[0], int(ints[0])
+    S, n = args[0].shape[0], int(args[1][0])
     N = S * w
-    rhs, jacobian = found.module.lsoda_rhs, found.module.lsoda_jacobian
-    pad = np.zeros((2 * w - 1, S * n))
-
-    def power(y: FloatArray) -> FloatArray:
-        loops = np.ascontiguousarray(y[:N]).reshape(S, 1, w)
-        return (voltages(loops, P, ints, n, found)[:, 0] * loops[:, 0, :n]).ravel()
-
-    def f(y: FloatArray, t: float, *rest: Any) -> FloatArray:
-        return np.concatenate((rhs(y[:N], t, *rest), power(y)))
-
-    def jac(y: FloatArray, t: float, *rest: Any) -> FloatArray:
-        return np.hstack((jacobian(y[:N], t, *rest), pad))
-
     atol = np.concatenate((np.full(N, options.atol), np.full(S * n, 1e300)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ODEintWarning)
         Y, info = odeint(
-            f, np.concatenate((y0, np.zeros(S * n))), times, args=args, Dfun=jac,
+            found.module.lsoda_rhs, np.concatenate((y0, np.zeros(S * n))), times,
+            args=(*args[:4], np.empty(N + S * n)), Dfun=found.module.lsoda_jacobian,
             rtol=options.rtol, atol=atol, ml=w - 1, mu=w - 1,
             mxstep=options.max_evaluations if mxstep is None else mxstep, full_output=True,
         )  # fmt: skip
@@ -242,7 +212,7 @@ def _first_levels(
         times = np.linspace(t[k], t[k + 1], POINTS)
         limits = np.array([math.inf, math.inf, 0.0])
         args = (model.params, model.ints, np.zeros((S, 2)), limits, np.empty(S * w))
-        states, info = lsoda(found, Y[:, k].ravel(), times, args, w, options)
+        states, _, info = lsoda(found, Y[:, k].ravel(), times, args, w, options)
         if info["message"] != "Integration successful.":
             lost = np.full((S, POINTS, n), -np.inf)
             out[k] = (times, lost, lost)
@@ -266,7 +236,7 @@ def _peaks(
     def segment(k: int, ta: float, tb: float, count: int) -> tuple[FloatArray, ...]:
         times = np.linspace(ta, tb, count)
         grid = times if ta == t[k] else np.concatenate(([t[k]], times))
-        states, info = lsoda(found, Y[s, k], grid, args, w, options)
+        states, _, info = lsoda(found, Y[s, k], grid, args, w, options)
         if info["message"] != "Integration successful.":
             return times, *unresolved(count, n)  # odeint's rows past a failure are unset
         states = states[grid.size - count :]
@@ -290,10 +260,10 @@ def _integrate(
 ) -> tuple[FloatArray, FloatArray, str, float]:
     """S stacked loops over all of t_eval by ``odeint`` (LSODA, compiled banded Jacobian
     of half-bandwidth w − 1; for S = 1 that is the full matrix).  Returns the states,
-    shape (S, T, w), each loop's energy at the end (S, n; :func:`lsoda_energy`), LSODA's
+    shape (S, T, w), each loop's energy at the end (S, n; :func:`lsoda`), LSODA's
     message ("" on success) and the time it stopped at; after a failure every later
     output holds the last state LSODA reached."""
-    Y, E, info = lsoda_energy(found, y0, t_eval, args, w, opts)  # message: the run's error
+    Y, E, info = lsoda(found, y0, t_eval, args, w, opts)  # its message: the run's error
     message, t_fail = str(info["message"]), math.nan
     if message == "Integration successful.":
         message = ""

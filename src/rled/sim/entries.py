@@ -87,17 +87,21 @@ def call(callback: Any, y: FloatArray, args: tuple[Any, ...], out: FloatArray) -
     function(*pointers, arrays[0].size, arrays[1].size, arrays[2].size, arrays[3].size)
 
 
-def batch_of(rhs: Any) -> tuple[Any, Any]:
+def batch_of(rhs: Any, voltage: Any) -> tuple[Any, Any]:
     """ẏ of S stacked loops and its banded Jacobian, for LSODA (``odeint``'s argument
-    order), from ``rhs`` of :func:`loop_kernels`; jitable.
+    order), from ``rhs`` and ``voltage`` of :func:`loop_kernels`; jitable.
 
-    ``batch_rhs(y, t, P, ints, status, limits, out)``: frozen loops stay put;
+    The stacked state is the S loops' states (w each), then their electrical energies
+    (n each), of rates u_j i_j: the applied voltage and the loop's first n states, the
+    currents.  ``batch_rhs(y, t, P, ints, status, limits, out)``: frozen loops stay put;
     ``status[s] = (kind, t)``: 0 running, 1 diverged, 2 budget used up; ``limits`` =
     (divergence limit, evaluation budget, evaluations so far).
     ``batch_jacobian`` (same arguments): ∂ẏ/∂y by forward differences, one loop's block
     at a time, in LSODA's banded storage ``jac[i − j + w − 1, j] = ∂f_i/∂y_j`` (block
     diagonal, so half-bandwidth w − 1): one call replaces the 2w − 1 calls LSODA would
-    make to difference the band itself.
+    make to difference the band itself.  The energies' rows and columns are zero: no
+    state depends on them, and their rows enter only LSODA's Newton iteration matrix
+    (:func:`rled.sim.compiled.lsoda` leaves them out of the error test).
     """
 
     @register_jitable(error_model="numpy")
@@ -107,7 +111,7 @@ def batch_of(rhs: Any) -> tuple[Any, Any]:
     ) -> FloatArray:  # fmt: skip
         n = ints[0]
         S = P.shape[0]
-        w = y.shape[0] // S
+        w = y.shape[0] // S - n
         limits[2] += 1.0
         if limits[2] > limits[1]:
             for s in range(S):
@@ -115,8 +119,10 @@ def batch_of(rhs: Any) -> tuple[Any, Any]:
                     status[s, 0], status[s, 1] = 2.0, t
         work = np.empty(work_size(ints))
         mass = np.empty((n, n))
+        u = np.empty(n)
         for s in range(S):
             ys, outs = y[s * w : (s + 1) * w], out[s * w : (s + 1) * w]
+            power = out[S * w + s * n : S * w + (s + 1) * n]
             if status[s, 0] == 0.0:
                 big = 0.0
                 for k in range(w):
@@ -125,8 +131,13 @@ def batch_of(rhs: Any) -> tuple[Any, Any]:
                     status[s, 0], status[s, 1] = 1.0, t
             if status[s, 0] != 0.0:
                 outs[:] = 0.0
+                power[:] = 0.0
                 continue
-            rhs(ys, (P[s], ints, work, mass), outs)
+            args = (P[s], ints, work, mass)
+            rhs(ys, args, outs)
+            voltage(ys, args, u)
+            for j in range(n):
+                power[j] = u[j] * ys[j]
         return out
 
     @register_jitable(error_model="numpy")
@@ -136,7 +147,7 @@ def batch_of(rhs: Any) -> tuple[Any, Any]:
     ) -> FloatArray:  # fmt: skip
         n = ints[0]
         S = P.shape[0]
-        w = y.shape[0] // S
+        w = y.shape[0] // S - n
         limits[2] += w + 1.0
         jac = np.zeros((2 * w - 1, y.shape[0]))
         work = np.empty(work_size(ints))

@@ -21,7 +21,7 @@ from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim import rosenbrock
-from rled.sim.compiled import METHOD, lsoda_energy
+from rled.sim.compiled import METHOD, lsoda
 from rled.sim.entries import ENERGY, RECORD_ROWS
 from rled.sim.options import SolverOptions
 from rled.sim.packing import CompiledModel
@@ -98,7 +98,7 @@ def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMet
         through ``odeint``) with the compiled right-hand side; ``message`` is empty on
         success; ``energy`` (n,) is ∫ u_j i_j dt over the interval [J], of the applied
         voltage and the simulated current (the RODAS observer's Simpson sums, or LSODA's
-        energy states: :func:`rled.sim.compiled.lsoda_energy`).
+        energy states: :func:`rled.sim.compiled.lsoda`).
     method : HeldMethod
         What integrates the plant.
     """
@@ -127,7 +127,7 @@ def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMet
             energy = record[ENERGY * n : (ENERGY + 1) * n].copy()
             return Y[:, : 3 * n], int(counts[rosenbrock.NFEV]), message, energy
         limits[2] = 0.0
-        Y, E, info = lsoda_energy(found, y, times, args, w, options, mxstep=100_000)
+        Y, E, info = lsoda(found, y, times, args, w, options, mxstep=100_000)
         message = str(info["message"])
         if status[0, 0] != 0.0:
             status[:] = 0.0

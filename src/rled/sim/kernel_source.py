@@ -211,7 +211,7 @@ def generic_source(law: LawKernel) -> str:
         f"from {module} import {attribute} as _law", "",
         "_rhs, _voltage = loop_kernels(_law)",
         *_generic_kernels(), "",
-        "_batch_rhs, _batch_jacobian = batch_of(_rhs)", "",
+        "_batch_rhs, _batch_jacobian = batch_of(_rhs, _voltage)", "",
         '@numba.njit(cache=True, error_model="numpy")',
         f"def lsoda_rhs({lsoda}):", f"    return _batch_rhs({lsoda})", "", "",
         '@numba.njit(cache=True, error_model="numpy")',

@@ -261,7 +261,7 @@ def _held_reference(plant: Plant, opts: SolverOptions) -> Advance:
     """:func:`rled.sim.held.held_plant` on the reference path: ``odeint`` calling the
     plant's Python right-hand side (the cross-check of the compiled one), the energy
     ∫ u_j i_j dt of the applied voltage integrated beside it as n more states, left out
-    of the error test as in :func:`rled.sim.compiled.lsoda_energy` (so the plant takes
+    of the error test as in :func:`rled.sim.compiled.lsoda` (so the plant takes
     the steps it takes without them)."""
     n = plant.n
     limited = plant.voltage_limit is not None or plant.current_limit is not None
