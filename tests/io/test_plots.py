@@ -80,6 +80,25 @@ def test_comparison_figure_draws_a_diverged_law_up_to_its_failure(paper: rled.Sc
     assert {"$q_1$ [rad]", "$u_1$ [V]", "$i_1$ [A]"} <= ylabels
 
 
+def test_comparison_figure_draws_the_start_from_the_fine_run(paper: rled.Scenario) -> None:
+    """With the first 50 ms re-run 500 times finer, the drawn current over them is that
+    run's (it reaches the true peak, at its time, within the fine grid's 0.1 ms); the
+    rest of the line is the run itself."""
+    sc = replace(paper, duration=0.5)
+    (run,) = compare(sc, ["pd_gravity"], start=START)
+    assert run.start is not None and run.trajectory is not None and run.metrics is not None
+    assert np.allclose(np.diff(run.start.t), START / 500)
+    fig = comparison_figure({"pd_gravity": run.trajectory}, sc.controller.q_desired,
+                            starts={"pd_gravity": run.start})  # fmt: skip
+    line = next(ax for ax in fig.axes if ax.get_ylabel() == "$i_1$ [A]").get_lines()[0]
+    t, i = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+    peak, at = run.metrics.peak_current[0], run.trajectory.peaks.current_time[0]  # type: ignore[union-attr]
+    assert np.abs(i).max() == pytest.approx(peak, rel=1e-3)
+    assert abs(t[np.argmax(np.abs(i))] - at) <= START / 500
+    np.testing.assert_array_equal(t[t <= START], run.start.t[run.start.t <= START])
+    np.testing.assert_array_equal(i[t > START], run.trajectory.current[run.trajectory.t > START, 0])
+
+
 def test_histograms_and_svg(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     scenario = tmp_path / "s.toml"
     scenario.write_text(

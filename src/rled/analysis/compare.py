@@ -80,6 +80,10 @@ class LawRun:
         What stopped it.
     chatter : Chatter or None
         The tail of its u and i (``None`` when it failed).
+    start : Trajectory or None
+        Its start re-run finely, for the figure (:func:`compare`'s ``start``; ``None``
+        where not asked, for a sampled law, read at every hold already, or when it
+        failed).
     """
 
     kind: str
@@ -87,6 +91,7 @@ class LawRun:
     metrics: Metrics | None
     error: SimulationError | None
     chatter: Chatter | None = None
+    start: Trajectory | None = None
 
 
 def parse_kinds(text: str) -> list[str]:
@@ -181,6 +186,7 @@ def compare(
     laws: Mapping[str, Controller] | None = None,
     *,
     current_sample_time: float | None = None,
+    start: float | None = None,
 ) -> list[LawRun]:
     """Run each law of ``kinds`` in the scenario's loop (module docstring) on its plant
     and from its state.
@@ -200,6 +206,10 @@ def compare(
         Per kind, the continuous law to run instead of the procedure's (tuned gains).
     current_sample_time : float, optional
         T_i, the current loop's period of the laws that read i [s] (module docstring).
+    start : float, optional
+        Also re-run each continuous law's first ``start`` seconds 500 times finer
+        (:attr:`LawRun.start`), where the run is longer: the figure draws the current's
+        spike from it, not from the resolving grid.
     """
     chosen = dict(laws or {})
     out = []
@@ -213,7 +223,11 @@ def compare(
                               error=exc))  # fmt: skip
             continue
         m = metrics(traj, sc.controller.q_desired)
-        out.append(LawRun(kind=kind, trajectory=traj, metrics=m, error=None, chatter=chatter(traj)))
+        fine = None
+        if start is not None and not is_discrete(law) and sc.duration > start:
+            fine = _run(sc, law, start, start / 500)
+        out.append(LawRun(kind=kind, trajectory=traj, metrics=m, error=None,
+                          chatter=chatter(traj), start=fine))  # fmt: skip
     return out
 
 

@@ -114,7 +114,7 @@ def add(sub: Any) -> None:
 def command(args: argparse.Namespace) -> int:
     """Run every law, print the table, write comparison.json and comparison.png."""
     from rled.analysis.frontier import grid
-    from rled.io.plots import comparison_figure, figure_files, formats
+    from rled.io.plots import START, comparison_figure, figure_files, formats
 
     kinds = parse_kinds(args.controllers)
     figure_kinds = formats(args.format)
@@ -153,7 +153,7 @@ def command(args: argparse.Namespace) -> int:
             else "gains by the stated procedure"
         )
     )
-    runs = compare(sc, kinds, laws, current_sample_time=args.current_sample_time)
+    runs = compare(sc, kinds, laws, current_sample_time=args.current_sample_time, start=START)
     _table(runs)
     moved = None
     if args.move is not None:
@@ -180,6 +180,7 @@ def command(args: argparse.Namespace) -> int:
     fig = comparison_figure(
         drawn, sc.controller.q_desired, title=sc.title, labels=legend_labels(runs),
         failed=[r.kind for r in runs if r.error is not None],
+        starts={r.kind: r.start for r in runs if r.start is not None},
     )  # fmt: skip
     files = {"comparison.json": json_file(result), **figure_files(fig, "comparison", figure_kinds),
              **extra}  # fmt: skip

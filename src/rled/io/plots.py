@@ -203,11 +203,13 @@ def comparison_figure(
     title: str = "",
     labels: Mapping[str, str] | None = None,
     failed: Sequence[str] = (),
+    starts: Mapping[str, Trajectory] | None = None,
 ) -> Figure:
     """q, u and i of several laws on the same plant: one column per joint, the time axis
     linear over the first 50 ms and logarithmic after (the start and the settling both
     readable).  A law that failed is drawn up to its failure, marked, and left out of
-    the axis limits.
+    the axis limits.  Where ``starts`` has a law's first 50 ms re-run finely, its first
+    50 ms are drawn from that run (the currents' spikes at their time and height).
 
     Parameters
     ----------
@@ -221,19 +223,29 @@ def comparison_figure(
         Law → legend text (settling times, or "diverged at t = …").
     failed : sequence of str
         The laws of ``runs`` that failed.
+    starts : Mapping[str, Trajectory], optional
+        Law → its first 50 ms (or more) sampled finely.
     """
     n = q_desired.size
     fig = _figure(3.4 * n + 1.0, 9.0)
     axes = fig.subplots(3, n, sharex=True, squeeze=False)
     for k, (name, traj) in enumerate(runs.items()):
         style = {"ls": ":", "lw": 1.0} if name in failed else {}
+        fine = (starts or {}).get(name)
         for j in range(n):
             for row, values in enumerate((traj.q, traj.voltage, traj.current)):
-                axes[row, j].plot(traj.t, values[:, j], color=_colour(k),
+                t, v = traj.t, values[:, j]
+                if fine is not None:
+                    head = fine.t <= START
+                    tail = traj.t > START
+                    early = (fine.q, fine.voltage, fine.current)[row][head, j]
+                    t, v = np.concatenate((fine.t[head], t[tail])), np.concatenate((early, v[tail]))
+                axes[row, j].plot(t, v, color=_colour(k),
                                   label=(labels or {}).get(name, name), **style)  # fmt: skip
             if name in failed:
                 axes[0, j].axvline(traj.t[-1], color=_colour(k), ls=":", lw=0.8)
     good = [r for name, r in runs.items() if name not in failed]
+    good += [r for name, r in (starts or {}).items() if name not in failed]
     for j in range(n):
         axes[0, j].axhline(q_desired[j], color="black", ls="--", lw=0.8, label="$q_d$")
         axes[0, j].set_title(f"joint {j + 1}")
