@@ -1,9 +1,16 @@
 """The RODAS integrator on standard problems, independently of rled's model.
 
-References: scipy's Radau at tight tolerance, and closed-form solutions.
+References: scipy's Radau at tight tolerance, and closed-form solutions.  The problems
+run on the integrator every loop runs on, the shared ``loop`` entry (:mod:`rled.sim.
+entries`), as C callbacks of its one signature, as a loop's kernels reach it; the
+fixed-step order test, which no entry offers, on one integrator bound to its problem
+(:func:`rled.sim.rosenbrock.make_integrator`).  Each bound integrator is a cold compile
+of RODAS, about 30 s, so the suite binds one.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numba
 import numpy as np
@@ -12,6 +19,8 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from rled.sim import rosenbrock as ros
+from rled.sim.entries import KERNEL, RECORD_ROWS
+from rled.sim.generated import shared_module
 
 
 @numba.njit
@@ -30,20 +39,6 @@ def _linear(y, args, out):  # type: ignore[no-untyped-def]
 
 
 @numba.njit
-def _robertson(y, args, out):  # type: ignore[no-untyped-def]
-    out[0] = -0.04 * y[0] + 1e4 * y[1] * y[2]
-    out[2] = 3e7 * y[1] * y[1]
-    out[1] = -out[0] - out[2]
-
-
-@numba.njit
-def _van_der_pol(y, args, out):  # type: ignore[no-untyped-def]
-    mu = args[0]
-    out[0] = y[1]
-    out[1] = mu * (1.0 - y[0] * y[0]) * y[1] - y[0]
-
-
-@numba.njit
 def _solve_linear(a, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyped-def]
     out = np.empty((times.size, y0.size))
     record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
@@ -52,76 +47,84 @@ def _solve_linear(a, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyp
     return out, status, stats, record
 
 
-@numba.njit
-def _solve_robertson(y0, times, rtol, atol):  # type: ignore[no-untyped-def]
-    out = np.empty((times.size, y0.size))
-    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
-    status, _ = _ROBERTSON(0.0, y0, times, rtol, atol, 1e-6,
-                              False, 1e9, 1e300, out, record, stats)  # fmt: skip
-    return out, status, stats
+_LINEAR = ros.make_integrator(_linear, _no_observer)
 
 
 @numba.njit
-def _solve_vdp(mu, y0, times, rtol, atol, budget):  # type: ignore[no-untyped-def]
-    out = np.empty((times.size, y0.size))
-    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
-    status, t = _VAN_DER_POL(np.array([mu]), y0, times, rtol,
-                              atol, 1e-6, False, budget, 1e300, out, record, stats)  # fmt: skip
-    return out, status, stats, t
+def _view(pointer, size):  # type: ignore[no-untyped-def]
+    return numba.carray(pointer, (size,))
 
 
-@numba.njit
-def _square(y, args, out):  # type: ignore[no-untyped-def]
+@numba.cfunc(KERNEL)
+def _robertson(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-untyped-def]
+    x, f = _view(y, w), _view(out, w)
+    f[0] = -0.04 * x[0] + 1e4 * x[1] * x[2]
+    f[2] = 3e7 * x[1] * x[1]
+    f[1] = -f[0] - f[2]
+
+
+@numba.cfunc(KERNEL)
+def _van_der_pol(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-untyped-def]
+    x, f, mu = _view(y, w), _view(out, w), p[0]
+    f[0] = x[1]
+    f[1] = mu * (1.0 - x[0] * x[0]) * x[1] - x[0]
+
+
+@numba.cfunc(KERNEL)
+def _van_der_pol_jacobian(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-untyped-def]
+    x, jac, mu = _view(y, w), _view(out, w * w), p[0]  # (w, w), row-major
+    jac[0], jac[1] = 0.0, 1.0
+    jac[2] = -2.0 * mu * x[0] * x[1] - 1.0
+    jac[3] = mu * (1.0 - x[0] * x[0])
+
+
+@numba.cfunc(KERNEL)
+def _square(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-untyped-def]
     out[0] = y[0] * y[0]
 
 
-@numba.njit
-def _solve_blow_up(times, limit):  # type: ignore[no-untyped-def]
-    out = np.empty((times.size, 1))
-    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
-    status, t = _SQUARE(0.0, np.ones(1), times, 1e-8, 1e-8, 1e-6,
-                              False, 1e9, limit, out, record, stats)  # fmt: skip
-    return out, status, t
+@numba.cfunc(KERNEL)
+def _nothing(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-untyped-def]
+    """The ``voltage`` of a problem with none (the peak observer reads it), and the
+    ``jac`` of one that RODAS differences (never called)."""
+    out[0] = 0.0
 
 
-@numba.njit
-def _van_der_pol_jacobian(y, args, out):  # type: ignore[no-untyped-def]
-    mu = args[0]
-    out[0, 0], out[0, 1] = 0.0, 1.0
-    out[1, 0] = -2.0 * mu * y[0] * y[1] - 1.0
-    out[1, 1] = mu * (1.0 - y[0] * y[0])
+#: A structure row with n = 1 and nothing else, for the entry's scratch.
+_INTS = np.array([1, 0, 0, 0, 0, 0, 0, 0], dtype=np.int64)
 
 
-@numba.njit
+def _solve(rhs, jac, exact, p, y0, times, rtol, atol, budget=1e9, limit=1e300):  # type: ignore[no-untyped-def]
+    """``rhs`` (and ``jac`` where ``exact``) from y0 over ``times`` on the shared loop
+    entry: its states, status, counts and the time reached."""
+    out = np.empty((times.size, y0.size))
+    record, stats = np.zeros(RECORD_ROWS), np.zeros(5, dtype=np.int64)
+    status, t = shared_module().loop(
+        np.asarray(p, dtype=float), _INTS, y0.copy(), times, rtol, atol, 1e-6, budget, limit,
+        out, record, stats, rhs, jac, _nothing, exact,
+    )  # fmt: skip
+    return out, status, stats, t
+
+
+def _solve_robertson(y0, times, rtol, atol):  # type: ignore[no-untyped-def]
+    out, status, stats, _ = _solve(_robertson, _nothing, False, [0.0], y0, times, rtol, atol)
+    return out, status, stats
+
+
+def _solve_vdp(mu, y0, times, rtol, atol, budget):  # type: ignore[no-untyped-def]
+    return _solve(_van_der_pol, _nothing, False, [mu], y0, times, rtol, atol, budget)
+
+
 def _solve_vdp_exact(mu, y0, times, rtol, atol):  # type: ignore[no-untyped-def]
-    out = np.empty((times.size, y0.size))
-    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
-    status, _ = _VAN_DER_POL_EXACT(np.array([mu]), y0, times, rtol,
-                              atol, 1e-6, False, 1e9, 1e300, out, record, stats)  # fmt: skip
+    out, status, stats, _ = _solve(_van_der_pol, _van_der_pol_jacobian, True, [mu], y0, times,
+                                   rtol, atol)  # fmt: skip
     return out, status, stats
 
 
-@numba.njit
-def _flag_says_exact(args):  # type: ignore[no-untyped-def]
-    return args[1] > 0.0
-
-
-@numba.njit
-def _solve_vdp_either(mu, exact, y0, times, rtol, atol):  # type: ignore[no-untyped-def]
-    out = np.empty((times.size, y0.size))
-    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
-    status, _ = _VAN_DER_POL_EITHER(np.array([mu, exact]), y0, times, rtol,
-                              atol, 1e-6, False, 1e9, 1e300, out, record, stats)  # fmt: skip
-    return out, status, stats
-
-
-_LINEAR = ros.make_integrator(_linear, _no_observer)
-_VAN_DER_POL_EITHER = ros.make_integrator(_van_der_pol, _no_observer, _van_der_pol_jacobian,
-                                          _flag_says_exact)  # fmt: skip
-_VAN_DER_POL_EXACT = ros.make_integrator(_van_der_pol, _no_observer, _van_der_pol_jacobian)
-_ROBERTSON = ros.make_integrator(_robertson, _no_observer)
-_VAN_DER_POL = ros.make_integrator(_van_der_pol, _no_observer)
-_SQUARE = ros.make_integrator(_square, _no_observer)
+def _solve_blow_up(times, limit):  # type: ignore[no-untyped-def]
+    out, status, _, t = _solve(_square, _nothing, False, [0.0], np.ones(1), times, 1e-8, 1e-8,
+                               limit=limit)  # fmt: skip
+    return out, status, t
 
 
 def _stiff_linear() -> np.ndarray:
@@ -178,8 +181,10 @@ def test_robertson_against_radau() -> None:
 VDP_START, VDP_TIMES = np.array([2.0, 0.0]), np.linspace(0.0, 3000.0, 31)
 
 
+@functools.cache
 def _van_der_pol_radau() -> np.ndarray:
-    """y of Van der Pol (μ = 1000) at VDP_TIMES by scipy's Radau at rtol 1e-11."""
+    """y of Van der Pol (μ = 1000) at VDP_TIMES by scipy's Radau at rtol 1e-11 (about
+    15 s, so once)."""
     ref = solve_ivp(
         lambda t, y: [y[1], 1000.0 * (1 - y[0] ** 2) * y[1] - y[0]], (0.0, 3000.0),
         VDP_START, method="Radau", t_eval=VDP_TIMES, rtol=1e-11, atol=1e-11,
@@ -206,19 +211,20 @@ def test_an_exact_jacobian_replaces_the_differences() -> None:
 
 
 def test_the_jacobian_is_chosen_at_run_time_where_asked() -> None:
-    """With ``exact`` given, each run takes the Jacobian its ``args`` ask for: the same
-    steps, states and counts as the integrator bound to the exact Jacobian, or as the one
-    that differences f."""
-    times = VDP_TIMES[:20]
-    for flag, solve in ((1.0, _solve_vdp_exact), (0.0, None)):
-        out, status, stats = _solve_vdp_either(1000.0, flag, VDP_START, times, 1e-8, 1e-8)
-        if solve is not None:
-            ref, ref_status, ref_stats = solve(1000.0, VDP_START, times, 1e-8, 1e-8)
-        else:
-            ref, ref_status, ref_stats, _ = _solve_vdp(1000.0, VDP_START, times, 1e-8, 1e-8, 1e9)
-        assert status == ref_status == 0
-        np.testing.assert_array_equal(out, ref)
-        np.testing.assert_array_equal(stats, ref_stats)
+    """The same callbacks, the exact Jacobian among them: with ``exact`` true RODAS
+    calls it (f once per Jacobian and five times per set of stages), with it false
+    RODAS differences f (w more evaluations per Jacobian) and never calls it; both agree
+    with Radau."""
+    runs = {}
+    for exact in (True, False):
+        out, status, stats, _ = _solve(_van_der_pol, _van_der_pol_jacobian, exact, [1000.0],
+                                       VDP_START, VDP_TIMES, 1e-8, 1e-8)  # fmt: skip
+        assert status == 0
+        assert np.abs(out[:, 0] - _van_der_pol_radau()).max() < 1e-5
+        runs[exact] = stats
+    w = VDP_START.size
+    assert runs[True][ros.NFEV] == runs[True][ros.NJEV] + 5 * runs[True][ros.NLU]
+    assert runs[False][ros.NFEV] == (1 + w) * runs[False][ros.NJEV] + 5 * runs[False][ros.NLU]
 
 
 def test_dense_output_between_steps() -> None:
