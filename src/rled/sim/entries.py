@@ -196,9 +196,9 @@ def peaks_of(voltage: Any) -> Any:
     the step beats the record.  ``voltage(y, args, out)`` gives the applied voltage.
 
     It also integrates the electrical energy ∫ u_j i_j dt of the same signal: on each
-    step, composite Simpson on those samples and the step's start (8 panels of h/8; its
-    error, h⁵ max|(ui)⁗| / 737,280 a step, is that of a quartic's fourth difference on
-    the dense output, far below the integrator's own), with no further evaluation."""
+    step, composite Simpson on those samples and the step's start (8 subintervals of
+    h/8; its error, h (h/8)⁴ max|(u i)⁗| / 180 = h⁵ max|(u i)⁗| / 737,280 a step, is far
+    below the integrator's own), with no further evaluation."""
 
     @register_jitable(error_model="numpy")
     def signal(cont: FloatArray, theta: float, args: Any, y: FloatArray, ua: FloatArray,
