@@ -231,6 +231,27 @@ def compare(
     return out
 
 
+def move_path(sc: Scenario, duration: float) -> MinimumJerk:
+    """The smooth move of ``duration`` seconds [s] from the scenario's initial position
+    to its q_d (:class:`rled.control.reference.MinimumJerk`), checked: the scenario runs
+    in continuous time, and ``duration`` is positive.
+
+    Raises
+    ------
+    ParameterError
+        The scenario is sampled (``controller.sample_time``), or ``duration`` is not
+        positive.
+    """
+    if sc.sample_time is not None:
+        raise ParameterError(
+            f"--move runs the laws in continuous time; the scenario samples them "
+            f"(controller.sample_time = {sc.sample_time:g} s)"
+        )
+    n = sc.plant.n
+    return MinimumJerk(start=sc.initial_state[n : 2 * n], goal=sc.controller.q_desired,
+                       duration=duration)  # fmt: skip
+
+
 def compare_move(
     sc: Scenario, kinds: Sequence[str], laws: Mapping[str, Controller] | None = None, *,
     duration: float,
@@ -258,17 +279,9 @@ def compare_move(
     Raises
     ------
     ParameterError
-        The scenario is sampled (``controller.sample_time``), or ``duration`` is not
-        positive.
+        As :func:`move_path`.
     """
-    if sc.sample_time is not None:
-        raise ParameterError(
-            f"--move runs the laws in continuous time; the scenario samples them "
-            f"(controller.sample_time = {sc.sample_time:g} s)"
-        )
-    n = sc.plant.n
-    path = MinimumJerk(start=sc.initial_state[n : 2 * n], goal=sc.controller.q_desired,
-                       duration=duration)  # fmt: skip
+    path = move_path(sc, duration)
     solver = replace(sc.solver, solver="reference", method=None, kernel="auto")
     chosen, out = dict(laws or {}), []
     for kind in kinds:

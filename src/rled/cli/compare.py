@@ -17,6 +17,7 @@ from rled.analysis.compare import (
     comparison_dict,
     current_rate,
     legend_labels,
+    move_path,
     parse_kinds,
 )
 from rled.analysis.law_tuning import DEFAULT_CURRENT, DEFAULT_SUPPLY
@@ -125,9 +126,7 @@ def command(args: argparse.Namespace) -> int:
     if args.current_sample_time is not None:
         current_rate(sc, args.current_sample_time)
     if args.move is not None:
-        scalar("--move", args.move)
-        if sc.sample_time is not None:
-            compare_move(sc, [], duration=args.move)  # refuses a sampled loop, in one line
+        move_path(sc, args.move)  # a sampled loop or a bad T refused before the folder
     out = output_folder(args.out, Path("rled-out") / sc.name / "compare")
     claim(out, "compare")
     print(sc.title)

@@ -6,7 +6,8 @@ a law in practice: the set point moves from the initial position to q_d along a
 minimum-jerk path, and the law, at each time t, is the one designed for the set point
 q_r(t) (:class:`Moving`), on the measured state and its own state x_c.  No velocity or
 acceleration feed-forward is added, since none of these laws has one; so the loop lags
-the path during the move, and the tracking error is reported (``rled compare --move``).
+the path during the move (``rled compare --move`` reports the step's metrics of the
+signal; a tracking error read on the output grid would not be one).
 
 A step to q_d and a smooth move to it are two tasks: their peak currents and voltages
 are not comparable, which is why the comparison shows both.
