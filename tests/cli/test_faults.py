@@ -149,9 +149,8 @@ def test_tune_refuses_a_folder_as_out_before_searching(
 def test_a_full_disk_during_montecarlo_loses_no_row_and_resumes_byte_for_byte(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    scenario = short(tmp_path)  # its box: motors ±10 %
-    args = ["montecarlo", str(scenario), "--samples", "12", "--workers", "1", "--solver",
-            "reference"]  # fmt: skip
+    scenario = short(tmp_path)  # its box: motors ±10 %; on the compiled path, blocks of 50
+    args = ["montecarlo", str(scenario), "--samples", "60", "--workers", "1"]
     assert main([*args, "--out", str(tmp_path / "whole")]) == 0
     real_open = open
     calls = [0]
@@ -257,9 +256,12 @@ def _rows(path: Path) -> int:
 
 
 def test_ctrl_c_during_montecarlo_stops_its_workers_and_keeps_whole_rows(tmp_path: Path) -> None:
-    out = tmp_path / "mc"
+    out, brief = tmp_path / "mc", tmp_path / "brief.toml"
+    # 50 ms a sample: a block of 10 in a few seconds, all 400 in well over a minute
+    brief.write_text(SHORT.replace("duration = 2.0", "duration = 0.05"))
     proc = subprocess.Popen(
-        [*CLI, "montecarlo", "--solver", "reference", "--samples", "400", "--out", str(out)],
+        [*CLI, "montecarlo", str(brief), "--solver", "reference", "--samples", "400", "--out",
+         str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     # ready when the first whole row is on disk (the header alone is written before any run)

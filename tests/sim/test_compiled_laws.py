@@ -49,24 +49,25 @@ def test_a_compiled_law_is_its_reference_run(kind: str, paper: rled.Scenario) ->
     for key, states in ref.controller_states.items():
         np.testing.assert_allclose(ran.controller_states[key], states, rtol=1e-6,
                                    atol=1e-8 * max(1.0, np.abs(states).max()))  # fmt: skip
-    if kind == "pi2d":
-        for solver in ("compiled", TIGHT):
-            with pytest.raises(rled.SimulationError, match="diverged"):
-                rled.simulate(paper.plant, law, paper.initial_state, duration=5.0, solver=solver)
+    if kind == "pi2d":  # a state past 1e3 within 5 s on both paths (at about 0.19 s)
+        for solver in ("compiled", "reference"):
+            options = rled.SolverOptions(solver=solver, divergence_limit=1e3)
+            with pytest.raises(rled.SimulationError, match=f"diverged.*{solver} path"):
+                rled.simulate(paper.plant, law, paper.initial_state, duration=5.0, solver=options)
 
 
 def test_a_law_with_a_model_on_the_generic_kernels(paper: rled.Scenario) -> None:
     """Adaptive PD (its Y(q) from the nominal robot, packed beside the plant's own terms)
-    on its generic kernels, under LSODA: the path it names, and its reference run (the
-    generated kernels are the default, above).  One law: each compiles its generic
-    kernels cold for about 50 s."""
-    opts = rled.SolverOptions(method="LSODA", rtol=1e-10, atol=1e-12)
-    for kind in ("adaptive_pd",):
-        law = paper.regulator(kind)
-        ref = rled.simulate(paper.plant, law, paper.initial_state, solver=TIGHT, **KW)
-        ran = rled.simulate(paper.plant, law, paper.initial_state, solver=opts, **KW)
-        assert (ran.stats.integrator, ran.stats.kernel) == ("LSODA", "")
-        assert np.abs(ran.q - ref.q).max() < 1e-8
+    on its generic kernels under RODAS: the path it names, and its reference run (the
+    generated kernels are the default, above).  LSODA calls the same generic ``rhs``
+    (test_compiled runs it on Proposition 1); compiling its entries too would cost this
+    law about 30 s more, cold."""
+    opts = rled.SolverOptions(kernel="generic", rtol=1e-10, atol=1e-12)
+    law = paper.regulator("adaptive_pd")
+    ref = rled.simulate(paper.plant, law, paper.initial_state, solver=TIGHT, **KW)
+    ran = rled.simulate(paper.plant, law, paper.initial_state, solver=opts, **KW)
+    assert (ran.stats.integrator, ran.stats.kernel) == ("RODAS", "generic")
+    assert np.abs(ran.q - ref.q).max() < 1e-8
 
 
 def test_the_gravity_model_is_the_nominal_robot_not_the_plant(paper: rled.Scenario) -> None:

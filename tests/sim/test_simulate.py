@@ -13,20 +13,25 @@ import rled
 from rled import ParameterError, SimulationError, SolverOptions
 
 
-def _run(sc: rled.Scenario, rtol: float, method: str = "LSODA") -> rled.Trajectory:
+def _run(
+    sc: rled.Scenario, rtol: float, method: str = "LSODA", solver: str = "reference"
+) -> rled.Trajectory:
     return rled.simulate(
         sc.plant,
         sc.controller,
         sc.initial_state,
-        duration=20.0,
+        duration=5.0,  # the transient, where the error is made
         output_interval=0.05,
-        solver=SolverOptions(method=method, rtol=rtol, atol=rtol * 1e-2),
+        solver=SolverOptions(solver=solver, method=method, rtol=rtol, atol=rtol * 1e-2),
     )
 
 
 @pytest.fixture(scope="module")
 def reference(paper: rled.Scenario) -> rled.Trajectory:
-    return _run(paper, 1e-12, "Radau")
+    """A solution none of SciPy's three methods produced: the compiled RODAS at 1e-12 (a
+    Rosenbrock method on numba kernels, about 1 s; SciPy's Radau at 1e-12 takes 45 s for
+    the first second alone)."""
+    return _run(paper, 1e-12, "RODAS", solver="compiled")
 
 
 @pytest.mark.parametrize("method", ["LSODA", "Radau", "BDF"])
