@@ -94,6 +94,21 @@ def test_refined_minimum_is_a_sound_and_tight_lower_bound() -> None:
     assert bound > -1.5 - 1e-3
 
 
+def test_the_real_form_is_the_complex_sum(rng: np.random.Generator) -> None:
+    """Σ a cos f·q − b sin f·q over one of each ±f pair equals Re Σ c e^{i f·q} over all,
+    pairs and unpaired frequencies alike (the coefficients are not conjugate-symmetric)."""
+    from rled.model.robots.trig_bounds import _real_form
+
+    freqs = np.array([[0, 0], [1, 0], [-1, 0], [2, -1], [-2, 1], [0, 1], [1, 2]])
+    coef = rng.normal(size=(7, 3)) + 1j * rng.normal(size=(7, 3))
+    kept, a, b = _real_form(freqs, coef)
+    assert kept.shape == (5, 2)  # 0, one of ±(1, 0), one of ±(2, −1), (0, 1), (1, 2)
+    q = rng.uniform(-np.pi, np.pi, size=(40, 2))
+    complex_sum = (np.exp(1j * (q @ freqs.T)) @ coef).real
+    np.testing.assert_allclose(np.cos(q @ kept.T) @ a - np.sin(q @ kept.T) @ b, complex_sum,
+                               rtol=0, atol=1e-13)  # fmt: skip
+
+
 def test_same_trajectory_as_the_closed_form(
     tmp_path: Path, paper: rled.Scenario, paper_run: rled.Trajectory
 ) -> None:

@@ -111,6 +111,42 @@ def refined_minimum(
         lower = np.concatenate((lower[rest], child_values - child_radii @ lip))
 
 
+def _real_form(freqs: NDArray[np.int_], coef: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Re Σ_f c_f e^{i f·q} as Σ_f (a_f cos f·q − b_f sin f·q) over one of each pair ±f.
+
+    Exact in the algebra: the pair's terms are (Re c_f + Re c_−f) cos f·q −
+    (Im c_f − Im c_−f) sin f·q, since cos is even and sin odd; a frequency whose partner
+    is absent keeps a = Re c_f, b = Im c_f.  Real products over half the frequencies
+    take about a quarter of the complex ones' work.
+
+    Parameters
+    ----------
+    freqs : ndarray, int, shape (K, n)
+        Distinct frequency vectors.
+    coef : ndarray, complex, shape (K, m)
+        Their coefficients.
+
+    Returns
+    -------
+    freqs : ndarray, shape (H, n)
+        The frequencies kept (as floats).
+    a, b : ndarray, shape (H, m)
+        The cosine and sine coefficients.
+    """
+    index = {tuple(f): k for k, f in enumerate(freqs.tolist())}
+    kept, a, b = [], [], []
+    for k, f in enumerate(freqs.tolist()):
+        partner = index.get(tuple(-x for x in f))
+        if partner is not None and tuple(f) < tuple(-x for x in f):
+            continue  # the pair is summed at its other member
+        c = coef[k]
+        other = coef[partner] if partner is not None and partner != k else np.zeros_like(c)
+        kept.append(f)
+        a.append(c.real + other.real)
+        b.append(c.imag - other.imag)
+    return np.asarray(kept, dtype=float), np.asarray(a), np.asarray(b)
+
+
 def eigenvalue_bounds(m_coef: Any, lip: FloatArray, rotors: FloatArray) -> tuple[float, float, str]:
     """(d_m, d_M, how) of D = M + diag(rotors): grid, Lipschitz margin, branch and bound.
 
@@ -146,15 +182,15 @@ def eigenvalue_bounds(m_coef: Any, lip: FloatArray, rotors: FloatArray) -> tuple
     flat = d_coef.reshape(-1, n * n)
     size = np.abs(flat).max(axis=1)
     significant = size > 1e-12 * float(size.max())
-    coef_nz = flat[significant]
-    freqs_nz = freqs.reshape(-1, n)[significant].astype(float)
     dropped = float(np.sqrt((np.abs(flat[~significant]).sum(axis=0) ** 2).sum()))
+    freqs_nz, cos_coef, sin_coef = _real_form(freqs.reshape(-1, n)[significant], flat[significant])
 
     def extreme(q: FloatArray, sign: int) -> FloatArray:
         """sign · λ_m (sign 1) or −λ_M (sign −1) of D at the points q, shape (K, n)."""
         out = np.empty(q.shape[0])
         for a in range(0, q.shape[0], 20_000):
-            d = (np.exp(1j * (q[a : a + 20_000] @ freqs_nz.T)) @ coef_nz).real
+            phase = q[a : a + 20_000] @ freqs_nz.T
+            d = np.cos(phase) @ cos_coef - np.sin(phase) @ sin_coef
             eig_d = np.linalg.eigvalsh(d.reshape(-1, n, n))
             out[a : a + 20_000] = eig_d[:, 0] if sign > 0 else -eig_d[:, -1]
         return out
