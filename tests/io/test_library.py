@@ -220,10 +220,12 @@ def test_frobenius_bounds_hold_on_six_joints(
     name: str,
     rng: np.random.Generator,
     gravity_jacobian: Callable[[rled.Robot, np.ndarray], np.ndarray],
+    request: pytest.FixtureRequest,
 ) -> None:
     """‖∂g/∂q‖₂ ≤ k_g and ‖C(q, y)s‖ ≤ k_c ‖y‖ ‖s‖ at random states (Pinocchio's g and C),
-    with k_g, k_c in their Frobenius forms, each a fraction of the paper's forms."""
-    sc = rled.load_scenario(name)
+    with k_g, k_c in their Frobenius forms, each a fraction of the paper's forms (the
+    module's scenario: its robot keeps the eigenvalue bounds, 20-30 s a six-joint arm)."""
+    sc: rled.Scenario = request.getfixturevalue({"ur5": "ur5", "puma560": "puma"}[name])
     robot, rotors = sc.plant.robot, sc.plant.drives.reflected_inertia
     b, paper = robot.bounds(rotors, norm="frobenius"), robot.bounds(rotors)
     assert b.k_c < paper.k_c / 10 and b.k_g < paper.k_g / 2
