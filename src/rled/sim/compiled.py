@@ -164,6 +164,15 @@ def initial_states(model: CompiledModel, x0: FloatArray) -> FloatArray:
     return y0
 
 
+#: LSODA's step budget per output point when it re-integrates an interval for the true
+#: peaks.  The run itself takes at most a few hundred steps an output interval; started
+#: elsewhere in the chatter of a switching current limit, a re-integration can be
+#: trapped at ever smaller steps, and with the run's budget (2e6 steps an output point)
+#: it took 40 s for Section 4 with limits before failing.  It now fails within about
+#: 0.1 s, and that interval's samples stand (:func:`rled.sim.peaks.unresolved`).
+REFINE_STEPS = 20_000
+
+
 def lsoda(
     found: KernelSet, y0: FloatArray, times: FloatArray, args: tuple[Any, ...], w: int,
     options: SolverOptions, mxstep: int | None = None,
@@ -212,7 +221,7 @@ def _first_levels(
         times = np.linspace(t[k], t[k + 1], POINTS)
         limits = np.array([math.inf, math.inf, 0.0])
         args = (model.params, model.ints, np.zeros((S, 2)), limits, np.empty(S * w))
-        states, _, info = lsoda(found, Y[:, k].ravel(), times, args, w, options)
+        states, _, info = lsoda(found, Y[:, k].ravel(), times, args, w, options, REFINE_STEPS)
         if info["message"] != "Integration successful.":
             lost = np.full((S, POINTS, n), -np.inf)
             out[k] = (times, lost, lost)
@@ -236,7 +245,7 @@ def _peaks(
     def segment(k: int, ta: float, tb: float, count: int) -> tuple[FloatArray, ...]:
         times = np.linspace(ta, tb, count)
         grid = times if ta == t[k] else np.concatenate(([t[k]], times))
-        states, _, info = lsoda(found, Y[s, k], grid, args, w, options)
+        states, _, info = lsoda(found, Y[s, k], grid, args, w, options, REFINE_STEPS)
         if info["message"] != "Integration successful.":
             return times, *unresolved(count, n)  # odeint's rows past a failure are unset
         states = states[grid.size - count :]
