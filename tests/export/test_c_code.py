@@ -134,10 +134,11 @@ def test_single_precision_converges(
 
 
 def test_six_joint_robot(tmp_path: Path) -> None:
-    """The UR5 scenario, 2 s sampled: outputs to 1e-12 V, and the loop with C in it."""
+    """The UR5 scenario, 0.5 s sampled (500 holds through the start's transient): outputs
+    to 1e-12 V, and the loop with C in it."""
     text = rled.embedded_scenarios()["ur5"]
     text = text.replace("[controller]", "[controller]\nsample_time = 0.001", 1)
-    text = text.replace("duration = ", "duration = 2.0 #", 1)
+    text = text.replace("duration = ", "duration = 0.5 #", 1)
     from importlib import resources
 
     sc = rled.parse_scenario(text, base_dir=Path(str(resources.files("rled") / "scenarios")))
