@@ -10,6 +10,7 @@ import warnings
 from dataclasses import replace
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 
@@ -129,6 +130,27 @@ def test_every_loop_runs_on_one_compiled_integrator(paper: rled.Scenario) -> Non
     shared = generated.shared_module()
     for entry in (shared.loops, shared.voltages, shared.summaries):
         assert len(entry.signatures) == 1
+
+
+def test_a_callback_is_its_kernel_to_numba(paper: rled.Scenario, rng: np.random.Generator) -> None:
+    """The kernels the shared entries are handed (generated.Callback, typed once) have
+    their cfunc's numba type and C address, so one compiled entry serves both, and the
+    applied voltages through either are the same to the bit."""
+    model = _rows(paper)
+    module = generated.loop_module(model.kernel, model.params, model.ints, model.width)
+    assert module is not None
+    raw, wrapped = module.callbacks(), generated.callbacks(module)
+    assert generated.callbacks(module) is wrapped  # made once
+    for cfunc, callback in zip(raw[:3], wrapped[:3], strict=True):
+        assert numba.typeof(callback) == numba.typeof(cfunc)
+        assert callback.__wrapper_address__() == cfunc.address
+    shared = generated.shared_module()
+    Y = rng.normal(size=(1, 7, model.width))
+    u_raw, u_wrapped = np.empty((1, 7, model.n)), np.empty((1, 7, model.n))
+    shared.voltages(Y, model.params, model.ints, u_raw, *raw)
+    shared.voltages(Y, model.params, model.ints, u_wrapped, *wrapped)
+    assert np.array_equal(u_raw, u_wrapped) and np.isfinite(u_raw).all()
+    assert len(shared.voltages.signatures) == 1
 
 
 def test_a_loop_that_does_not_trace_keeps_the_generic_kernels(paper: rled.Scenario) -> None:
