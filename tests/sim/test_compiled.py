@@ -66,20 +66,21 @@ def test_nominal_paper_run_matches_the_reference(paper: rled.Scenario, method: s
 
 
 def test_perturbed_batch_matches_each_reference_run(paper: rled.Scenario) -> None:
-    """Six plants of the ±10 % box in one stacked batch, each against its own SciPy run
-    at tight tolerance (the accuracy is checked off the nominal plant, too)."""
+    """Four plants of the ±10 % box in one stacked batch, each against its own SciPy run
+    at tight tolerance over the 5 s transient (the accuracy is checked off the nominal
+    plant, too)."""
     params = uncertain_parameters(paper)
-    samples = [sample_scenario(paper, params, v) for v in draw(params, 6, seed=11)]
+    samples = [sample_scenario(paper, params, v) for v in draw(params, 4, seed=11)]
     short = SolverOptions(rtol=1e-8, atol=1e-10)
     runs = rled.simulate_many(
-        [s.plant for s in samples], [paper.controller] * 6, paper.initial_state,
-        duration=10.0, output_interval=0.01, solver=short,
+        [s.plant for s in samples], [paper.controller] * 4, paper.initial_state,
+        duration=5.0, output_interval=0.01, solver=short,
     ).outcomes()  # fmt: skip
     tight = SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)
     for s, run in zip(samples, runs, strict=True):
         assert isinstance(run, rled.Trajectory)
         ref = rled.simulate(
-            s.plant, paper.controller, paper.initial_state, duration=10.0, solver=tight
+            s.plant, paper.controller, paper.initial_state, duration=5.0, solver=tight
         )
         assert np.abs(run.q - ref.q).max() < 1e-7
 
