@@ -19,7 +19,12 @@ path:
 4. the sampled-data loop (T = 1 ms, 10 s, best of 3 after compiling): under RODAS
    (generic or generated kernels) the loop compiled whole (regulator and plant); under
    LSODA the compiled plant in the Python loop (the path of issue 16's baseline); on
-   the reference path the Python plant.
+   the reference path the Python plant;
+5. a law in Python on the held plant's RODAS kernels (a 1 s voltage table played at
+   10 kHz, as ``rled experiment`` plays one: the Python loop, one call of the shared
+   ``loop`` entry a hold), best of 3: the kernels handed over as
+   :class:`rled.sim.generated.Callback`, typed once, against the baseline of the raw
+   cfuncs, which numba types again at every call.
 """
 
 from __future__ import annotations
@@ -34,9 +39,12 @@ import numpy as np
 
 import rled
 from common import best_time, machine
+from rled.analysis.identify.excitation import experiment
 from rled.analysis.montecarlo.runner import BATCH
 from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
+from rled.control.playback import Playback
 from rled.io.montecarlo import montecarlo
+from rled.sim import generated
 from rled.sim.plan import plan
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)
@@ -202,16 +210,46 @@ def sampled() -> None:
         print(f"{name:<18} {times[name]:>7.3f} s  {times['reference'] / times[name]:>5.1f}x")
 
 
+def python_loop() -> None:
+    print("\n5. a law in Python (1 s of a voltage table at 10 kHz), one loop call a hold")
+    sc = rled.load_scenario("paper")
+    T = 1e-4
+    table = experiment(sc, sample_time=T, duration=1.0, amplitude=20.0, seed=3).voltages
+    law = Playback(voltages=table, sample_time=T)
+
+    def run() -> rled.Trajectory:
+        law.reset()
+        return rled.simulate(sc.plant, law, sc.initial_state, duration=1.0 - T,
+                             output_interval=T, solver=sc.solver)  # fmt: skip
+
+    first = run()  # compiled or loaded, not timed
+    typed = best_time(run, repeat=3)
+    wrapped = generated.callbacks
+    generated.callbacks = lambda module: module.callbacks()  # the baseline: raw cfuncs
+    try:
+        raw = best_time(run, repeat=3)
+        same = np.array_equal(run().q, first.q)
+    finally:
+        generated.callbacks = wrapped
+    print(
+        f"typed once (Callback) {typed:>7.3f} s   raw cfuncs {raw:>7.3f} s   "
+        f"{raw / typed:.1f}x   same run: {same}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--samples", type=int, default=1000)
-    parser.add_argument("--only", choices=("single", "montecarlo", "joints", "sampled"))
+    parser.add_argument(
+        "--only", choices=("single", "montecarlo", "joints", "sampled", "python_loop")
+    )
     args = parser.parse_args()
     print(machine())
     if args.only is not None:
         sections = {"single": lambda: single_runs(rled.load_scenario("paper")),
                     "montecarlo": lambda: monte_carlo(rled.load_scenario("paper"), args.samples),
-                    "joints": joints, "sampled": sampled}  # fmt: skip
+                    "joints": joints, "sampled": sampled,
+                    "python_loop": python_loop}  # fmt: skip
         sections[args.only]()
         return
     sc = rled.load_scenario("paper")
@@ -223,6 +261,7 @@ def main() -> None:
     monte_carlo(sc, args.samples)
     joints()
     sampled()
+    python_loop()
 
 
 if __name__ == "__main__":
