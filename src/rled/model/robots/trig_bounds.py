@@ -136,8 +136,9 @@ def _real_form(freqs: NDArray[np.int_], coef: Any) -> tuple[FloatArray, FloatArr
     index = {tuple(f): k for k, f in enumerate(freqs.tolist())}
     kept, a, b = [], [], []
     for k, f in enumerate(freqs.tolist()):
-        partner = index.get(tuple(-x for x in f))
-        if partner is not None and tuple(f) < tuple(-x for x in f):
+        negative = tuple(-x for x in f)
+        partner = index.get(negative)
+        if partner is not None and tuple(f) < negative:
             continue  # the pair is summed at its other member
         c = coef[k]
         other = coef[partner] if partner is not None and partner != k else np.zeros_like(c)
