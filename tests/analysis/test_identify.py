@@ -429,3 +429,23 @@ def test_simex_removes_the_bias_of_the_position_error_at_10_khz(
             assert f.position_noise_share > motor.SIMEX_SHARE and np.any(f.simex != 0)
             assert abs(f.inductance - exact[j, 0]) < abs(p.inductance - exact[j, 0]), (seed, j)
             assert np.all(p.simex == 0)
+
+
+def test_the_prediction_is_the_circuit_integrated() -> None:
+    """``motor.predict`` against eq. (1)'s circuit, L di/dt = u − R i − K_b q̇, integrated
+    by SciPy (Radau, 1e-12) with u held over each interval and q̇ linear in time (so each
+    interval's mean rate is q̇ at its middle and the recursion's slope is exact)."""
+    from scipy.integrate import solve_ivp
+
+    L, R, kb, i0, T, N = 2e-3, 0.6, 0.05, 0.7, 1e-3, 60
+    u = np.random.default_rng(4).normal(0.0, 10.0, N)
+    rate = lambda t: 3.0 - 40.0 * t  # noqa: E731  q̇ [rad/s]
+    v = rate(T * (np.arange(N - 1) + 0.5))  # the intervals' mean rates
+    got = motor.predict(np.array([L, R, kb, i0]), u, v, T)
+    want = [i0]
+    for k in range(N - 1):  # one interval at a time: u is held, the right-hand side smooth
+        sol = solve_ivp(lambda t, i, k=k: (u[k] - R * i - kb * rate(t)) / L,
+                        (k * T, (k + 1) * T), [want[-1]], method="Radau", rtol=1e-12,
+                        atol=1e-14)  # fmt: skip
+        want.append(sol.y[0, -1])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)

@@ -193,8 +193,10 @@ def predict(
             b, q = (after - before) / (2.0 * T), (after - 2.0 * held + before) / (2.0 * T * T)
             held = held + (b * m1 + q * m2) / m0
     w = np.append(held - kb * (v + c * slope), 0.0)
-    forced = lfilter([0.0, beta], [1.0, -a], w)
-    return np.asarray(forced + i0 * a ** np.arange(w.size))
+    # i_k+1 = a i_k + β w_k from i_0: the filter's initial state is i₀ (direct form II
+    # transposed, b₀ = 0), so its output is the forced response plus i₀ aᵏ
+    current, _ = lfilter([0.0, beta], [1.0, -a], w, zi=[i0])
+    return np.asarray(current)
 
 
 def position_noise(q: FloatArray) -> float:
