@@ -21,10 +21,13 @@ path:
    LSODA the compiled plant in the Python loop (the path of issue 16's baseline); on
    the reference path the Python plant;
 5. a law in Python on the held plant's RODAS kernels (a 1 s voltage table played at
-   10 kHz, as ``rled experiment`` plays one: the Python loop, one call of the shared
-   ``loop`` entry a hold), best of 3: the kernels handed over as
+   10 kHz in the Python loop, as any law without a compiled whole form runs: one call
+   of the shared ``loop`` entry a hold), best of 3: the kernels handed over as
    :class:`rled.sim.generated.Callback`, typed once, against the baseline of the raw
-   cfuncs, which numba types again at every call.
+   cfuncs, which numba types again at every call;
+6. a voltage table played (8 s at 10 kHz, the identification experiment's length),
+   best of 3: compiled whole (the default) against the Python loop over the same held
+   plant on the same kernels, and whether the states agree to the bit.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from __future__ import annotations
 import argparse
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -45,7 +49,8 @@ from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_p
 from rled.control.playback import Playback
 from rled.io.montecarlo import montecarlo
 from rled.sim import generated
-from rled.sim.plan import plan
+from rled.sim.plan import SampledPath, plan
+from rled.sim.zoh import simulate_sampled
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)
 TOLERANCES = ((1e-6, 1e-6), (1e-8, 1e-10))
@@ -210,18 +215,30 @@ def sampled() -> None:
         print(f"{name:<18} {times[name]:>7.3f} s  {times['reference'] / times[name]:>5.1f}x")
 
 
+def _table_runs(T: float, duration: float) -> tuple[Callable[[], rled.Trajectory], ...]:
+    """A voltage table of ``duration`` at 1/T played on the paper's arm, as ``rled
+    experiment`` designs it: the run compiled whole (the default), and the run in the
+    Python loop over the same held plant on the same RODAS kernels."""
+    sc = rled.load_scenario("paper")
+    table = experiment(sc, sample_time=T, duration=duration, amplitude=20.0, seed=3).voltages
+    law = Playback(voltages=table, sample_time=T)
+    path = plan([sc.plant], [law], sc.solver)
+    assert isinstance(path, SampledPath) and path.held == "whole"
+    kw = dict(duration=duration - T, output_interval=T, options=sc.solver, sensors=None)
+
+    def whole() -> rled.Trajectory:
+        return simulate_sampled(sc.plant, law, sc.initial_state, held=path.holds[0], **kw)
+
+    def python() -> rled.Trajectory:
+        return simulate_sampled(sc.plant, law, sc.initial_state,
+                                held=replace(path.holds[0], whole=False), **kw)  # fmt: skip
+
+    return whole, python
+
+
 def python_loop() -> None:
     print("\n5. a law in Python (1 s of a voltage table at 10 kHz), one loop call a hold")
-    sc = rled.load_scenario("paper")
-    T = 1e-4
-    table = experiment(sc, sample_time=T, duration=1.0, amplitude=20.0, seed=3).voltages
-    law = Playback(voltages=table, sample_time=T)
-
-    def run() -> rled.Trajectory:
-        law.reset()
-        return rled.simulate(sc.plant, law, sc.initial_state, duration=1.0 - T,
-                             output_interval=T, solver=sc.solver)  # fmt: skip
-
+    _, run = _table_runs(1e-4, 1.0)
     first = run()  # compiled or loaded, not timed
     typed = best_time(run, repeat=3)
     wrapped = generated.callbacks
@@ -237,11 +254,25 @@ def python_loop() -> None:
     )
 
 
+def played() -> None:
+    print("\n6. a voltage table played (8 s at 10 kHz, as rled experiment designs one)")
+    whole, python = _table_runs(1e-4, 8.0)
+    first = whole()  # compiled or loaded, not timed
+    fast = best_time(whole, repeat=3)
+    slow = best_time(python, repeat=3)
+    same = np.array_equal(python().q, first.q)
+    print(
+        f"compiled whole {fast:>7.3f} s   Python loop {slow:>7.3f} s   "
+        f"{slow / fast:.1f}x   same states: {same}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--samples", type=int, default=1000)
     parser.add_argument(
-        "--only", choices=("single", "montecarlo", "joints", "sampled", "python_loop")
+        "--only",
+        choices=("single", "montecarlo", "joints", "sampled", "python_loop", "played"),
     )
     args = parser.parse_args()
     print(machine())
@@ -249,7 +280,7 @@ def main() -> None:
         sections = {"single": lambda: single_runs(rled.load_scenario("paper")),
                     "montecarlo": lambda: monte_carlo(rled.load_scenario("paper"), args.samples),
                     "joints": joints, "sampled": sampled,
-                    "python_loop": python_loop}  # fmt: skip
+                    "python_loop": python_loop, "played": played}  # fmt: skip
         sections[args.only]()
         return
     sc = rled.load_scenario("paper")
@@ -262,6 +293,7 @@ def main() -> None:
     joints()
     sampled()
     python_loop()
+    played()
 
 
 if __name__ == "__main__":

@@ -59,8 +59,8 @@ def test_a_sampled_regulator_runs_on_the_held_path_planned(
 
 
 def test_another_sampled_regulator_holds_the_compiled_plant(paper: rled.Scenario) -> None:
-    """Only Proposition 1's recursion is compiled whole; any other regulator steps in
-    Python over the compiled held plant, and its run says so."""
+    """Only Proposition 1's recursion and a voltage table are compiled whole; any other
+    regulator steps in Python over the compiled held plant, and its run says so."""
     law = Emulated(law=paper.regulator("pid"), sample_time=1e-3)
     path = plan([paper.plant], [law], rled.SolverOptions())
     assert isinstance(path, SampledPath) and path.held == "compiled"

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import rled
+from rled.control.playback import Playback
 from rled.control.sampled import SampledProposition1
 
 TIGHT = dict(rtol=1e-10, atol=1e-12)
@@ -92,3 +93,42 @@ def test_the_noise_table_is_what_measure_draws(paper: rled.Scenario) -> None:
         qm, dqm = sensors.measure(q, dq)
         np.testing.assert_array_equal(qm, q + q_noise[k])
         np.testing.assert_array_equal(dqm, dq + dq_noise[k])
+
+
+def test_a_played_table_runs_whole_as_in_python(paper: rled.Scenario) -> None:
+    """A voltage table (an identification experiment) compiled whole: the plant's states
+    are those of the Python loop over the same held plant on RODAS, bit for bit (the same
+    intervals on the same kernels), current limited; and, voltage limited, those of
+    LSODA's loop to the tolerance; zero volts after the table's last row."""
+    from rled.sim.plan import SampledPath, plan
+    from rled.sim.zoh import simulate_sampled
+
+    volts = np.array([30.0, 30.0])
+    clipped = replace(paper.plant, voltage_limit=volts)
+    limited = replace(clipped, current_limit=np.array([6.0, 3.0]))
+    T, rng = 1e-3, np.random.default_rng(3)
+    table = rng.normal(0.0, 20.0, (300, 2))
+    law = Playback(voltages=table, sample_time=T)
+    x0, rodas = paper.initial_state, rled.SolverOptions(method="RODAS", **TIGHT)  # type: ignore[arg-type]
+    whole = rled.simulate(limited, law, x0, duration=0.4, output_interval=T, solver=rodas)
+    path = plan([limited], [law], rodas)
+    assert isinstance(path, SampledPath) and whole.stats.held == "whole"
+    python = simulate_sampled(limited, law, x0, duration=0.4, output_interval=T,
+                              options=path.options, sensors=None,
+                              held=replace(path.holds[0], whole=False))  # fmt: skip
+    assert (python.stats.held, python.stats.integrator) == ("compiled", "RODAS")
+    np.testing.assert_array_equal(whole.q, python.q)
+    np.testing.assert_array_equal(whole.current, python.current)
+    np.testing.assert_allclose(whole.voltage, python.voltage, rtol=1e-13, atol=1e-13)
+    assert np.abs(whole.current).max() >= 6.0 * (1 - 1e-3)  # the limit acts
+    for a, b in ((whole, python), _both(clipped, law, x0, 0.4, method="RODAS")):  # type: ignore[arg-type]
+        assert a.peaks is not None and b.peaks is not None
+        assert a.energy is not None and b.energy is not None
+        np.testing.assert_allclose(a.q, b.q, atol=1e-8)
+        np.testing.assert_allclose(a.peaks.current, b.peaks.current, rtol=1e-6)
+        np.testing.assert_allclose(a.peaks.voltage, b.peaks.voltage, rtol=1e-6)
+        np.testing.assert_allclose(a.energy, b.energy, rtol=1e-6)
+    free = rled.simulate(clipped, law, x0, duration=0.4, output_interval=T, solver=rodas)
+    np.testing.assert_array_equal(free.voltage[:300], np.clip(table, -volts, volts))
+    np.testing.assert_array_equal(free.voltage[300:], 0.0)  # after the table: u = 0
+    assert whole.controller_states == {}

@@ -3,8 +3,8 @@ between samples (:mod:`rled.sim.zoh`).
 
 The held plant is the closed loop of :data:`rled.sim.kernels.HELD`, a kernel with no
 law in it: the voltage held for the interval is part of its state.  Proposition 1's
-sampled loop can also run compiled whole, sensors and Tustin recursion included
-(:mod:`rled.sim.sampled_kernel`).
+sampled loop, sensors and Tustin recursion included, and a played voltage table can
+also run compiled whole (:mod:`rled.sim.sampled_kernel`).
 """
 
 from __future__ import annotations
@@ -12,9 +12,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeGuard
 
 import numpy as np
 
+from rled.control.playback import Playback
 from rled.control.sampled import SampledProposition1
 from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray
@@ -47,14 +49,20 @@ class HeldPlan:
     kernels : KernelSet
         Its kernels.
     whole : bool
-        Proposition 1's sampled loop runs compiled whole with it
-        (:func:`held_regulator_run`; RODAS only).
+        The regulator's loop runs compiled whole with it (:func:`held_regulator_run`;
+        RODAS only, for a regulator :func:`runs_whole`).
     """
 
     model: CompiledModel
     integrator: str
     kernels: KernelSet
     whole: bool
+
+
+def runs_whole(regulator: object) -> TypeGuard[SampledProposition1 | Playback]:
+    """The compiled sampled loop (:mod:`rled.sim.sampled_kernel`) has this regulator's
+    form: Proposition 1's Tustin recursion, or a played voltage table."""
+    return isinstance(regulator, SampledProposition1 | Playback)
 
 
 def held_plan(plant: Plant, options: SolverOptions, *, whole: bool) -> HeldPlan:
@@ -68,7 +76,7 @@ def held_plan(plant: Plant, options: SolverOptions, *, whole: bool) -> HeldPlan:
     options : SolverOptions
         The run's options.
     whole : bool
-        The regulator can run compiled whole (Proposition 1's); it does where the
+        The regulator can run compiled whole (:func:`runs_whole`); it does where the
         integrator is RODAS.
     """
     model = CompiledModel.held(plant)
@@ -149,19 +157,20 @@ def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMet
 
 
 def held_regulator_run(
-    plant: Plant, regulator: SampledProposition1, x0: FloatArray, steps: int, stride: int,
+    plant: Plant, regulator: SampledProposition1 | Playback, x0: FloatArray, steps: int,
+    stride: int,
     options: SolverOptions, sensors: Sensors | None, plan: HeldPlan,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[dict[str, FloatArray], tuple[int, int, float], HeldMethod]:  # fmt: skip
-    """Proposition 1's sampled loop compiled whole (:mod:`rled.sim.sampled_kernel`), the
-    held plant on RODAS.
+    """The sampled loop of Proposition 1 or of a voltage table compiled whole
+    (:mod:`rled.sim.sampled_kernel`), the held plant on RODAS.
 
     Parameters
     ----------
     plant : Plant
         The continuous plant.
-    regulator : SampledProposition1
-        The regulator (its constants; its own state is not used).
+    regulator : SampledProposition1 or Playback
+        The regulator (its constants or its table; its own state is not used).
     x0 : ndarray, shape (3n,)
         Initial plant state.
     steps, stride : int
@@ -178,24 +187,36 @@ def held_regulator_run(
     Returns
     -------
     (outputs, (status, k, nfev), method)
-        ``x`` (K, 3n), ``u`` (K, n) applied voltages, ``theta_hat`` (K, m) and
-        ``peaks`` (6n, :data:`rled.sim.entries.RECORD_FIELDS`: peaks and energy); the
-        kernel's status (:mod:`rled.sim.sampled_kernel`), the sample
-        it stopped at and its evaluations; what integrated the plant.
+        ``x`` (K, 3n), ``u`` (K, n) applied voltages, ``theta_hat`` (K, m; Proposition
+        1's only) and ``peaks`` (6n, :data:`rled.sim.entries.RECORD_FIELDS`: peaks and
+        energy); the kernel's status (:mod:`rled.sim.sampled_kernel`), the sample it
+        stopped at and its evaluations; what integrated the plant.
     """
     model, found = plan.model, plan.kernels
-    n, m, rows = plant.n, regulator.regulator.m, steps // stride + 1
+    played = isinstance(regulator, Playback)
+    n, rows = plant.n, steps // stride + 1
+    if isinstance(regulator, Playback):
+        table, T = np.ascontiguousarray(regulator.voltages), regulator.sample_time
+        rows_k, gphi_t, phi = np.zeros((8, n)), np.zeros((0, n)), np.zeros((n, 0))
+        half_eps_t, velocity, state = 0.0, 0, np.zeros((5, n))
+    else:
+        table = np.zeros((0, n))
+        rows_k, gphi_t, phi, T, half_eps_t, velocity = regulator.recursion()
+        state = regulator.rest_state()
+    m = gphi_t.shape[0]
     out = {"x": np.zeros((rows, 3 * n)), "u": np.zeros((rows, n)),
            "theta_hat": np.zeros((rows, m)), "peaks": np.full(RECORD_ROWS * n, -1.0)}  # fmt: skip
     out["peaks"][ENERGY * n :] = 0.0  # the energy is summed over the intervals
-    zeros = np.zeros((steps + 1, n))
-    q_noise, dq_noise = (zeros, zeros) if sensors is None else sensors.noise_table(steps + 1, n)
-    res = None if sensors is None else sensors.resolution
-    rows_k, gphi_t, phi, T, half_eps_t, velocity = regulator.recursion()
-    y, state, nfev = np.zeros(4 * n), regulator.rest_state(), np.zeros(1)
+    theta_hat = out.pop("theta_hat") if played else out["theta_hat"]
+    q_noise = dq_noise = np.zeros((steps + 1, n))
+    resolution = np.zeros(n)
+    if sensors is not None and not played:  # a table reads no sensor
+        q_noise, dq_noise = sensors.noise_table(steps + 1, n)
+        if sensors.resolution is not None:
+            resolution = np.asarray(sensors.resolution, dtype=float)
+    y, nfev = np.zeros(4 * n), np.zeros(1)
     y[: 3 * n] = x0
     run = found.entries.sampled
-    resolution = np.zeros(n) if res is None else np.asarray(res, dtype=float)
     chunk = max(1, -(-steps // 200))  # ceiling: about 200 calls, a progress report each
     status, k = 0, 0
     while status == 0 and k <= steps:
@@ -204,9 +225,9 @@ def held_regulator_run(
         status, k = run(
             model.params[0], model.ints, y, state, T, k, min(k + chunk, steps + 1), steps,
             stride, options.rtol, options.atol, float(options.max_evaluations),
-            options.divergence_limit, rows_k, gphi_t, phi, half_eps_t, velocity, resolution,
-            q_noise, dq_noise, out["x"], out["u"], out["theta_hat"], out["peaks"], nfev,
-            *found.callbacks,
+            options.divergence_limit, int(played), table, rows_k, gphi_t, phi, half_eps_t,
+            velocity, resolution, q_noise, dq_noise, out["x"], out["u"], theta_hat,
+            out["peaks"], nfev, *found.callbacks,
         )  # fmt: skip
         check_interrupt()
     if status == 0 and progress is not None:

@@ -13,7 +13,8 @@ in words):
   generated for the loops' structure);
 * :class:`SampledPath`: the zero-order-hold loop (:mod:`rled.sim.zoh`) of a sampled
   regulator, its plant between samples on an inner path (the held plant compiled, or
-  compiled whole with Proposition 1's recursion, or the plant's Python right-hand side).
+  compiled whole with Proposition 1's recursion or a played voltage table, or the
+  plant's Python right-hand side).
 
 An option the loops cannot honour is refused here, in one line naming it: a compiled
 integrator or kernel set named for a law that has no compiled form, sensors on a
@@ -32,7 +33,6 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from rled.control.protocol import Controller, DiscreteController, compiled_law, is_discrete
-from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError, SimulationError
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
@@ -285,9 +285,10 @@ class SampledPath(Path):
 
     @property
     def held(self) -> str:
-        """How the first loop runs: "whole" (Proposition 1's loop compiled whole with
-        the held plant), "compiled" (a Python loop over the compiled held plant) or
-        "reference" (over the plant's Python right-hand side)."""
+        """How the first loop runs: "whole" (Proposition 1's loop or a voltage table's
+        compiled whole with the held plant), "compiled" (a Python loop over the
+        compiled held plant) or "reference" (over the plant's Python right-hand
+        side)."""
         if not self.holds:
             return "reference"
         return "whole" if self.holds[0].whole else "compiled"
@@ -326,11 +327,10 @@ class SampledPath(Path):
     def warm(self, *, summaries: bool = False) -> float:
         start = time.perf_counter()
         if self.holds:
-            from rled.sim.held import held_plant, held_regulator_run
+            from rled.sim.held import held_plant, held_regulator_run, runs_whole
 
-            first, n = self.holds[0], self.plants[0].n
-            if first.whole:
-                regulator = cast(SampledProposition1, self.controllers[0])
+            first, n, regulator = self.holds[0], self.plants[0].n, self.controllers[0]
+            if first.whole and runs_whole(regulator):
                 held_regulator_run(self.plants[0], regulator, np.zeros(3 * n), 1, 1,
                                    self.options, None, first)  # fmt: skip
             else:
@@ -412,9 +412,9 @@ def _sampled(loops: dict[str, object], options: SolverOptions) -> SampledPath:
                 "= 'LSODA'"
             )
         return SampledPath(**loops)  # type: ignore[arg-type]
-    from rled.sim.held import held_plan
+    from rled.sim.held import held_plan, runs_whole
 
     pairs = zip(cast(tuple[Plant, ...], loops["plants"]),
                 cast(tuple[object, ...], loops["controllers"]), strict=True)  # fmt: skip
-    holds = tuple(held_plan(p, options, whole=isinstance(c, SampledProposition1)) for p, c in pairs)
+    holds = tuple(held_plan(p, options, whole=runs_whole(c)) for p, c in pairs)
     return SampledPath(**loops, holds=holds)  # type: ignore[arg-type]

@@ -1,13 +1,16 @@
-"""The sampled-data loop of Proposition 1 compiled whole: sensors, the Tustin regulator
-and the held plant on RODAS, with no Python per sample.
+"""The sampled-data loop compiled whole: sensors, the regulator and the held plant on
+RODAS, with no Python per sample, for Proposition 1's Tustin regulator and for a played
+voltage table (:class:`rled.control.playback.Playback`, an identification experiment).
 
-Each sample t_k = kT: the encoder and the tachometer read the state (noise drawn
-beforehand from the sensors' own seeded generator, :meth:`rled.model.sensors.Sensors.
-noise_table`, then quantized), :func:`rled.control.sampled.tustin_step` gives u_k (the
-same function :class:`~rled.control.sampled.SampledProposition1` runs in Python), and
-the plant is integrated over [t_k, t_{k+1}] with u_k held, by RODAS on the held loop's
-callbacks (:func:`rled.sim.entries.loop`); the peaks of |u| and |i| come from its
-observer on every interval (:func:`rled.sim.entries.peaks_of`).  :mod:`rled.sim.zoh` is the loop in
+Each sample t_k = kT: for Proposition 1, the encoder and the tachometer read the state
+(noise drawn beforehand from the sensors' own seeded generator,
+:meth:`rled.model.sensors.Sensors.noise_table`, then quantized) and
+:func:`rled.control.sampled.tustin_step` gives u_k (the same function
+:class:`~rled.control.sampled.SampledProposition1` runs in Python); for a table, u_k is
+its row k, zero after its last row (what ``Playback.step`` returns); then the plant is
+integrated over [t_k, t_{k+1}] with u_k held, by RODAS on the held loop's callbacks
+(:func:`rled.sim.entries.loop`); the peaks of |u| and |i| come from its observer on
+every interval (:func:`rled.sim.entries.peaks_of`). :mod:`rled.sim.zoh` is the loop in
 Python, the cross-check.
 """
 
@@ -34,8 +37,8 @@ INTEGRATOR_OFFSET, DIVERGED, BUDGET = 10, 1, 2
 def sampled_loop(
     p: FloatArray, ints: IntArray, y: FloatArray, state: FloatArray, T: float,
     k_start: int, k_stop: int, steps: int, stride: int, rtol: float, atol: float,
-    max_evaluations: float, divergence_limit: float, rows: FloatArray,
-    gphi_t: FloatArray, phi: FloatArray, half_eps_t: float, velocity: int,
+    max_evaluations: float, divergence_limit: float, played: int, table: FloatArray,
+    rows: FloatArray, gphi_t: FloatArray, phi: FloatArray, half_eps_t: float, velocity: int,
     resolution: FloatArray, q_noise: FloatArray, dq_noise: FloatArray,
     out_x: FloatArray, out_u: FloatArray, out_theta: FloatArray, peaks: FloatArray,
     nfev: FloatArray, kern: Any,
@@ -48,8 +51,10 @@ def sampled_loop(
     ``y`` (4n,) the held loop's state, its first 3n the plant's (i, q, q̇), and
     ``state`` (5, n) the regulator's (:func:`rled.control.sampled.tustin_step`), both
     carried from call to call; every ``stride``-th sample goes into out_x (K, 3n),
-    out_u (K, n, the applied voltage) and out_theta (K, m); the regulator's constants
-    as ``tustin_step``'s; ``resolution`` (n,) the encoder's (0: none); the noises
+    out_u (K, n, the applied voltage) and out_theta (K, m); ``played`` 1: u_k is row k
+    of ``table`` (R, n) [V], zero for k ≥ R, and the regulator's constants, the state
+    and the sensors are not read (m = 0); 0: the regulator's constants as
+    ``tustin_step``'s; ``resolution`` (n,) the encoder's (0: none); the noises
     (steps + 1, n) [rad], [rad/s]; ``peaks`` (6n,) as
     :data:`rled.sim.entries.RECORD_FIELDS` (peaks start at −1, the energy at 0, summed
     over the intervals) and ``nfev`` (1,) the evaluations so far, both carried.
@@ -63,13 +68,17 @@ def sampled_loop(
     times = np.array([0.0, T])
     args = loop_args(p, ints, kern)
     for k in range(k_start, k_stop):
-        for j in range(n):
-            qm[j] = y[n + j] + q_noise[k, j]
-            dqm[j] = y[2 * n + j] + dq_noise[k, j]
-            if resolution[j] > 0.0:
-                qm[j] = resolution[j] * np.rint(qm[j] / resolution[j])
-        sampled.tustin_step(qm, dqm, rows, gphi_t, phi, T, half_eps_t, velocity, state,
-                            theta, u, work)  # fmt: skip
+        if played:
+            for j in range(n):
+                u[j] = table[k, j] if k < table.shape[0] else 0.0
+        else:
+            for j in range(n):
+                qm[j] = y[n + j] + q_noise[k, j]
+                dqm[j] = y[2 * n + j] + dq_noise[k, j]
+                if resolution[j] > 0.0:
+                    qm[j] = resolution[j] * np.rint(qm[j] / resolution[j])
+            sampled.tustin_step(qm, dqm, rows, gphi_t, phi, T, half_eps_t, velocity, state,
+                                theta, u, work)  # fmt: skip
         y[3 * n :] = u
         if k % stride == 0:
             row = k // stride
@@ -104,7 +113,7 @@ def sampled_loop(
 #: The arguments of :func:`sampled_loop`, in order.
 ARGUMENTS = (
     "p", "ints", "y", "state", "T", "k_start", "k_stop", "steps", "stride", "rtol", "atol",
-    "max_evaluations", "divergence_limit", "rows", "gphi_t", "phi", "half_eps_t",
-    "velocity", "resolution", "q_noise", "dq_noise", "out_x", "out_u", "out_theta",
+    "max_evaluations", "divergence_limit", "played", "table", "rows", "gphi_t", "phi",
+    "half_eps_t", "velocity", "resolution", "q_noise", "dq_noise", "out_x", "out_u", "out_theta",
     "peaks", "nfev", "kern",
 )  # fmt: skip

@@ -15,8 +15,9 @@ method is refused here).
 
 Where the held plant runs on RODAS, Proposition 1's sampled regulator runs with it in
 one compiled loop, sensors included (:mod:`rled.sim.sampled_kernel`, on the same
-regulator function and the same noise), with no Python per sample; other discrete
-laws, and every law under LSODA or on the reference path, run this module's loop, the
+regulator function and the same noise), with no Python per sample, and so does a
+played voltage table (:class:`~rled.control.playback.Playback`); other discrete laws,
+and every law under LSODA or on the reference path, run this module's loop, the
 regulator and the sensors in Python once per sample (the cross-check).
 """
 
@@ -29,14 +30,13 @@ import numpy as np
 from scipy.integrate import ODEintWarning, odeint
 
 from rled.control.protocol import DiscreteController, measures_current
-from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError
 from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray, scalar, vector, whole_multiple
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.failures import Failure, failure
-from rled.sim.held import Advance, HeldPlan, held_plant, held_regulator_run
+from rled.sim.held import Advance, HeldPlan, held_plant, held_regulator_run, runs_whole
 from rled.sim.options import SolverOptions
 from rled.sim.peaks import Peaks, true_peaks, unresolved
 from rled.sim.trajectory import HeldMethod, SolverStats, Trajectory
@@ -74,8 +74,9 @@ def simulate_sampled(
     sensors : Sensors or None
         Encoder quantization and noise (ideal when ``None``).
     held : HeldPlan or None
-        The compiled held plant, its integrator and kernels, and whether Proposition 1's
-        loop runs compiled whole with it; ``None``: the plant's Python right-hand side.
+        The compiled held plant, its integrator and kernels, and whether the loop of
+        Proposition 1 or of a voltage table runs compiled whole with it; ``None``: the
+        plant's Python right-hand side.
     progress : callable, optional
         Called as ``progress(done, total)`` in sample intervals, about 200 times a run.
 
@@ -105,7 +106,7 @@ def simulate_sampled(
     if sensors is not None:
         sensors.reset()
     u = np.zeros(n)
-    if held is not None and held.whole and isinstance(regulator, SampledProposition1) and steps:
+    if held is not None and held.whole and runs_whole(regulator) and steps:
         found = held_regulator_run(plant, regulator, x, steps, stride, opts, sensors, held,
                                    progress)  # fmt: skip
         return _compiled_run(found, regulator.sample_time, stride, n, opts)
@@ -210,7 +211,7 @@ def _compiled_run(
         dq=x[:, 2 * n :],
         current=x[:, :n],
         voltage=out["u"],
-        controller_states={"theta_hat": out["theta_hat"]},
+        controller_states={"theta_hat": out["theta_hat"]} if "theta_hat" in out else {},
         stats=SolverStats(
             solver="sampled",
             integrator=held.integrator,
