@@ -3,7 +3,9 @@ against an independent fine-grid solve (SciPy Radau at 1 µs), on every path."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -110,3 +112,32 @@ def test_sampled_loop_peaks_between_samples(sampled_paper_text: str) -> None:
 def test_candidate_intervals_flank_each_local_maximum() -> None:
     values = np.array([[0.0], [3.0], [1.0], [2.0], [5.0], [4.0]])
     assert candidate_intervals(values, count=2) == [0, 1, 3, 4]
+
+
+def test_a_peak_that_could_not_be_refined_says_so(
+    paper: rled.Scenario, fine: tuple[np.ndarray, np.ndarray], tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+) -> None:  # fmt: skip
+    """LSODA's re-integrations for the peaks denied all but one step: the samples stand,
+    which miss the current's spike (the fine Radau solve's), and the run, its metrics,
+    ``summary.json`` and ``rled run``'s stderr name the intervals; resolved, none."""
+    from rled.cli import main
+    from rled.sim import compiled
+
+    sc = replace(paper, duration=0.5, solver=replace(paper.solver, method="LSODA"))
+    resolved = sc.simulate()
+    assert resolved.peaks is not None and resolved.peaks.unresolved.size == 0
+    monkeypatch.setattr(compiled, "REFINE_STEPS", 1)
+    traj = sc.simulate()
+    assert traj.peaks is not None and 0.0 in traj.peaks.unresolved  # the first interval
+    m = rled.metrics(traj, sc.controller.q_desired)
+    np.testing.assert_array_equal(m.peaks_unresolved_at, traj.peaks.unresolved)
+    assert m.peak_current[0] < 0.8 * fine[1][0]  # the samples' lower bound, and it says so
+    text = rled.embedded_scenarios()["paper"].replace(
+        "duration = 50.0", 'duration = 0.5\nmethod = "LSODA"'
+    )
+    (tmp_path / "s.toml").write_text(text)
+    assert main(["run", str(tmp_path / "s.toml"), "--no-figure", "--out", str(tmp_path / "o")]) == 0
+    assert "the peaks rest on the output samples" in capsys.readouterr().err
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert 0.0 in summary["peaks_unresolved_at"]

@@ -11,7 +11,8 @@ Metrics follow the usual definitions for a set-point response:
   next sample;
 * peaks: max_t |u_j| [V] and max_t |i_j| [A] of the simulated signal, between the
   samples too (:mod:`rled.sim.peaks`; a hand-made trajectory without them uses its
-  samples);
+  samples; where the path could not refine an interval, :attr:`Metrics.
+  peaks_unresolved_at` names it, and the peak is a lower bound);
 * overshoot: how far q_j goes past q_dj, in % of the joint's step (0 if never), on the
   same interpolant;
 * electrical energy: ∫ u_j i_j dt [J] delivered to armature j, of the simulated
@@ -24,7 +25,7 @@ Metrics follow the usual definitions for a set-point response:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -56,6 +57,10 @@ class Metrics:
         How far q went past q_d [% of the step].
     electrical_energy : ndarray, shape (n,)
         ∫ u i dt per armature [J].
+    peaks_unresolved_at : ndarray, shape (k,)
+        Start times [s] of the output intervals where the peaks rest on the samples
+        because their refinement failed (:attr:`rled.sim.peaks.Peaks.unresolved`);
+        empty where every peak is the signal's.
     """
 
     final_error: FloatArray
@@ -65,6 +70,7 @@ class Metrics:
     converged: bool
     overshoot: FloatArray
     electrical_energy: FloatArray
+    peaks_unresolved_at: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
 def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_BAND) -> Metrics:
@@ -94,7 +100,7 @@ def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_B
         q_desired, band=band, peaks=None if p is None else (p.voltage[None], p.current[None]),
         energy=None if e is None else e[None],
     )  # fmt: skip
-    return m
+    return m if p is None else replace(m, peaks_unresolved_at=p.unresolved)
 
 
 def batch_metrics(
@@ -183,5 +189,6 @@ def summary_dict(m: Metrics) -> dict[str, Any]:
         "settling_time": [None if not math.isfinite(v) else float(v) for v in m.settling_time],
         "peak_voltage": m.peak_voltage.tolist(),
         "peak_current": m.peak_current.tolist(),
+        "peaks_unresolved_at": m.peaks_unresolved_at.tolist(),
         "converged": m.converged,
     }

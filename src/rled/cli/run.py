@@ -106,6 +106,16 @@ def command(args: argparse.Namespace) -> int:
             f"{m.peak_voltage[j]:>13.2f} {m.peak_current[j]:>13.2f}"
         )
     print(f"converged: {'yes' if m.converged else 'no'}")
+    if m.peaks_unresolved_at.size:
+        at = ", ".join(f"{t:g}" for t in m.peaks_unresolved_at[:5])
+        warnings.warn(
+            f"the peaks rest on the output samples in {m.peaks_unresolved_at.size} output "
+            f"interval(s) starting at t = {at} s: re-integrating them failed, so a peak "
+            "there may be higher than printed (a lower bound); shorten "
+            "simulation.output_interval or set simulation.method = 'RODAS'",
+            RLEDWarning,
+            stacklevel=1,
+        )
     extra = _lyapunov_columns(sc, traj) if args.lyapunov else None
     files: dict[str, tuple[Callable[[IO[Any]], Any], bool]] = {
         "trajectory.csv": (partial(write_trajectory, traj, extra=extra), False),

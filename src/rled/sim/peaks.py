@@ -16,6 +16,10 @@ samples.  Every path refines the same way (:func:`true_peaks`):
    value so far, a resolution of 1/4096 of the interval;
 3. the peak is the largest of the samples and the refined values.
 
+Where a re-integration fails (LSODA out of steps in a current limit's chatter), that
+interval's samples stand, and the interval is named in :attr:`Peaks.unresolved`: there
+the peak is only a lower bound of the signal's.
+
 Smooth local maxima inside an interval are caught to second order in that resolution.
 A spike narrower than 1/128 of an output interval that leaves no trace on the 129
 points can still be missed; shorten ``output_interval`` for such a plant.
@@ -24,7 +28,7 @@ points can still be missed; shorten ``output_interval`` for such a plant.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -53,15 +57,20 @@ class Peaks:
         Peak |u| [V] and peak |i| [A].
     voltage_time, current_time : ndarray, shape (n,)
         The times they occur [s].
+    unresolved : ndarray, shape (k,)
+        Start times [s] of the output intervals whose refinement failed (module
+        docstring): there the samples stand, so a peak in one of them may be higher
+        than reported.  Empty where every candidate interval was resolved.
     """
 
     voltage: FloatArray
     current: FloatArray
     voltage_time: FloatArray
     current_time: FloatArray
+    unresolved: FloatArray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
-        for key in ("voltage", "current", "voltage_time", "current_time"):
+        for key in ("voltage", "current", "voltage_time", "current_time", "unresolved"):
             object.__setattr__(self, key, immutable(getattr(self, key)))
 
 
@@ -132,6 +141,7 @@ def true_peaks(
     when = [t[s.argmax(axis=0)] for s in signals]
     intervals = intervals_to_refine(voltage, current)
     done: dict[tuple[int, float, float], tuple[FloatArray, FloatArray, FloatArray]] = {}
+    failed: set[int] = set()
 
     def cached(
         k: int, ta: float, tb: float, count: int
@@ -140,11 +150,16 @@ def true_peaks(
             done[k, ta, tb] = segment(k, ta, tb, count)
         return done[k, ta, tb]
 
+    def lost(values: list[FloatArray], k: int) -> None:
+        if np.isneginf(values[0]).all():  # :func:`unresolved`'s mark
+            failed.add(k)
+
     for k in intervals:
         if level1 is None:
             times, *fine = cached(k, float(t[k]), float(t[k + 1]), POINTS)
         else:
             times, *fine = level1(k)
+        lost(fine, k)
         for q in range(2):
             for j in range(fine[q].shape[1]):
                 # zoom on each of the largest local maxima of the fine grid: an interval
@@ -153,9 +168,11 @@ def true_peaks(
                     if max(fine[q][b, j], fine[q][b + 1, j]) < (1.0 - MARGIN) * best[q][j]:
                         continue  # 1/128 of an interval from the peak: a zoom cannot win
                     zoom_t, *zoom = cached(k, float(times[b]), float(times[b + 1]), ZOOM)
+                    lost(zoom, k)
                     values = np.concatenate((fine[q][:, j], zoom[q][:, j]))
                     at = np.concatenate((times, zoom_t))
                     m = int(np.argmax(values))
                     if values[m] > best[q][j]:
                         best[q][j], when[q][j] = values[m], at[m]
-    return Peaks(voltage=best[0], current=best[1], voltage_time=when[0], current_time=when[1])
+    return Peaks(voltage=best[0], current=best[1], voltage_time=when[0], current_time=when[1],
+                 unresolved=t[sorted(failed)])  # fmt: skip
