@@ -23,7 +23,7 @@ path:
 5. a law in Python on the held plant's RODAS kernels (a 1 s voltage table played at
    10 kHz in the Python loop, as any law without a compiled whole form runs: one call
    of the shared ``loop`` entry a hold), best of 3: the kernels handed over as
-   :class:`rled.sim.generated.Callback`, typed once, against the baseline of the raw
+   :class:`rled.sim.entries.Callback`, typed once, against the baseline of the raw
    cfuncs, which numba types again at every call;
 6. a voltage table played (8 s at 10 kHz, the identification experiment's length),
    best of 3: compiled whole (the default) against the Python loop over the same held
@@ -48,8 +48,8 @@ from rled.analysis.montecarlo.runner import BATCH
 from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
 from rled.control.playback import Playback
 from rled.io.montecarlo import montecarlo
-from rled.sim import generated
 from rled.sim.plan import SampledPath, plan
+from rled.sim.rodas import KernelSet
 from rled.sim.zoh import simulate_sampled
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)
@@ -241,13 +241,15 @@ def python_loop() -> None:
     _, run = _table_runs(1e-4, 1.0)
     first = run()  # compiled or loaded, not timed
     typed = best_time(run, repeat=3)
-    wrapped = generated.callbacks
-    generated.callbacks = lambda module: module.callbacks()  # the baseline: raw cfuncs
+    wrapped = KernelSet.callbacks
+    KernelSet.callbacks = property(  # type: ignore[method-assign]  # the baseline: raw cfuncs
+        lambda self: (*(c.cfunc for c in self.module.callbacks()[:3]), self.module.callbacks()[3])
+    )
     try:
         raw = best_time(run, repeat=3)
         same = np.array_equal(run().q, first.q)
     finally:
-        generated.callbacks = wrapped
+        KernelSet.callbacks = wrapped  # type: ignore[method-assign]
     print(
         f"typed once (Callback) {typed:>7.3f} s   raw cfuncs {raw:>7.3f} s   "
         f"{raw / typed:.1f}x   same run: {same}"

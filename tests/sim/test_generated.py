@@ -133,15 +133,17 @@ def test_every_loop_runs_on_one_compiled_integrator(paper: rled.Scenario) -> Non
 
 
 def test_a_callback_is_its_kernel_to_numba(paper: rled.Scenario, rng: np.random.Generator) -> None:
-    """The kernels the shared entries are handed (generated.Callback, typed once) have
+    """The kernels the shared entries are handed (entries.Callback, typed once) have
     their cfunc's numba type and C address, so one compiled entry serves both, and the
     applied voltages through either are the same to the bit."""
     model = _rows(paper)
     module = generated.loop_module(model.kernel, model.params, model.ints, model.width)
     assert module is not None
-    raw, wrapped = module.callbacks(), generated.callbacks(module)
-    assert generated.callbacks(module) is wrapped  # made once
+    wrapped = module.callbacks()
+    assert module.callbacks() is wrapped  # made once
+    raw = (*(c.cfunc for c in wrapped[:3]), wrapped[3])
     for cfunc, callback in zip(raw[:3], wrapped[:3], strict=True):
+        assert isinstance(callback, entries.Callback) and not isinstance(cfunc, entries.Callback)
         assert numba.typeof(callback) == numba.typeof(cfunc)
         assert callback.__wrapper_address__() == cfunc.address
     shared = generated.shared_module()

@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 from numba import types
-from numba.extending import intrinsic, register_jitable
+from numba.core.types.function_type import WrapperAddressProtocol
+from numba.extending import intrinsic, register_jitable, typeof_impl
 
 from rled.core.validation import FloatArray, IntArray
 from rled.sim.kernels import work_size
@@ -37,6 +38,47 @@ _INT_POINTER = types.CPointer(types.int64)  # type: ignore[no-untyped-call]
 #: argument made numba count references on every call: measured, 2x the run time).
 KERNEL = types.void(_POINTER, _POINTER, _INT_POINTER, _POINTER, _POINTER, _POINTER,
                     types.int64, types.int64, types.int64, types.int64)  # fmt: skip
+
+
+class Callback(WrapperAddressProtocol):
+    """A compiled kernel (a numba ``cfunc``) passed to the shared entries as a
+    first-class function whose numba type is made once, not on every call.
+
+    Numba types a ``cfunc`` argument afresh at each call of a jitted function from
+    Python (a new ``FunctionType`` and its signature's checks, about 0.15 ms each): the
+    sampled loop in Python calls ``loop`` once a hold with three of them, and that was
+    about a third of its time (:mod:`rled.sim.zoh`).  This wrapper has the same type
+    and address (numba's wrapper address protocol), so the compiled entries are the
+    same ones and compute the same numbers; :func:`_typeof_callback` hands numba the
+    type made here.
+
+    Parameters
+    ----------
+    cfunc : numba CFunc
+        The kernel.
+    """
+
+    def __init__(self, cfunc: Any) -> None:
+        self.cfunc = cfunc
+        self.numba_type = types.FunctionType(cfunc._sig)
+
+    def __wrapper_address__(self) -> int:
+        """The kernel's C address."""
+        return int(self.cfunc.address)
+
+    def signature(self) -> Any:
+        """The kernel's numba signature."""
+        return self.cfunc._sig
+
+    @property
+    def ctypes(self) -> Any:
+        """The kernel as a ctypes function, for a call from Python (:func:`call`)."""
+        return self.cfunc.ctypes
+
+
+@typeof_impl.register(Callback)
+def _typeof_callback(val: Callback, c: Any) -> Any:
+    return val.numba_type
 
 
 @intrinsic
@@ -69,7 +111,7 @@ def call(callback: Any, y: FloatArray, args: tuple[Any, ...], out: FloatArray) -
 
     Parameters
     ----------
-    callback : numba cfunc
+    callback : Callback or numba cfunc
         A kernel module's ``rhs``, ``jac`` or ``voltage``.
     y : ndarray, shape (w,)
         Loop state.

@@ -43,10 +43,7 @@ from types import ModuleType, SimpleNamespace
 from typing import Any
 
 import numpy as np
-from numba.core import types
 from numba.core.errors import NumbaExperimentalFeatureWarning
-from numba.core.types.function_type import WrapperAddressProtocol
-from numba.extending import typeof_impl
 
 from rled.control.protocol import LawKernel
 from rled.core import linalg
@@ -167,54 +164,6 @@ class _Quiet:
 _NOTE = "First-class function type feature is experimental"
 
 
-class Callback(WrapperAddressProtocol):
-    """A compiled kernel (a numba ``cfunc``) passed to the shared entries as a
-    first-class function whose numba type is made once, not on every call.
-
-    Numba types a ``cfunc`` argument afresh at each call of a jitted function from
-    Python (a new ``FunctionType`` and its signature's checks, about 0.15 ms each): the
-    sampled loop in Python calls ``loop`` once a hold with three of them, and that was
-    about a third of its time (:mod:`rled.sim.zoh`).  This wrapper has the same type
-    and address (numba's wrapper address protocol), so the compiled entries are the
-    same ones and compute the same numbers; :func:`_typeof_callback` hands numba the
-    type made here.
-
-    Parameters
-    ----------
-    cfunc : numba CFunc
-        The kernel.
-    """
-
-    def __init__(self, cfunc: Any) -> None:
-        self.cfunc = cfunc
-        self.numba_type = types.FunctionType(cfunc._sig)
-
-    def __wrapper_address__(self) -> int:
-        """The kernel's C address."""
-        return int(self.cfunc.address)
-
-    def signature(self) -> Any:
-        """The kernel's numba signature."""
-        return self.cfunc._sig
-
-
-@typeof_impl.register(Callback)
-def _typeof_callback(val: Callback, c: Any) -> Any:
-    return val.numba_type
-
-
-def callbacks(module: ModuleType) -> tuple[Any, ...]:
-    """The ``kern`` of a kernel module for the shared entries: its ``callbacks()``
-    (rhs, jac, voltage compiled on first use, and whether jac is exact), the three
-    kernels as :class:`Callback`, made once per module."""
-    name = module.__name__
-    if name not in _CALLBACKS:
-        *kernels_, exact = module.callbacks()
-        _CALLBACKS[name] = (*(Callback(f) for f in kernels_), exact)
-    return _CALLBACKS[name]
-
-
-_CALLBACKS: dict[str, tuple[Any, ...]] = {}
 _SHARED_MODULE: list[SimpleNamespace] = []
 
 

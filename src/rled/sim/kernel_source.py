@@ -84,16 +84,18 @@ def _function(
 
 def _callbacks(exact: bool) -> list[str]:
     """``callbacks()``: the module's ``rhs``, ``jac`` and ``voltage`` compiled as
-    :data:`rled.sim.entries.KERNEL` callbacks on first use, and whether ``jac`` is the
-    exact Jacobian (the shared entries' ``kern``)."""
+    :data:`rled.sim.entries.KERNEL` callbacks on first use, each handed over as a
+    :class:`rled.sim.entries.Callback` (its numba type made once), and whether ``jac``
+    is the exact Jacobian (the shared entries' ``kern``)."""
     return [
         "", "", "_CALLBACKS = []", "", "",
         "def callbacks():",
-        '    """rhs, jac, voltage as C callbacks (compiled once, cached), and whether jac is',
-        '    exact: the kern of the shared entry points."""',
+        '    """rhs, jac, voltage as C callbacks (compiled once, cached, typed once), and',
+        '    whether jac is exact: the kern of the shared entry points."""',
         "    if not _CALLBACKS:",
         '        compiled = numba.cfunc(KERNEL, cache=True, error_model="numpy")',
-        f"        _CALLBACKS.append((compiled(rhs), compiled(jac), compiled(voltage), {exact}))",
+        "        kernels = (Callback(compiled(f)) for f in (rhs, jac, voltage))",
+        f"        _CALLBACKS.append((*kernels, {exact}))",
         "    return _CALLBACKS[0]", "",
     ]  # fmt: skip
 
@@ -124,7 +126,7 @@ def _head(law: LawKernel | None, what: str) -> list[str]:
         f'"""{what} of {name}, made by rled.sim.generated; do not edit."""',
         f"# built on {_fingerprint(law)}",
         "import math", "import numba", "import numpy as np",
-        "from rled.sim.entries import KERNEL, batch_of, call",
+        "from rled.sim.entries import KERNEL, Callback, batch_of, call",
         "from rled.sim.kernels import loop_kernels",
     ]  # fmt: skip
 

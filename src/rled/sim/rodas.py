@@ -63,8 +63,8 @@ class KernelSet:
     @property
     def callbacks(self) -> tuple[Any, ...]:
         """The ``kern`` tuple (rhs, jac, voltage, exact) of :mod:`rled.sim.entries`,
-        compiled on first use (:func:`rled.sim.generated.callbacks`)."""
-        return generated.callbacks(self.module)
+        compiled on first use, the kernels as :class:`rled.sim.entries.Callback`."""
+        return tuple(self.module.callbacks())
 
     @property
     def entries(self) -> Any:
