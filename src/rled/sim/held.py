@@ -30,6 +30,12 @@ from rled.sim.packing import CompiledModel
 from rled.sim.rodas import RODAS_FAILURES, KernelSet, resolved_method
 from rled.sim.trajectory import HeldMethod
 
+#: LSODA's step budget per output point of one hold (``odeint``'s ``mxstep``), on the
+#: compiled and the reference held plant alike; the run's own budget,
+#: ``simulation.max_evaluations``, is checked over the holds by the loop
+#: (:mod:`rled.sim.zoh`), as RODAS's is (its hold gets no budget of its own).
+HOLD_STEPS = 100_000
+
 #: ``advance(x, u, times) -> (states, evaluations, message, energy)``: the held plant
 #: over ``times`` (:func:`held_plant`).
 Advance = Callable[[FloatArray, FloatArray, FloatArray], tuple[FloatArray, int, str, FloatArray]]
@@ -135,7 +141,7 @@ def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMet
             energy = record[ENERGY * n : (ENERGY + 1) * n].copy()
             return Y[:, : 3 * n], int(counts[rosenbrock.NFEV]), message, energy
         limits[2] = 0.0
-        Y, E, info = lsoda(found, y, times, args, w, options, mxstep=100_000)
+        Y, E, info = lsoda(found, y, times, args, w, options, mxstep=HOLD_STEPS)
         message = str(info["message"])
         if status[0, 0] != 0.0:
             status[:] = 0.0

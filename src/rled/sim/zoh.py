@@ -36,7 +36,14 @@ from rled.core.validation import FloatArray, scalar, vector, whole_multiple
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.failures import Failure, failure
-from rled.sim.held import Advance, HeldPlan, held_plant, held_regulator_run, runs_whole
+from rled.sim.held import (
+    HOLD_STEPS,
+    Advance,
+    HeldPlan,
+    held_plant,
+    held_regulator_run,
+    runs_whole,
+)
 from rled.sim.options import SolverOptions
 from rled.sim.peaks import Peaks, true_peaks, unresolved
 from rled.sim.trajectory import HeldMethod, SolverStats, Trajectory
@@ -280,7 +287,7 @@ def _held_reference(plant: Plant, opts: SolverOptions) -> Advance:
             warnings.simplefilter("ignore", ODEintWarning)
             y, info = odeint(
                 rhs, np.concatenate((x, np.zeros(n))), times, rtol=opts.rtol, atol=atol,
-                full_output=True, mxstep=100_000,
+                full_output=True, mxstep=HOLD_STEPS,
             )  # fmt: skip
         check_interrupt()
         message = str(info["message"])
