@@ -4,6 +4,7 @@ hold the exact matrices, and its verdicts are sound."""
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from dataclasses import replace
 from pathlib import Path
@@ -20,6 +21,7 @@ from rled.analysis.certify.computed import (
     motor_box,
     vertices,
 )
+from rled.analysis.certify.emulation import emulation_time, sample_time_bound
 from rled.analysis.certify.error_loop import ErrorLoop
 from rled.cli import main
 from rled.io.scenario import scenario_toml
@@ -168,3 +170,56 @@ def test_the_cli_reports_the_computed_certificate(
     assert report["settling_bound"] > 0 and len(report["P"]) == 10
     assert main(["check", "--certificate", "computed", "--max-epsilon"]) == 2
     assert "--max-epsilon is the paper's certificate" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("gamma", "lipschitz"), [(3.0, 1.0), (2.0, 2.0), (1.0, 3.0), (2.0, 0.0)])
+def test_the_emulation_time_is_the_clock_of_its_proof(gamma: float, lipschitz: float) -> None:
+    """T(γ, L) against its definition: the time φ̇ = −2Lφ − γ(φ² + 1) takes from +∞ to
+    0, ∫₀^∞ dφ / (2Lφ + γ(φ² + 1)) by SciPy's quadrature."""
+    from scipy.integrate import quad
+
+    want, _ = quad(lambda f: 1.0 / (2 * lipschitz * f + gamma * (f * f + 1)), 0.0, np.inf,
+                   epsabs=0.0, epsrel=1e-12)  # fmt: skip
+    assert emulation_time(gamma, lipschitz) == pytest.approx(want, rel=1e-9)
+
+
+@pytest.mark.parametrize(("a", "b", "k"), [(0.0, 1.0, 2.0), (-1.0, 1.0, 3.0), (0.5, 2.0, 1.0)])
+def test_the_emulation_bound_is_below_the_exact_limit(a: float, b: float, k: float) -> None:
+    """ẋ = ax + bû with û = −k x(t_k) held: with V = x², V̇ = −2αV + 2bxe (α = bk − a),
+    and ė = −u̇ = k(a − bk)x + kbe, so β = |b|, h = |k|α, ℓ = |kb|.  T* is below the exact
+    limit of the sampled loop, where x_{k+1} = (e^{aT} − (kb/a)(e^{aT} − 1)) x_k (a = 0:
+    1 − kbT) reaches −1."""
+    from scipy.optimize import brentq
+
+    alpha = b * k - a
+    star = sample_time_bound(alpha, abs(b), abs(k) * alpha, abs(k * b))
+
+    def pole(t: float) -> float:
+        grow = math.expm1(a * t) / a if a else t  # ∫₀ᵗ e^{as} ds
+        return math.exp(a * t) - k * b * grow + 1.0  # 0 where the pole is −1
+
+    exact = brentq(pole, 1e-9, 50.0)
+    assert 0 < star < exact
+
+
+def test_the_sampled_bounds_hold_along_the_run(proved: tuple[rled.Scenario, object]) -> None:
+    """The certificate's (β, h) on a run of its set (the reference path, tight): the
+    law's voltage rate, differenced on 0.1 ms samples, stays within h√V, and a voltage
+    error e in the current rows of eq. (1) moves V by at most 2β√V|e|; T* follows."""
+    sc, cert = proved
+    assert isinstance(cert, ComputedCertificate)
+    beta, h, ell = cert.sampling
+    assert ell == 0.0  # Proposition 1's voltage does not read the current
+    assert cert.sample_time_bound == pytest.approx(math.pi * cert.alpha / (2 * beta * h))
+    run = rled.simulate(sc.plant, sc.controller, sc.initial_state, duration=1.0,
+                        output_interval=1e-4, solver=TIGHT)  # fmt: skip
+    z = error_states(sc.plant, sc.controller, run) / cert.scale
+    v = np.einsum("ti,ij,tj->t", z, cert.P, z)
+    rate = np.linalg.norm(np.gradient(run.voltage, run.t, axis=0), axis=1)
+    assert np.all(rate[1:-1] <= h * np.sqrt(v[1:-1]))
+    n, inv_l = sc.plant.n, 1.0 / sc.plant.drives.inductance
+    e = np.random.default_rng(1).normal(size=(run.t.size, n))
+    push = np.zeros_like(z)
+    push[:, :n] = e * inv_l / cert.scale[:n]  # S⁻¹Be: e_j / (L_j s_j) in the current rows
+    moved = 2 * np.abs(np.einsum("ti,ij,tj->t", z, cert.P, push))
+    assert np.all(moved <= 2 * beta * np.sqrt(v) * np.linalg.norm(e, axis=1) * (1 + 1e-9))

@@ -117,6 +117,10 @@ def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
     if cert.holds:
         print(f"certified settling bound: {cert.settling_bound:.4g} s "
               f"(bands {', '.join(f'{b:.4g}' for b in cert.band)} rad)")  # fmt: skip
+        print(f"sample time: the voltage sampled and held at any T < "
+              f"{cert.sample_time_bound:.3g} s keeps it (emulation bound of Nesic, Teel & "
+              "Carnevale 2009, with the law's states integrated exactly; the Tustin "
+              "recursion of a sampled scenario is not covered)")  # fmt: skip
     volts = ", ".join(f"{v:.4g}" for v in cert.voltage_bound)
     supply = "" if cert.umax is None else (
         f" against umax = {cert.umax:g} V: the limiter "

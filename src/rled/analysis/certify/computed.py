@@ -33,7 +33,8 @@ motor parameters, in three steps (issue 31):
    certificate covers the limited loop.
 
 What it does not cover is said in the report: Coulomb friction (refused), a robot box
-(the rigid-body parameters are the nominal ones), sampling (continuous time).
+(the rigid-body parameters are the nominal ones).  Sampling: where it holds, the voltage
+may be held over any T below T* (:mod:`rled.analysis.certify.emulation`).
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rled.analysis.certify.emulation import sample_time_bound, sampled_bounds
 from rled.analysis.certify.error_loop import ErrorLoop
 from rled.analysis.certify.lmi import Design
 from rled.analysis.metrics import SETTLING_BAND
@@ -100,6 +102,11 @@ class ComputedCertificate:
         Where the proof gave out (empty when it holds).
     design_alpha : float
         The α the convex step reached on its samples [1/s].
+    sample_time_bound : float
+        T* [s]: the voltage held over any T < T* keeps every plant stable from the set
+        (:mod:`rled.analysis.certify.emulation`); 0 where nothing was proved.
+    sampling : tuple of float
+        (β, h, ℓ), what T* rests on: V̇ ≤ −2αV + 2β√V|e|, |ė| ≤ h√V + ℓ|e| (NaN: none).
     """
 
     holds: bool
@@ -115,6 +122,8 @@ class ComputedCertificate:
     cells: int
     failure: str
     design_alpha: float
+    sample_time_bound: float
+    sampling: tuple[float, float, float]
 
     @property
     def within_supply(self) -> bool | None:
@@ -130,8 +139,16 @@ class ComputedCertificate:
             "band": self.band.tolist(), "q_range": self.q_range.tolist(),
             "voltage_bound": self.voltage_bound.tolist(), "umax": self.umax,
             "within_supply": self.within_supply, "cells": self.cells, "failure": self.failure,
+            "sample_time_bound": _finite(self.sample_time_bound),
+            "sampling": {k: _finite(v) for k, v in zip(("beta", "h", "ell"), self.sampling,
+                                                       strict=True)},
             "scale": self.scale.tolist(), "P": self.P.tolist(),
         }  # fmt: skip
+
+
+def _finite(v: float) -> float | None:
+    """``v`` for JSON: ``None`` where it is inf or NaN."""
+    return v if math.isfinite(v) else None
 
 
 def certify_scenario(sc: Scenario, *, umax: float | None = None,
@@ -304,7 +321,7 @@ def certify(
             holds=False, alpha=0.0, P=np.full((5 * n, 5 * n), np.nan), scale=design.scale,
             level=math.nan, q_range=np.full((n, 2), np.nan), settling_bound=math.inf,
             band=np.asarray(band, dtype=float), voltage_bound=np.full(n, np.inf), umax=umax,
-            cells=0, design_alpha=top,
+            cells=0, design_alpha=top, sample_time_bound=0.0, sampling=(math.nan,) * 3,
             failure=_infeasible(design, corners),
         )  # fmt: skip
     return last
@@ -356,7 +373,8 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     h = np.zeros((n, m))
     h[np.arange(n), 2 * n + np.arange(n)] = s[2 * n : 3 * n]
     hh = h.T @ h
-    r_v = math.sqrt(_bound(p, hh) * level) * (1 + 1e-12)
+    mu_v = _bound(p, hh)
+    r_v = math.sqrt(mu_v * level) * (1 + 1e-12)
     e = np.zeros((m, n))
     e[2 * n + np.arange(n), np.arange(n)] = 1.0 / s[2 * n : 3 * n]
     pe = matmul(pi, Interval(e))
@@ -374,10 +392,15 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     volts = up(w_star.magnitude() + np.sqrt(mu_u * level) * (1 + 1e-12))
     reach_band = float(np.max(mu_q * level / np.asarray(band, dtype=float) ** 2))
     settle = math.log(max(reach_band, 1.0)) / (2 * alpha) if holds and alpha > 0 else math.inf
+    sampling = (math.nan,) * 3
+    if holds:
+        sampling = sampled_bounds(loop, p, s, theta, corners, q_range, mu_v, r_v)
     return ComputedCertificate(
         holds=holds, alpha=alpha, P=p, scale=s, level=level, q_range=q_range,
         settling_bound=settle, band=np.asarray(band, dtype=float), voltage_bound=volts,
         umax=umax, cells=cells, failure=failure, design_alpha=design,
+        sample_time_bound=sample_time_bound(alpha, *sampling) if holds else 0.0,
+        sampling=sampling,
     )  # fmt: skip
 
 
