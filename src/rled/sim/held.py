@@ -164,8 +164,7 @@ def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMet
 
 def held_regulator_run(
     plant: Plant, regulator: SampledProposition1 | Playback, x0: FloatArray, steps: int,
-    stride: int,
-    options: SolverOptions, sensors: Sensors | None, plan: HeldPlan,
+    stride: int, options: SolverOptions, sensors: Sensors | None, plan: HeldPlan,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[dict[str, FloatArray], tuple[int, int, float], HeldMethod]:  # fmt: skip
     """The sampled loop of Proposition 1 or of a voltage table compiled whole
