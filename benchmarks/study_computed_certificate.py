@@ -6,12 +6,13 @@ sample-time bound T* (the emulation bound) beside the largest sample time at whi
 the scenario's Tustin regulator is measured to converge on the nominal plant (3 s runs,
 every joint within 1e-3 rad at the end, bisected to 0.2 %).
 
-    python benchmarks/study_computed_certificate.py
+    python benchmarks/study_computed_certificate.py [ROW ...]   (rows from 0; default all)
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import replace
 
@@ -49,10 +50,13 @@ def largest_sample_time(sc: rled.Scenario, lo: float = 1e-4, hi: float = 0.05) -
 
 
 def main() -> None:
+    only = {int(k) for k in sys.argv[1:]}  # row numbers to run (default all)
     print(machine())
     print("| gains | step from q_d | motor box | alpha proved [1/s] | certified settling "
           "| |u| bound on the set | boxes of q | time | T* | largest T measured |")  # fmt: skip
-    for name, step, motors in CASES:
+    for row, (name, step, motors) in enumerate(CASES):
+        if only and row not in only:
+            continue
         sc = rled.load_scenario(name)
         x0 = sc.initial_state.copy()
         if step is not None:

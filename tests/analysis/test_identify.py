@@ -449,3 +449,30 @@ def test_the_prediction_is_the_circuit_integrated() -> None:
                         atol=1e-14)  # fmt: skip
         want.append(sol.y[0, -1])
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+
+
+def test_simex_spread_is_the_variance_the_position_error_adds(
+    record: tuple[rled.Scenario, rled.Trajectory],
+) -> None:
+    """The variance ``simex`` adds to a corrected estimate against the variance of the
+    plain fit over 30 fresh draws of white position error (σ_q = 0.2 mrad, no current
+    noise, so the position error is all that varies).  Its 12 replicates make it noisy;
+    over four seeds its mean is of the same size (here 1.3, 0.73 and 3.0 times the
+    empirical variance for L, R and K_b: conservative for K_b)."""
+    true, traj = record
+    T, j, sigma = float(traj.t[1] - traj.t[0]), 0, 2e-4
+    q, i, u = traj.q[:, j], traj.current[:, j], traj.voltage[:, j]
+    d = true.plant.drives
+    start = (float(d.inductance[j]), float(d.resistance[j]), float(d.Kb[j]))
+    rng = np.random.default_rng(0)
+    draws = []
+    for _ in range(30):
+        noisy = q + rng.normal(0.0, sigma, q.shape)
+        fit = motor._output_error(i, u, np.diff(noisy) / T, T, start, "held")
+        draws.append(motor._theta(fit.x)[:3])
+    empirical = np.var(draws, axis=0, ddof=1)
+    noisy = q + rng.normal(0.0, sigma, q.shape)
+    fit = motor._output_error(i, u, np.diff(noisy) / T, T, start, "held")
+    spreads = [motor.simex(noisy, i, u, T, fit.x, "held", sigma, seed=s)[1] for s in range(4)]
+    ratio = np.mean(spreads, axis=0) / empirical
+    assert np.all((0.3 < ratio) & (ratio < 5.0)), ratio

@@ -28,7 +28,8 @@ temperature drift of R within the log); q̇ linear within an interval (error of 
 K_b q⃛ T³/τ).  The error in the logged positions enters v_k as an input error, which
 biases an output-error fit; where it explains over :data:`SIMEX_SHARE` of the residual,
 :func:`simex` corrects the estimate for it (white from sample to sample, of the size
-:func:`position_noise` finds) and the correction also widens the interval.
+:func:`position_noise` finds), the correction also widens the interval, and the
+variance the error adds to the estimate joins the fit's own.
 """
 
 from __future__ import annotations
@@ -328,9 +329,11 @@ def identify_motors(
         share = sol.x[2] ** 2 * sigma_q**2 * 2.0 * beta**2 / ((1.0 + a) * T**2) / sigma2
         correction = np.zeros(3)
         if share > SIMEX_SHARE:
-            corrected = simex(log.q[:, j], i, log.u[:, j], T, sol.x, mode, sigma_q, seed=j)
+            corrected, spread = simex(log.q[:, j], i, log.u[:, j], T, sol.x, mode, sigma_q,
+                                      seed=j)  # fmt: skip
             correction = corrected - est
             est = corrected
+            std = np.sqrt(std**2 + spread)  # the corrected estimate's variance
             systematic = systematic + np.abs(correction)
         fits.append(
             MotorFit(
@@ -357,11 +360,12 @@ def simex(
     sigma_q: float,
     *,
     seed: int,
-) -> FloatArray:
+) -> tuple[FloatArray, FloatArray]:
     """(L, R, K_b) corrected for the error in the logged positions by simulation-
     extrapolation (SIMEX: Cook & Stefanski, "Simulation-extrapolation estimation in
     parametric measurement error models", JASA 89, 1994; Carroll, Ruppert, Stefanski &
-    Crainiceanu, *Measurement Error in Nonlinear Models*, 2nd ed., 2006, Ch. 5).
+    Crainiceanu, *Measurement Error in Nonlinear Models*, 2nd ed., 2006, Ch. 5), and the
+    variance the position error adds to the estimate.
 
     The position error of variance σ_q² enters the interval rates as an input error that
     biases the output-error fit.  SIMEX adds more of it, white of variance λσ_q² for λ in
@@ -369,6 +373,14 @@ def simex(
     extrapolates the mean estimates, a quadratic in λ through λ = 0 (the fit itself), to
     λ = −1: no position error.  The quadratic extrapolant is known to under-correct a
     strongly curved bias; the caller counts the correction itself as systematic.
+
+    The fit's own covariance treats the rates as exact, so it misses the variance the
+    realised position error causes.  Stefanski & Cook's SIMEX variance ("Simulation-
+    extrapolation: the measurement error jackknife", JASA 90, 1995) is the extrapolant at
+    λ = −1 of τ²(λ) − s²(λ), the mean naive variance less the replicates' sample
+    variance; here τ²(λ) is taken as the fit's own (the refits' barely differ), and
+    s²(λ), zero at λ = 0, as linear in λ (least squares through the origin over the
+    levels), so the variance to add is its slope (the spread one unit of σ_q² causes).
 
     Parameters
     ----------
@@ -384,10 +396,17 @@ def simex(
         σ_q [rad] (:func:`position_noise`).
     seed : int
         Seed of the added errors.
+
+    Returns
+    -------
+    corrected : ndarray, shape (3,)
+        L [H], R [Ω], K_b [V s/rad].
+    spread : ndarray, shape (3,)
+        The variance to add to the fit's, per parameter (units squared).
     """
     rng = np.random.default_rng(seed)
     levels = [0.0, *SIMEX_LEVELS]
-    means = [_theta(p)[:3]]
+    means, spreads = [_theta(p)[:3]], []
     start = (math.exp(p[0]), math.exp(p[1]), float(p[2]))
     for lam in SIMEX_LEVELS:
         fits = []
@@ -396,8 +415,11 @@ def simex(
             v = np.diff(noisy) / T
             fits.append(_theta(_output_error(i, u, v, T, start, inter_sample, p[3]).x)[:3])
         means.append(np.mean(fits, axis=0))
+        spreads.append(np.var(fits, axis=0, ddof=1))
     coef = np.polynomial.polynomial.polyfit(levels, np.array(means), 2)  # (3, 3)
-    return np.asarray(coef[0] - coef[1] + coef[2])
+    added = np.array(SIMEX_LEVELS)
+    slope = added @ np.array(spreads) / (added @ added)  # s²(λ) ≈ slope·λ
+    return np.asarray(coef[0] - coef[1] + coef[2]), np.asarray(slope)
 
 
 def _output_error(
