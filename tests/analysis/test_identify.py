@@ -8,6 +8,7 @@ import json
 import math
 import re
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from rled.analysis.identify import motor
 from rled.analysis.identify.excitation import experiment
 from rled.analysis.identify.log import Log
 from rled.analysis.identify.motor import identify_motors
+from rled.analysis.identify.position_error import simex
 from rled.cli import main
 from rled.control.playback import Playback
 
@@ -290,7 +292,7 @@ def test_the_position_error_is_found_only_where_the_log_has_it() -> None:
     """σ_q from the third differences: an encoder's step/√12, white noise's σ, and about
     nothing for a smooth signal (identify then no longer blames quantization that is not
     there: it warned of 168 % and 803 % on unquantized logs)."""
-    from rled.analysis.identify.motor import position_noise
+    from rled.analysis.identify.position_error import position_noise
 
     t = np.linspace(0.0, 8.0, 8001)
     q = 0.3 * np.sin(2.0 * t) + 0.1 * t
@@ -473,6 +475,8 @@ def test_simex_spread_is_the_variance_the_position_error_adds(
     empirical = np.var(draws, axis=0, ddof=1)
     noisy = q + rng.normal(0.0, sigma, q.shape)
     fit = motor._output_error(i, u, np.diff(noisy) / T, T, start, "held")
-    spreads = [motor.simex(noisy, i, u, T, fit.x, "held", sigma, seed=s)[1] for s in range(4)]
+    refit = partial(motor._refit, i, u, T, start, "held", float(fit.x[3]))
+    plain = motor._theta(fit.x)[:3]
+    spreads = [simex(noisy, T, plain, refit, sigma, seed=s)[1] for s in range(4)]
     ratio = np.mean(spreads, axis=0) / empirical
     assert np.all((0.3 < ratio) & (ratio < 5.0)), ratio

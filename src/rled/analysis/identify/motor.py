@@ -27,15 +27,17 @@ output equals the command, PWM averaged); eq. (1) itself (no brush drop, no
 temperature drift of R within the log); q̇ linear within an interval (error of order
 K_b q⃛ T³/τ).  The error in the logged positions enters v_k as an input error, which
 biases an output-error fit; where it explains over :data:`SIMEX_SHARE` of the residual,
-:func:`simex` corrects the estimate for it (white from sample to sample, of the size
-:func:`position_noise` finds), the correction also widens the interval, and the
-variance the error adds to the estimate joins the fit's own.
+SIMEX corrects the estimate for it (:mod:`rled.analysis.identify.position_error`:
+white from sample to sample, of the size found from the positions), the correction
+also widens the interval, and the variance the error adds to the estimate joins the
+fit's own.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -44,6 +46,7 @@ from scipy.signal import lfilter
 from scipy.stats import t as student
 
 from rled.analysis.identify.log import Log
+from rled.analysis.identify.position_error import position_noise, simex
 from rled.analysis.identify.residuals import andrews_bandwidth, hac_covariance, ljung_box
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray
@@ -60,9 +63,9 @@ SAMPLES_PER_PARAMETER = 25
 #: Largest condition number of the scaled Jacobian for which all parameters count as
 #: identified.
 CONDITION = 1e8
-#: SIMEX (:func:`simex`): the position-error variances added, in units of σ_q², the
-#: replicates per level, and the position-noise share above which it runs.
-SIMEX_LEVELS, SIMEX_REPLICATES, SIMEX_SHARE = (0.5, 1.0, 1.5, 2.0), 3, 0.1
+#: The position-noise share of the residual above which SIMEX corrects the fit
+#: (:func:`rled.analysis.identify.position_error.simex`).
+SIMEX_SHARE = 0.1
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -200,44 +203,6 @@ def predict(
     return np.asarray(current)
 
 
-def position_noise(q: FloatArray) -> float:
-    """σ_q, the standard deviation of the error in logged positions [rad]: sensor noise or
-    an encoder's quantization (Δ/√12), estimated from the third differences of q.
-
-    For white errors of variance σ², Δ³q has variance 20σ², while the motion contributes
-    about q⃛T³, negligible at the rates drives log; the median absolute deviation (× 1.4826)
-    makes the estimate robust to the few samples where the motion does show.  The error
-    enters the fit through the interval rates v_k, as an input error (errors in the
-    variables) that the output-error fit does not model: where it explains much of the
-    residual, the estimate is biased and the intervals may not hold.  (Taking the
-    smallest change in q for an encoder step, as before, reported 168 % and 803 % on logs
-    with no quantization at all.)
-
-    Where the motion is slow against an encoder's step, most third differences are zero
-    and their median says nothing; a log whose positions all lie on the lattice of its
-    smallest step Δ (within 1e-6 of a step) is an encoder's, and then σ_q is at least
-    Δ/√12, the error of a uniform quantizer (Widrow & Kollár, *Quantization Noise*, 2008).
-
-    Parameters
-    ----------
-    q : ndarray, shape (N,)
-        Logged positions [rad].
-    """
-    q = np.asarray(q, dtype=float)
-    d3 = np.diff(q, 3)
-    if d3.size == 0:
-        return 0.0
-    mad = 1.4826 * float(np.median(np.abs(d3 - np.median(d3)))) / math.sqrt(20.0)
-    moves = np.abs(np.diff(q))
-    moves = moves[moves > 0]
-    if moves.size:
-        quantum = float(moves.min())
-        counts = q / quantum
-        if np.all(np.abs(counts - np.round(counts)) < 1e-6):
-            return max(mad, quantum / math.sqrt(12.0))
-    return mad
-
-
 def identify_motors(
     log: Log, confidence: float = 0.99, *, inter_sample: str = "auto"
 ) -> MotorIdentification:
@@ -329,8 +294,9 @@ def identify_motors(
         share = sol.x[2] ** 2 * sigma_q**2 * 2.0 * beta**2 / ((1.0 + a) * T**2) / sigma2
         correction = np.zeros(3)
         if share > SIMEX_SHARE:
-            corrected, spread = simex(log.q[:, j], i, log.u[:, j], T, sol.x, mode, sigma_q,
-                                      seed=j)  # fmt: skip
+            refit = partial(_refit, i, log.u[:, j], T, (L, R, float(sol.x[2])), mode,
+                            float(sol.x[3]))  # fmt: skip
+            corrected, spread = simex(log.q[:, j], T, est, refit, sigma_q, seed=j)
             correction = corrected - est
             est = corrected
             std = np.sqrt(std**2 + spread)  # the corrected estimate's variance
@@ -350,76 +316,13 @@ def identify_motors(
     return MotorIdentification(joints=tuple(fits), confidence=confidence, samples=N)
 
 
-def simex(
-    q: FloatArray,
-    i: FloatArray,
-    u: FloatArray,
-    T: float,
-    p: FloatArray,
-    inter_sample: str,
-    sigma_q: float,
-    *,
-    seed: int,
-) -> tuple[FloatArray, FloatArray]:
-    """(L, R, K_b) corrected for the error in the logged positions by simulation-
-    extrapolation (SIMEX: Cook & Stefanski, "Simulation-extrapolation estimation in
-    parametric measurement error models", JASA 89, 1994; Carroll, Ruppert, Stefanski &
-    Crainiceanu, *Measurement Error in Nonlinear Models*, 2nd ed., 2006, Ch. 5), and the
-    variance the position error adds to the estimate.
-
-    The position error of variance σ_q² enters the interval rates as an input error that
-    biases the output-error fit.  SIMEX adds more of it, white of variance λσ_q² for λ in
-    :data:`SIMEX_LEVELS` (:data:`SIMEX_REPLICATES` seeded draws each), refits, and
-    extrapolates the mean estimates, a quadratic in λ through λ = 0 (the fit itself), to
-    λ = −1: no position error.  The quadratic extrapolant is known to under-correct a
-    strongly curved bias; the caller counts the correction itself as systematic.
-
-    The fit's own covariance treats the rates as exact, so it misses the variance the
-    realised position error causes.  Stefanski & Cook's SIMEX variance ("Simulation-
-    extrapolation: the measurement error jackknife", JASA 90, 1995) is the extrapolant at
-    λ = −1 of τ²(λ) − s²(λ), the mean naive variance less the replicates' sample
-    variance; here τ²(λ) is taken as the fit's own (the refits' barely differ), and
-    s²(λ), zero at λ = 0, as linear in λ (least squares through the origin over the
-    levels), so the variance to add is its slope (the spread one unit of σ_q² causes).
-
-    Parameters
-    ----------
-    q, i, u : ndarray, shape (N,)
-        Logged positions [rad], currents [A] and voltages [V] of one joint.
-    T : float
-        Sample time [s].
-    p : ndarray, shape (4,)
-        The fit (log L, log R, K_b, i₀): the refits' starting point.
-    inter_sample : {"held", "linear", "quadratic"}
-        The fit's inter-sample model.
-    sigma_q : float
-        σ_q [rad] (:func:`position_noise`).
-    seed : int
-        Seed of the added errors.
-
-    Returns
-    -------
-    corrected : ndarray, shape (3,)
-        L [H], R [Ω], K_b [V s/rad].
-    spread : ndarray, shape (3,)
-        The variance to add to the fit's, per parameter (units squared).
-    """
-    rng = np.random.default_rng(seed)
-    levels = [0.0, *SIMEX_LEVELS]
-    means, spreads = [_theta(p)[:3]], []
-    start = (math.exp(p[0]), math.exp(p[1]), float(p[2]))
-    for lam in SIMEX_LEVELS:
-        fits = []
-        for _ in range(SIMEX_REPLICATES):
-            noisy = q + rng.normal(0.0, math.sqrt(lam) * sigma_q, q.shape)
-            v = np.diff(noisy) / T
-            fits.append(_theta(_output_error(i, u, v, T, start, inter_sample, p[3]).x)[:3])
-        means.append(np.mean(fits, axis=0))
-        spreads.append(np.var(fits, axis=0, ddof=1))
-    coef = np.polynomial.polynomial.polyfit(levels, np.array(means), 2)  # (3, 3)
-    added = np.array(SIMEX_LEVELS)
-    slope = added @ np.array(spreads) / (added @ added)  # s²(λ) ≈ slope·λ
-    return np.asarray(coef[0] - coef[1] + coef[2]), np.asarray(slope)
+def _refit(
+    i: FloatArray, u: FloatArray, T: float, start: tuple[float, float, float],
+    inter_sample: str, i0: float, v: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """(L, R, K_b) of the output-error fit with the interval rates ``v`` in place of the
+    logged ones, from the fit ``start`` and its i₀ (SIMEX's refits)."""
+    return _theta(_output_error(i, u, v, T, start, inter_sample, i0).x)[:3]
 
 
 def _output_error(
