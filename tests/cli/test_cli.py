@@ -39,10 +39,13 @@ def test_run_default_writes_the_three_files(tmp_path: Path, paper_run: rled.Traj
         "settling_time",
         "peak_voltage",
         "peak_current",
+        "peaks_unresolved_at",
         "converged",
     }
     assert summary["converged"] is True
-    assert all(len(summary[k]) == 2 for k in summary if k != "converged")
+    assert summary["peaks_unresolved_at"] == []  # RODAS's observer resolves every peak
+    per_joint = set(summary) - {"converged", "peaks_unresolved_at"}
+    assert all(len(summary[k]) == 2 for k in per_joint)
     assert (out / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "converged: yes" in done.stdout and "settling" in done.stdout
     assert not list(out.glob(".*tmp"))  # no temporary files left behind
