@@ -8,6 +8,8 @@ passes holds for every plant and configuration the box stands for.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from rled.core.interval import Interval, down, up
@@ -119,3 +121,17 @@ def negative_definite(q: Interval) -> tuple[FloatArray, FloatArray]:
     gap = np.min(down(g.lo.diagonal(axis1=-2, axis2=-1) - g_off), axis=-1)
     holds = (ok_weights | (plain < 0)) & (gap > 0) & ~bad
     return holds, np.where(bad | np.isnan(bound), np.inf, bound)
+
+
+def quadratic_bound(p: FloatArray, g: FloatArray) -> float:
+    """The least μ found (to 1e-6 relative) with zᵀGz ≤ μ zᵀPz for all z, G ≽ 0 and
+    P ≻ 0, proved: the largest eigenvalue of P⁻¹G, enlarged until the definiteness test
+    of G − μP (:func:`negative_definite`) passes (inf where it never does); with P = I,
+    a proved bound on G's largest eigenvalue."""
+    mu = float(np.max(np.linalg.eigvals(np.linalg.solve(p, g)).real))
+    for grow in (1e-6, 1e-4, 1e-2, 1.0):
+        m = mu * (1 + grow)
+        ok, _ = negative_definite(Interval(g) - Interval(m) * Interval(p))
+        if ok:
+            return m
+    return math.inf

@@ -52,7 +52,7 @@ from rled.analysis.certify.lmi import Design
 from rled.analysis.metrics import SETTLING_BAND
 from rled.core.errors import ParameterError
 from rled.core.interval import Interval, up
-from rled.core.interval_matrix import matmul, negative_definite, transpose
+from rled.core.interval_matrix import matmul, negative_definite, quadratic_bound, transpose
 from rled.core.validation import FloatArray
 from rled.model.uncertainty import Uncertainty
 
@@ -343,19 +343,6 @@ def _infeasible(design: Design, corners: Interval) -> str:
     )
 
 
-def _bound(p: FloatArray, g: FloatArray) -> float:
-    """The least μ found (to 1e-6 relative) with zᵀGz ≤ μ zᵀPz for all z, G ≽ 0, proved:
-    the largest eigenvalue of P⁻¹G, enlarged until the definiteness test of G − μP
-    passes (inf where it never does)."""
-    mu = float(np.max(np.linalg.eigvals(np.linalg.solve(p, g)).real))
-    for grow in (1e-6, 1e-4, 1e-2, 1.0):
-        m = mu * (1 + grow)
-        ok, _ = negative_definite(Interval(g) - Interval(m) * Interval(p))
-        if ok:
-            return m
-    return math.inf
-
-
 def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corners: Interval,
             x0: FloatArray, alpha: float, band: FloatArray, umax: float | None,
             max_cells: int, design: float) -> ComputedCertificate:  # fmt: skip
@@ -365,7 +352,7 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     z0 = loop.initial(x0, theta) / Interval(s)
     level = float((z0 * matmul(pi, z0[:, None])[:, 0]).sum(axis=0).hi)
     qd = loop.controller.q_desired
-    mu_q = np.array([_bound(p, np.outer(_unit(m, n + j), _unit(m, n + j)) * s[n + j] ** 2)
+    mu_q = np.array([quadratic_bound(p, np.outer(_unit(m, n + j), _unit(m, n + j)) * s[n + j] ** 2)
                      for j in range(n)])  # fmt: skip
     reach = np.sqrt(mu_q * level) * (1 + 1e-12)
     q_range = np.stack([qd - reach, qd + reach], axis=1)
@@ -373,7 +360,7 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     h = np.zeros((n, m))
     h[np.arange(n), 2 * n + np.arange(n)] = s[2 * n : 3 * n]
     hh = h.T @ h
-    mu_v = _bound(p, hh)
+    mu_v = quadratic_bound(p, hh)
     r_v = math.sqrt(mu_v * level) * (1 + 1e-12)
     e = np.zeros((m, n))
     e[2 * n + np.arange(n), np.arange(n)] = 1.0 / s[2 * n : 3 * n]
@@ -388,7 +375,7 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     rows = loop.voltage_rows() * s[None, :]
     km = theta[0] * loop.plant.drives.gear_ratio
     w_star = Interval(loop.plant.robot.gravity(qd)) * theta[1] / km
-    mu_u = np.array([_bound(p, np.outer(r, r)) for r in rows])
+    mu_u = np.array([quadratic_bound(p, np.outer(r, r)) for r in rows])
     volts = up(w_star.magnitude() + np.sqrt(mu_u * level) * (1 + 1e-12))
     reach_band = float(np.max(mu_q * level / np.asarray(band, dtype=float) ** 2))
     settle = math.log(max(reach_band, 1.0)) / (2 * alpha) if holds and alpha > 0 else math.inf

@@ -42,7 +42,7 @@ import numpy as np
 
 from rled.analysis.certify.error_loop import ErrorLoop
 from rled.core.interval import Interval
-from rled.core.interval_matrix import matmul, negative_definite, transpose
+from rled.core.interval_matrix import matmul, negative_definite, quadratic_bound, transpose
 from rled.core.validation import FloatArray
 
 #: Boxes of q (in all) over which h is bounded: a grid over the set's q-range.
@@ -85,18 +85,6 @@ def sample_time_bound(alpha: float, beta: float, h: float, ell: float) -> float:
     return emulation_time(beta * h / alpha, ell)
 
 
-def largest_eigenvalue(k: FloatArray) -> float:
-    """An upper bound on λ_max of the symmetric ``k``, proved by the definiteness test of
-    k − μI (to 1e-6 relative; inf where it never passes)."""
-    top = float(np.max(np.linalg.eigvalsh(0.5 * (k + k.T))))
-    for grow in (1e-6, 1e-4, 1e-2, 1.0):
-        mu = abs(top) * (1 + grow) + 1e-300
-        ok, _ = negative_definite(Interval(k) - Interval(mu) * Interval(np.eye(k.shape[0])))
-        if ok:
-            return mu
-    return math.inf
-
-
 def sampled_bounds(
     loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corners: Interval,
     q_range: FloatArray, mu_v: float, r_v: float,
@@ -120,7 +108,7 @@ def sampled_bounds(
     currents = np.arange(n)
     k = p[np.ix_(currents, currents)] / np.outer(s[:n], s[:n])
     # products of a few rounded floats: the margin 1e-12 dwarfs their rounding
-    beta = float(np.max(theta[2].hi) * math.sqrt(largest_eigenvalue(k))) * MARGIN
+    beta = float(np.max(theta[2].hi) * math.sqrt(quadratic_bound(np.eye(n), k))) * MARGIN
     rows = loop.voltage_rows()
     ell = float(np.max(theta[2].hi) * np.linalg.norm(rows[:, :n])) * MARGIN  # Frobenius
     per = max(1, int(GRID_BOXES ** (1.0 / n)))
