@@ -38,9 +38,10 @@ def corner_plant(paper: rled.Scenario, theta: np.ndarray) -> rled.Plant:
 
 
 def test_the_error_loop_is_the_closed_loop(paper: rled.Scenario, rng: np.random.Generator) -> None:
-    """At random states of a plant off the nominal one, 𝓜(q, θ)x − E D⁻¹C(q, q̇)q̇ equals
-    the rate of the error coordinates computed from the plant's own eq. (1)-(2) and the
-    regulator's own (8)-(9) (the reference path's right-hand side)."""
+    """At random states of a plant off the nominal one, 𝓜(q, θ, q̇)x (the Coriolis term
+    inside, as C(q, y) at y = q̇) equals the rate of the error coordinates computed from
+    the plant's own eq. (1)-(2) and the regulator's own (8)-(9) (the reference path's
+    right-hand side)."""
     c, n = paper.controller, paper.plant.n
     loop = ErrorLoop(paper.plant, c)
     theta_box, _ = motor_box(paper.plant, paper.uncertainty)
@@ -60,29 +61,29 @@ def test_the_error_loop_is_the_closed_loop(paper: rled.Scenario, rng: np.random.
         w = phi @ xc[n:]
         x = np.concatenate([i - i_star, q - c.q_desired, dq, xc[:n],
                             w - plant.drives.resistance * i_star])  # fmt: skip
-        coriolis = np.linalg.solve(plant.inertia(q), plant.robot.coriolis_matrix(q, dq) @ dq)
-        ours = loop.matrix(q, corner) @ x
-        ours[2 * n : 3 * n] -= coriolis
+        ours = loop.matrix(q, corner, dq) @ x
         np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-9 * np.abs(theirs).max())
 
 
 def test_the_enclosures_hold_the_exact_matrices(
     paper: rled.Scenario, rng: np.random.Generator
 ) -> None:
-    """Over random boxes of q and θ, [𝓜] holds 𝓜(q, θ) at points of the box; the secant
-    G(q) (Gauss-Legendre here) lies in the interval gradient over the hull with q_d."""
+    """Over random boxes of q and θ, at a velocity y, [𝓜] holds 𝓜(q, θ, y) at points of
+    the box; the secant G(q) (Gauss-Legendre here) lies in the interval gradient over the
+    hull with q_d."""
     loop = ErrorLoop(paper.plant, paper.controller)
     theta_box, _ = motor_box(paper.plant, paper.uncertainty)
     for _ in range(10):
         lo = rng.uniform(-2, 2, 2)
         hi = lo + rng.uniform(0, 0.5, 2)
-        box = loop.enclosure(lo[None], hi[None], theta_box[None])
+        y = rng.normal(0, 2, 2)
+        box = loop.enclosure(lo[None], hi[None], theta_box[None], y[None])
         for _ in range(20):
             q = lo + rng.uniform(size=2) * (hi - lo)
             theta = theta_box.lo + rng.uniform(size=theta_box.lo.shape) * (
                 theta_box.hi - theta_box.lo
             )
-            exact = loop.matrix(q, theta)
+            exact = loop.matrix(q, theta, y)
             assert np.all((box.lo[0] <= exact) & (exact <= box.hi[0]))
 
 

@@ -16,15 +16,16 @@ motor parameters, in three steps (issue 31):
    step only proposes P: nothing below trusts it.
 2. **A sound verification.**  The level c is the largest V(x(0)) over the box, enclosed
    in interval arithmetic, so {V ≤ c} holds every plant's initial state.  On that set
-   |q̃_j|² ≤ μ_j c and ‖q̇‖² ≤ μ_v c, each μ proved by a definiteness test
-   (:func:`rled.core.interval_matrix.negative_definite` of aaᵀ − μP).  Along the loop,
-   V̇ = zᵀ(𝓜̃ᵀP + P𝓜̃)z − 2 zᵀP S⁻¹E D⁻¹C(q, q̇)q̇, and with ‖D⁻¹‖ ≤ 1/d_m,
-   ‖C(q, y)s‖ ≤ k_c‖y‖‖s‖ (the robot's sound bounds, property (5)), ‖q̇‖ ≤ r_v and
-   2ab ≤ ηa² + b²/η, the cubic term is at most zᵀKz with K = (k_c r_v / d_m)
-   (η P S⁻¹E EᵀS⁻¹P + HᵀH / η), H the q̇ rows of S.  So V̇ ≤ −2αV on the set if
-   𝓜̃ᵀP + P𝓜̃ + 2αP + K ≼ 0 for every (q, θ) in the q-box of the set and the box of
-   plants: a branch and bound over boxes of (q, θ), each enclosed in interval arithmetic
-   (outward rounding) and tested by the definiteness test, splitting what fails.
+   |q̃_j|² ≤ μ_j c and |q̇_j|² ≤ ν_j c, each μ, ν proved by a definiteness test
+   (:func:`rled.core.interval_matrix.negative_definite` of aaᵀ − μP).  Along the loop
+   ẋ = 𝓜(q, θ, q̇)x exactly (the Coriolis term C(q, y)q̇ with y = q̇, error_loop's
+   quasi-LPV form), so V̇ = zᵀ(𝓜̃ᵀP + P𝓜̃)z, and V̇ ≤ −2αV on the set if
+   𝓜̃ᵀP + P𝓜̃ + 2αP ≼ 0 for every q in the q-box of the set, every |y_j| ≤ (ν_j c)^½
+   and every plant of the box: a branch and bound over boxes of q, each enclosed in
+   interval arithmetic (outward rounding) at every vertex of y's box and every corner of
+   θ, and tested by the definiteness test, splitting what fails.  The rate climbs the
+   ladder :data:`LADDER` of fractions of the design's α while the proof holds (with P
+   solved for a rate halfway to the design's, room for the enclosures' width).
 3. **What it certifies.**  V(t) ≤ c e^{−2αt} for every plant, so joint j is inside its
    band b_j (2 % of its step) once μ_j c e^{−2αt} ≤ b_j²: the settling bound
    T = max_j ln(μ_j c / b_j²) / (2α).  The command u = w* + a_jᵀx (a_j
@@ -47,7 +48,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rled.analysis.certify.emulation import sample_time_bound, sampled_bounds
-from rled.analysis.certify.error_loop import ErrorLoop
+from rled.analysis.certify.error_loop import ErrorLoop, cells, rate_vertices
 from rled.analysis.certify.lmi import Design
 from rled.analysis.metrics import SETTLING_BAND
 from rled.core.errors import ParameterError
@@ -62,8 +63,10 @@ if TYPE_CHECKING:
     from rled.sim.scenario import Scenario
     from rled.sim.trajectory import Trajectory
 
-#: Fractions of the design's α tried in turn by the verification.
-FRACTIONS = (0.5, 0.25)
+#: Fractions of the design's α the verification climbs while the proof holds (the
+#: highest proved is kept), and the one it falls back to where the first fails.
+LADDER = (0.5, 0.65, 0.8)
+FALLBACK = 0.25
 #: Times the design is refined on the q-box of a failed verification, per α.
 REFINEMENTS = 2
 #: Most corners of the motor box tested (2⁹: three parameters of three joints).
@@ -296,13 +299,15 @@ def certify(
         )
     design = Design(loop, np.asarray(scale, dtype=float), corners, np.atleast_2d(samples))
     top = design.largest_alpha()
-    last: ComputedCertificate | None = None
-    for fraction in FRACTIONS:
+
+    def attempt(fraction: float) -> ComputedCertificate | None:
+        """The verification at α = fraction·top, its P solved with room for the
+        enclosures' width and refined on the q-box of a failure; None: no P."""
         alpha = fraction * top
-        margin = 0.5 * (alpha + top)  # P solved with room for the enclosures' width
+        margin = 0.5 * (alpha + top)
         p = design.lyapunov(margin)
         if p is None:
-            continue
+            return None
         for _ in range(REFINEMENTS):
             found = _verify(loop, p, design.scale, theta, corners, x0, alpha, band, umax,
                             max_cells, top)  # fmt: skip
@@ -312,9 +317,19 @@ def certify(
             if refined is None:
                 break
             p = refined
-        if found.holds:
-            return found
-        last = found
+        return found
+
+    first = attempt(LADDER[0])
+    if first is None or not first.holds:
+        fallback = attempt(FALLBACK)
+        last = fallback if fallback is not None else first
+    else:
+        last = first
+        for fraction in LADDER[1:]:
+            higher = attempt(fraction)
+            if higher is None or not higher.holds:
+                break
+            last = higher
     if last is None:
         n = plant.n
         return ComputedCertificate(
@@ -347,30 +362,18 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
             x0: FloatArray, alpha: float, band: FloatArray, umax: float | None,
             max_cells: int, design: float) -> ComputedCertificate:  # fmt: skip
     """Step 2 of the module docstring for this P and α."""
-    n, m = loop.n, loop.size
+    n = loop.n
     pi = Interval(p)
     z0 = loop.initial(x0, theta) / Interval(s)
     level = float((z0 * matmul(pi, z0[:, None])[:, 0]).sum(axis=0).hi)
     qd = loop.controller.q_desired
-    mu_q = np.array([quadratic_bound(p, np.outer(_unit(m, n + j), _unit(m, n + j)) * s[n + j] ** 2)
-                     for j in range(n)])  # fmt: skip
+    mu_q = np.array([_extent(p, s, n + j) for j in range(n)])
     reach = np.sqrt(mu_q * level) * (1 + 1e-12)
     q_range = np.stack([qd - reach, qd + reach], axis=1)
-    # the cubic Coriolis term: K = (k_c r_v / d_m)(η P S⁻¹E EᵀS⁻¹P + HᵀH / η)
-    h = np.zeros((n, m))
-    h[np.arange(n), 2 * n + np.arange(n)] = s[2 * n : 3 * n]
-    hh = h.T @ h
-    mu_v = quadratic_bound(p, hh)
-    r_v = math.sqrt(mu_v * level) * (1 + 1e-12)
-    e = np.zeros((m, n))
-    e[2 * n + np.arange(n), np.arange(n)] = 1.0 / s[2 * n : 3 * n]
-    pe = matmul(pi, Interval(e))
-    ppe = matmul(pe, transpose(pe))
-    rb = loop.bounds
-    eta = math.sqrt(float(np.linalg.norm(hh, 2)) / max(float(np.linalg.norm(ppe.hi, 2)), 1e-300))
-    gain = Interval(rb.k_c) * Interval(r_v) / Interval(rb.d_m)
-    fixed = Interval(2 * alpha) * pi + gain * (Interval(eta) * ppe + Interval(hh) / Interval(eta))
-    cells, failure, holds = _branch_and_bound(loop, p, s, corners, q_range, fixed, max_cells)
+    # |q̇_j| ≤ r_j on the set: the range of y in C(q, y) (error_loop's quasi-LPV form)
+    rates = np.sqrt([_extent(p, s, 2 * n + j) * level for j in range(n)]) * (1 + 1e-12)
+    fixed = Interval(2 * alpha) * pi
+    cells, failure, holds = _branch_and_bound(loop, p, s, corners, q_range, rates, fixed, max_cells)
     # what the set certifies
     rows = loop.voltage_rows() * s[None, :]
     km = theta[0] * loop.plant.drives.gear_ratio
@@ -381,7 +384,7 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     settle = math.log(max(reach_band, 1.0)) / (2 * alpha) if holds and alpha > 0 else math.inf
     sampling = (math.nan,) * 3
     if holds:
-        sampling = sampled_bounds(loop, p, s, theta, corners, q_range, mu_v, r_v)
+        sampling = sampled_bounds(loop, p, s, theta, corners, q_range, rates)
     return ComputedCertificate(
         holds=holds, alpha=alpha, P=p, scale=s, level=level, q_range=q_range,
         settling_bound=settle, band=np.asarray(band, dtype=float), voltage_bound=volts,
@@ -391,19 +394,22 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     )  # fmt: skip
 
 
-def _unit(m: int, k: int) -> FloatArray:
-    out = np.zeros(m)
-    out[k] = 1.0
-    return out
+def _extent(p: FloatArray, s: FloatArray, k: int) -> float:
+    """The least μ proved with x_k² ≤ μ V, for the coordinate x_k = s_k z_k."""
+    e = np.zeros(p.shape[0])
+    e[k] = s[k]
+    return quadratic_bound(p, np.outer(e, e))
 
 
 def _branch_and_bound(loop: ErrorLoop, p: FloatArray, s: FloatArray, corners: Interval,
-                      q_range: FloatArray, fixed: Interval,
+                      q_range: FloatArray, rates: FloatArray, fixed: Interval,
                       max_cells: int) -> tuple[int, str, bool]:  # fmt: skip
-    """Test 𝓜̃ᵀP + P𝓜̃ + fixed ≼ 0 over boxes of q, at every corner of θ, splitting each
-    failing box along its widest side until all pass or the budget ends."""
+    """Test 𝓜̃ᵀP + P𝓜̃ + fixed ≼ 0 over boxes of q, every |y_j| ≤ r_j, at every corner of
+    θ, splitting each failing box along its widest side until all pass or the budget
+    ends."""
     n = loop.n
-    nv = corners.lo.shape[0]
+    ys = rate_vertices(rates)
+    nv = corners.lo.shape[0] * ys.shape[0]
     boxes = [(q_range[:, 0].copy(), q_range[:, 1].copy())]
     tested = 0
     pi = Interval(p)
@@ -414,11 +420,10 @@ def _branch_and_bound(loop: ErrorLoop, p: FloatArray, s: FloatArray, corners: In
         lo = np.stack([b[0] for b in batch])
         hi = np.stack([b[1] for b in batch])
         tested += len(batch)
-        c = lo.shape[0]
-        th = Interval(np.tile(corners.lo, (c, 1, 1)), np.tile(corners.hi, (c, 1, 1)))
-        big = loop.enclosure(np.repeat(lo, nv, axis=0), np.repeat(hi, nv, axis=0), th)
+        big = loop.enclosure(*cells(lo, hi, corners, ys))
         x = matmul(pi[None], big * similarity[None])
         held, margins = negative_definite(x + transpose(x) + fixed[None])
+        c = lo.shape[0]
         ok, bound = held.reshape(c, nv).all(axis=1), margins.reshape(c, nv).max(axis=1)
         for k in np.flatnonzero(~ok):
             if tested + len(boxes) + 2 > max_cells:

@@ -12,12 +12,11 @@ loop stays stable, from two bounds on the set:
 * **the plant's side**: V̇ ≤ −2αV + 2β√V |e|, where e enters the current rows of eq. (1)
   as e_j/L_j, so by Cauchy-Schwarz in P's inner product β = max(1/L)·λ_max(S_i⁻¹P_ii
   S_i⁻¹)^½ (P_ii and S_i the current block of P and of the scaling);
-* **the error's side**: |ė| = |u̇| ≤ h√V + ℓ|e|, with u̇ = A_u(𝓜(q, θ)x − E D⁻¹C(q,
-  q̇)q̇ + B e): h = √μ_G + max|K_V|·(k_c/d_m)·r_v·√μ_v, where zᵀGᵀGz ≤ μ_G zᵀPz for
-  G = A_u S 𝓜̃ over boxes of the set's q-range at every corner of the motor box (‖G(θ)z‖
-  is convex in G, which is multi-affine in θ, so its largest value over the box is at a
-  corner), proved by the definiteness test of [GᵀG] − μ_G P, and the second term
-  bounds the Coriolis term on the set (the certificate's own r_v and μ_v); ℓ = ‖A_u B‖,
+* **the error's side**: |ė| = |u̇| ≤ h√V + ℓ|e|, with u̇ = A_u(𝓜(q, θ, q̇)x + B e):
+  h = √μ_G, where zᵀGᵀGz ≤ μ_G zᵀPz for G = A_u S 𝓜̃ over boxes of the set's q-range,
+  its box of q̇ (the Coriolis term, as in the certificate) and every corner of the motor
+  box (‖G(θ)z‖ is convex in G, which is multi-affine in θ, so its largest value over the
+  box is at a corner), proved by the definiteness test of [GᵀG] − μ_G P; ℓ = ‖A_u B‖,
   zero for Proposition 1, whose voltage does not read the current.
 
 With W(e) = κ|e| and Young's inequality (2β√V|e| ≤ εV + β²|e|²/ε), the conditions of
@@ -40,7 +39,7 @@ import math
 
 import numpy as np
 
-from rled.analysis.certify.error_loop import ErrorLoop
+from rled.analysis.certify.error_loop import ErrorLoop, cells, rate_vertices
 from rled.core.interval import Interval
 from rled.core.interval_matrix import matmul, negative_definite, quadratic_bound, transpose
 from rled.core.validation import FloatArray
@@ -87,7 +86,7 @@ def sample_time_bound(alpha: float, beta: float, h: float, ell: float) -> float:
 
 def sampled_bounds(
     loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corners: Interval,
-    q_range: FloatArray, mu_v: float, r_v: float,
+    q_range: FloatArray, rates: FloatArray,
 ) -> tuple[float, float, float]:  # fmt: skip
     """(β, h, ℓ) of the module docstring on the certificate's set.
 
@@ -101,8 +100,8 @@ def sampled_bounds(
         The motor box (4, n) and its corners (V, 4, n).
     q_range : ndarray, shape (n, 2)
         The set's box of q [rad].
-    mu_v, r_v : float
-        ‖q̇‖² ≤ μ_v V, and ‖q̇‖ ≤ r_v on the set.
+    rates : ndarray, shape (n,)
+        |q̇_j| ≤ r_j on the set [rad/s].
     """
     n = loop.n
     currents = np.arange(n)
@@ -113,12 +112,10 @@ def sampled_bounds(
     ell = float(np.max(theta[2].hi) * np.linalg.norm(rows[:, :n])) * MARGIN  # Frobenius
     per = max(1, int(GRID_BOXES ** (1.0 / n)))
     edges = [np.linspace(lo, hi, per + 1) for lo, hi in q_range]
-    cells = np.array(np.meshgrid(*[np.arange(per)] * n, indexing="ij")).reshape(n, -1).T
-    lo = np.array([[edges[j][c[j]] for j in range(n)] for c in cells])
-    hi = np.array([[edges[j][c[j] + 1] for j in range(n)] for c in cells])
-    nv, c = corners.lo.shape[0], lo.shape[0]
-    th = Interval(np.tile(corners.lo, (c, 1, 1)), np.tile(corners.hi, (c, 1, 1)))
-    big = loop.enclosure(np.repeat(lo, nv, axis=0), np.repeat(hi, nv, axis=0), th)
+    grid = np.array(np.meshgrid(*[np.arange(per)] * n, indexing="ij")).reshape(n, -1).T
+    lo = np.array([[edges[j][c[j]] for j in range(n)] for c in grid])
+    hi = np.array([[edges[j][c[j] + 1] for j in range(n)] for c in grid])
+    big = loop.enclosure(*cells(lo, hi, corners, rate_vertices(rates)))
     g = matmul(Interval(rows * s[None, :])[None], big * Interval(s[None, :] / s[:, None])[None])
     gram = matmul(transpose(g), g)  # (c·V, m, m) ∋ GᵀG
     mid = 0.5 * (gram.lo + gram.hi)
@@ -131,8 +128,5 @@ def sampled_bounds(
         if held.all():
             mu_g = trial
             break
-    kv = float(np.max(np.abs(loop.controller.KV)))
-    b = loop.bounds
-    coriolis = kv * b.k_c / b.d_m * r_v * math.sqrt(mu_v)
-    h = float(math.sqrt(mu_g) + coriolis) * MARGIN if math.isfinite(mu_g) else math.inf
+    h = float(math.sqrt(mu_g)) * MARGIN if math.isfinite(mu_g) else math.inf
     return beta, h, ell

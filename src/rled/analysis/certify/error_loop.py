@@ -12,10 +12,16 @@ equilibrium for each plant.  In the errors x = (ĩ, q̃, q̇, ϑ, w̃) = (i − 
     ϑ̇   = B q̇ − A ϑ
     w̃̇   = Ψ(−q̇ − ε q̃ + ε ϑ)
 
-that is ẋ = 𝓜(q, θ) x − E D(q)⁻¹ C(q, q̇) q̇, with E the q̈ rows, θ = (K_a, R, 1/L, K_e)
-per joint, K_m = N K_a, K_b = N K_e, F the viscous friction at the links.  𝓜 is
-multi-affine in θ (each entry of degree at most one in each of K_a, R, 1/L, K_e), so
-any function convex in 𝓜 takes its largest value over a box of θ at a vertex.  G(q) is the
+that is ẋ = 𝓜(q, θ, q̇) x exactly, with θ = (K_a, R, 1/L, K_e) per joint, K_m = N K_a,
+K_b = N K_e, F the viscous friction at the links, and the Coriolis term C(q, q̇)q̇ written
+C(q, y)q̇ with y = q̇ (C linear in y, from the trigonometric form's own kernel
+:func:`rled.model.rigid_body.mass_coriolis`): the q̈ rows' q̇ block is −D⁻¹(F + C(q, y)).
+Over a set where |q̇_j| ≤ r_j, y ranges over that box, as q over its own: the cubic
+term is a bounded parameter of a linear system (a quasi-LPV embedding), not a norm
+bound, and 𝓜 being affine in y, a test convex in 𝓜 needs only the box's vertices.
+𝓜 is multi-affine in θ (each entry of degree at most one in each of K_a, R, 1/L, K_e;
+y does not meet θ), so any function convex in 𝓜 takes its largest value over
+a box of θ at a vertex.  G(q) is the
 secant of g: row i is ∇g_i at some point of the segment [q_d, q] (the mean-value
 theorem), so over a box of q it lies in the interval gradient over the box's hull with
 q_d.  M(q) and g(q) are the robot's exact trigonometric form
@@ -25,8 +31,8 @@ cos and sin.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 
@@ -37,7 +43,6 @@ from rled.core.interval_matrix import inverse, matmul
 from rled.core.validation import FloatArray
 from rled.model.plant import Plant
 from rled.model.rigid_body import FourierDynamics
-from rled.model.robots.protocol import RobotBounds
 
 #: Relative error allowed for the trigonometric form of M(q) and ∂g/∂q against the robot's
 #: own (its FFT keeps coefficients above 1e-12 of the largest; the tests hold it to 1e-11).
@@ -107,12 +112,6 @@ class ErrorLoop:
         box = self._jacobian_box(Interval(np.asarray(q, dtype=float)[None]))
         return np.asarray(0.5 * (box.lo[0] + box.hi[0]))
 
-    @cached_property
-    def bounds(self) -> RobotBounds:
-        """The robot's sound d_m (of D) and k_c (property (5)), Frobenius form, computed
-        once: the verification bounds the Coriolis term with them."""
-        return self.plant.robot.bounds(self.plant.drives.reflected_inertia, norm="frobenius")
-
     def secant(self, q: FloatArray) -> FloatArray:
         """G(q) with G(q)(q − q_d) = g(q) − g(q_d): ∫₀¹ ∂g/∂q(q_d + s(q − q_d)) ds by
         Gauss-Legendre quadrature."""
@@ -121,8 +120,10 @@ class ErrorLoop:
         return np.asarray(sum(0.5 * w * self.gravity_jacobian(qd + 0.5 * (1 + s) * (q - qd))
                               for s, w in zip(nodes, weights, strict=True)))  # fmt: skip
 
-    def matrix(self, q: FloatArray, theta: FloatArray) -> FloatArray:
-        """𝓜(q, θ), shape (5n, 5n), for θ = (K_a, R, L, K_e), shape (4, n).
+    def matrix(
+        self, q: FloatArray, theta: FloatArray, rate: FloatArray | None = None
+    ) -> FloatArray:
+        """𝓜(q, θ, y), shape (5n, 5n), for θ = (K_a, R, L, K_e), shape (4, n).
 
         Parameters
         ----------
@@ -130,15 +131,24 @@ class ErrorLoop:
             Link positions [rad].
         theta : ndarray, shape (4, n)
             The plant's motor parameters (K_a, R, 1/L, K_e).
+        rate : ndarray, shape (n,), optional
+            y, the velocity in C(q, y) [rad/s] (default 0: the linearisation at rest).
         """
         dinv = Interval(np.linalg.inv(self.inertia(q)))
-        out = self._assemble(dinv, Interval(self.secant(q)), *(Interval(t) for t in theta))
+        point = Interval(np.asarray(q, dtype=float)[None])
+        y = np.zeros(self.n) if rate is None else np.asarray(rate, dtype=float)
+        cor = self._coriolis_box(point, Interval(y[None]))[0]
+        out = self._assemble(dinv, Interval(self.secant(q)), Interval(0.5 * (cor.lo + cor.hi)),
+                             *(Interval(t) for t in theta))  # fmt: skip
         return 0.5 * (out.lo + out.hi)
 
     # -- enclosed, for the verification ---------------------------------------------------
-    def enclosure(self, qlo: FloatArray, qhi: FloatArray, theta: Interval) -> Interval:
-        """[𝓜] over boxes: every 𝓜(q, θ) with q in [qlo, qhi] and θ in ``theta``, and
-        every secant G(q) there.
+    def enclosure(self, qlo: FloatArray, qhi: FloatArray, theta: Interval,
+                  rate: FloatArray | None = None) -> Interval:  # fmt: skip
+        """[𝓜] over boxes: every 𝓜(q, θ, y) with q in [qlo, qhi], θ in ``theta`` and y
+        given, and every secant G(q) there.  𝓜 is affine in y, so a test convex in 𝓜
+        that holds at every vertex of a box of y holds on it: the caller passes the
+        vertices (an interval of y loses that y is one vector, and is far wider).
 
         Parameters
         ----------
@@ -146,6 +156,8 @@ class ErrorLoop:
             The boxes of q [rad].
         theta : Interval, shape (c, 4, n)
             The boxes of (K_a, R, 1/L, K_e).
+        rate : ndarray, shape (c, n), optional
+            y, the velocity in C(q, y) [rad/s] (default 0: the loop at rest).
 
         Returns
         -------
@@ -156,7 +168,9 @@ class ErrorLoop:
         hull = Interval(np.minimum(qlo, qd), np.maximum(qhi, qd))
         d = _widened(self._inertia_box(q))
         g = _widened(self._jacobian_box(hull))
-        return self._assemble(inverse(d), g, *(theta[:, k] for k in range(4)))
+        y = np.zeros(qlo.shape) if rate is None else np.asarray(rate, dtype=float)
+        cor = _widened(self._coriolis_box(q, Interval(y)))
+        return self._assemble(inverse(d), g, cor, *(theta[:, k] for k in range(4)))
 
     def _phases(self, q: Interval) -> tuple[Interval, Interval]:
         """cos and sin of f·q for every frequency f, shape (c, F)."""
@@ -189,10 +203,29 @@ class ErrorLoop:
             out.lo[:, i, :], out.hi[:, i, :] = s.lo, s.hi
         return out
 
-    def _assemble(
-        self, dinv: Interval, g: Interval, ka: Interval, r: Interval, ind: Interval, ke: Interval
-    ) -> Interval:  # ind: 1/L
-        """𝓜 from D⁻¹ (…, n, n), G (…, n, n) and θ's rows (…, n), in interval arithmetic."""
+    def _coriolis_box(self, q: Interval, y: Interval) -> Interval:
+        """[C(q, y)] (c, n, n) over boxes of q and y (c, n), with C(q, y)y the Coriolis
+        term of :func:`rled.model.rigid_body.mass_coriolis`: per term of M_ij, with e =
+        b cos f·q − a sin f·q, C_ij gains e f·y and C_rj gains −½ f_r e y_i."""
+        fd, n = self.fd, self.n
+        cos, sin = self._phases(q)
+        e = Interval(fd.m_b[0]) * cos[:, fd.m_term] - Interval(fd.m_a[0]) * sin[:, fd.m_term]
+        f = fd.freqs.astype(float)
+        fy = (y[:, None, :] * Interval(f)[None]).sum(axis=-1)  # f·y, (c, F)
+        zero = np.zeros((q.lo.shape[0], n, n))
+        out = Interval(zero, zero.copy())  # filled in place below
+        for t in range(fd.m_term.size):
+            k, i, j = fd.m_term[t], fd.m_row[t], fd.m_col[t]
+            s = out[:, i, j] + e[:, t] * fy[:, k]
+            out.lo[:, i, j], out.hi[:, i, j] = s.lo, s.hi
+            for r in np.flatnonzero(f[k]):
+                s = out[:, r, j] + e[:, t] * y[:, i] * Interval(-0.5 * f[k, r])
+                out.lo[:, r, j], out.hi[:, r, j] = s.lo, s.hi
+        return out
+
+    def _assemble(self, dinv: Interval, g: Interval, cor: Interval, ka: Interval, r: Interval,
+                  ind: Interval, ke: Interval) -> Interval:  # fmt: skip  # ind: 1/L
+        """𝓜 from D⁻¹, G, C (…, n, n) and θ's rows (…, n), in interval arithmetic."""
         c, n = self.controller, self.n
         gear = self.plant.drives.gear_ratio
         km, kb, inv_l = ka * gear, ke * gear, ind
@@ -215,11 +248,11 @@ class ErrorLoop:
         diag(0, 3, -(inv_l * c.KD))
         diag(0, 4, inv_l)
         diag(1, 2, Interval(np.ones(n)))
-        # q̈ rows: D⁻¹(K_m, −G, −F, 0, 0)
+        # q̈ rows: D⁻¹(K_m, −G, −(F + C(q, y)), 0, 0)
         block = slice(2 * n, 3 * n)
         put(block, slice(0, n), dinv * km[..., None, :])
         put(block, slice(n, 2 * n), -matmul(dinv, g))
-        put(block, slice(2 * n, 3 * n), -(dinv * Interval(self.viscous)[None, :]))
+        put(block, slice(2 * n, 3 * n), -matmul(dinv, cor + Interval(np.diag(self.viscous))))
         diag(3, 2, Interval(c.B))
         diag(3, 3, Interval(-c.A))
         p = self.psi
@@ -265,3 +298,21 @@ def _widened(x: Interval) -> Interval:
     """``x`` (…, n, n) widened by :data:`MODEL_ERROR` of its largest entry per matrix."""
     pad = MODEL_ERROR * x.magnitude().max(axis=(-1, -2), keepdims=True)
     return x + Interval(-pad, pad)
+
+
+def rate_vertices(rates: FloatArray) -> FloatArray:
+    """The 2ⁿ vertices of the box |y_j| ≤ r_j, shape (2ⁿ, n) [rad/s]."""
+    signs = np.array(list(itertools.product((-1.0, 1.0), repeat=rates.size)))
+    return np.asarray(signs * rates[None, :])
+
+
+def cells(lo: FloatArray, hi: FloatArray, corners: Interval,
+           ys: FloatArray) -> tuple[FloatArray, FloatArray, Interval, FloatArray]:  # fmt: skip
+    """:meth:`ErrorLoop.enclosure`'s arguments for every q-box (c, n), corner of θ (V, 4,
+    n) and vertex of y (Y, n), in that order: c·V·Y cells."""
+    c, nv, ny = lo.shape[0], corners.lo.shape[0], ys.shape[0]
+    each = nv * ny
+    th = Interval(np.tile(np.repeat(corners.lo, ny, axis=0), (c, 1, 1)),
+                  np.tile(np.repeat(corners.hi, ny, axis=0), (c, 1, 1)))  # fmt: skip
+    return (np.repeat(lo, each, axis=0), np.repeat(hi, each, axis=0), th,
+            np.tile(ys, (c * nv, 1)))  # fmt: skip
