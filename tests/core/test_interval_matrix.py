@@ -50,6 +50,37 @@ def test_products_and_inverses_hold_every_member(rng: np.random.Generator) -> No
     assert np.all(np.isinf(inverse(singular).hi))
 
 
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_a_point_times_a_box_holds_the_exact_products(side: str, rng: np.random.Generator) -> None:
+    """The midpoint-radius product of a point matrix and a box, against the exact
+    products of its members in rational arithmetic (Python's Fraction), and no wider
+    than the entry-by-entry product by more than rounding; entries spread over many
+    binades, so that cancellation and rounding are exercised."""
+    from fractions import Fraction
+
+    k = 7
+    p = rng.normal(size=(4, k)) * 10.0 ** rng.integers(-6, 7, size=(4, k))
+    centre = rng.normal(size=(k, 3)) * 10.0 ** rng.integers(-6, 7, size=(k, 3))
+    box = Interval(centre - np.abs(centre) * 1e-3, centre + np.abs(centre) * 2e-3)
+    point = Interval(p)
+    if side == "left":
+        fast, slow = matmul(point, box), (point[:, :, None] * box[None, :, :]).sum(axis=-2)
+    else:
+        box, point = transpose(box), transpose(point)
+        fast, slow = matmul(box, point), (box[:, :, None] * point[None, :, :]).sum(axis=-2)
+    for x in members(box, rng, 40):
+        a, b = (x, p.T) if side == "right" else (p, x)
+        exact = [[sum(Fraction(a[i, t]) * Fraction(b[t, j]) for t in range(k))
+                  for j in range(b.shape[1])] for i in range(a.shape[0])]  # fmt: skip
+        for i, row in enumerate(exact):
+            for j, value in enumerate(row):
+                assert Fraction(fast.lo[i, j]) <= value <= Fraction(fast.hi[i, j])
+    width, ref = fast.hi - fast.lo, slow.hi - slow.lo
+    mid = 0.5 * (box.lo + box.hi)
+    scale = np.abs(mid) @ np.abs(p.T) if side == "right" else np.abs(p) @ np.abs(mid)
+    assert np.all(width <= ref * (1 + 1e-12) + 64 * k * np.finfo(float).eps * scale)
+
+
 def test_negative_definiteness_is_proved_only_where_it_holds(rng: np.random.Generator) -> None:
     for _ in range(50):
         m = rng.integers(2, 9)

@@ -19,11 +19,42 @@ from rled.core.validation import FloatArray
 def matmul(a: Interval, b: Interval) -> Interval:
     """[a] [b] over the last two axes (leading axes broadcast), rounded outwards.
 
+    Where one factor is a point matrix and the other finite, in midpoint-radius form
+    (:func:`_point_product`, two floating-point matrix products, the same enclosure but
+    for rounding); otherwise entry by entry, each product and partial sum rounded
+    outwards.
+
     Parameters
     ----------
     a, b : Interval, shapes (..., n, k) and (..., k, m)
     """
+    if a.degenerate and _finite(b):
+        return _point_product(a.lo, b)
+    if b.degenerate and _finite(a):
+        return transpose(_point_product(np.swapaxes(b.lo, -1, -2), transpose(a)))
     return (a[..., :, :, None] * b[..., None, :, :]).sum(axis=-2)
+
+
+def _finite(x: Interval) -> bool:
+    return bool(np.all(np.isfinite(x.lo)) and np.all(np.isfinite(x.hi)))
+
+
+def _point_product(p: FloatArray, b: Interval) -> Interval:
+    """P [b] for a point matrix P (..., n, k) and a finite [b] (..., k, m), in
+    midpoint-radius form (Rump, "Fast and parallel interval arithmetic", BIT 39(3),
+    1999): with B̃ = mid [b] and r ≥ |B − B̃| for every B of the box, P B lies in
+    P B̃ ± |P| r, exactly.  Computed: fl(P B̃) is within γ_k |P||B̃| of P B̃ (Higham,
+    *Accuracy and Stability of Numerical Algorithms*, 2002, Sec. 3.5; γ_k = ku/(1 − ku),
+    u = 2⁻⁵³), and the float products and sums of non-negative terms that bound the
+    radius fall short of the exact value by less than the factor 1 + g, g = 2(k + 4)
+    eps ≥ 4γ_{k+2}; k·tiny covers underflow (at most 2⁻¹⁰⁷⁵ per operation)."""
+    mid = 0.5 * b.lo + 0.5 * b.hi
+    rad = np.maximum(up(b.hi - mid), up(mid - b.lo))
+    k = p.shape[-1]
+    g = 2 * (k + 4) * np.finfo(float).eps
+    centre = p @ mid
+    radius = up(up((np.abs(p) @ (rad + g * np.abs(mid))) * (1 + g)) + k * np.finfo(float).tiny)
+    return Interval(down(centre - radius), up(centre + radius))
 
 
 def transpose(a: Interval) -> Interval:
