@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -16,6 +16,9 @@ from rled.control.proposition1 import GAIN_NAMES
 from rled.core.errors import ParameterError, RLEDWarning
 from rled.io.scenario import Scenario, load_scenario
 from rled.model.uncertainty import Uncertainty
+
+if TYPE_CHECKING:
+    from rled.analysis.certify.computed import ComputedCertificate
 
 #: The derived matrices printed, in order.
 DERIVED = ("Psi", "F1", "F2", "F3", "F4", "Kv", "KP_low", "KD_low", "KP_prime", "KD")
@@ -107,6 +110,12 @@ def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
         return 0 if ok else 1
     print(sc.title)
     print(f"uncertainty: {sc.uncertainty.describe()}")
+    print_certificate(cert)
+    return 0 if ok else 1
+
+
+def print_certificate(cert: ComputedCertificate) -> None:
+    """The computed certificate's rate, set, bounds and verdict."""
     print("certificate: computed (quadratic V from LMIs, verified in interval arithmetic)")
     print(f"rate: alpha = {cert.alpha:.4g} 1/s (the LMIs reached {cert.design_alpha:.4g}); "
           f"{cert.cells} boxes of q tested")  # fmt: skip
@@ -129,8 +138,7 @@ def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
     print(f"voltage bound on the set: |u| <= {volts} V{supply}")
     if not cert.holds:
         print(f"error: not proved: {cert.failure}")
-    print(f"certified: {'yes' if ok else 'no'}")
-    return 0 if ok else 1
+    print(f"certified: {'yes' if cert.holds and cert.within_supply is not False else 'no'}")
 
 
 def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:

@@ -8,8 +8,11 @@ import os
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from rled.analysis.tune import tune_scenario
 from rled.cli.check import print_report
@@ -25,9 +28,9 @@ from rled.cli.common import (
     whole,
 )
 from rled.control.proposition1 import GAIN_NAMES
-from rled.core.errors import RLEDError, RLEDWarning
+from rled.core.errors import ParameterError, RLEDError, RLEDWarning
 from rled.io.files import atomic_write
-from rled.io.scenario import scenario_toml
+from rled.io.scenario import Scenario, scenario_toml
 
 
 def add(sub: Any) -> None:
@@ -49,19 +52,28 @@ def add(sub: Any) -> None:
         "--umax",
         type=number(),
         default=None,
-        help="largest peak |u| [V] (default: the peak of the scenario's own gains)",
+        help="largest peak |u| [V] (default: the peak of the scenario's own gains; with "
+        "--certificate computed, the scenario's motors.voltage_limit, else 160 V)",
     )
     tun.add_argument(
         "--hold-box", action="store_true",
         help="keep peak |u| <= umax on every corner of the uncertainty box too, not on the "
         "nominal plant only",
     )  # fmt: skip
+    tun.add_argument(
+        "--certificate", choices=("paper", "computed"), default="paper",
+        help="paper: gains that meet Proposition 1's conditions over the box (default); "
+        "computed: a search without the conditions, its winner certified by the computed "
+        "certificate from the scenario's initial state, shrunk toward the scenario's own "
+        "gains until it certifies (minutes per certificate on a +-10%% box)",
+    )  # fmt: skip
     tun.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
     tun.add_argument(
         "--generations",
         type=whole(1, MAX_GENERATIONS),
-        default=300,
-        help="differential-evolution generations of the search (default 300)",
+        default=None,
+        help="differential-evolution generations of the search (default 300 on the paper's "
+        "certificate's proxy, 25 per round of the computed certificate's simulated search)",
     )
     tun.add_argument(
         "--out",
@@ -82,8 +94,6 @@ def _check_writable(out: Path) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """Search, write the tuned scenario, print the check and the comparison."""
-    from tqdm import tqdm
-
     sc = load(args)
     if sc.sample_time is not None:
         warnings.warn(
@@ -95,21 +105,15 @@ def command(args: argparse.Namespace) -> int:
         )
     out = args.out if args.out is not None else Path("rled-out") / sc.name / "tuned.toml"
     _check_writable(out)  # before the search, not after it
-    bars: dict[str, tqdm] = {}  # type: ignore[type-arg]
-
-    def progress(stage: str, done: int, total: int) -> None:
-        if stage not in bars:
-            bars[stage] = tqdm(
-                total=total, desc=f"{stage:<8}", unit="step", leave=True, file=sys.stderr,
-                disable=None,
-            )  # fmt: skip
-        bars[stage].update(done - bars[stage].n)
-
+    if args.certificate == "computed":
+        return computed_command(sc, args, out)
+    progress, bars = _bars()
     start = time.perf_counter()
     try:
         found = tune_scenario(
             sc, umax=args.umax, radius=args.radius, seed=args.seed,
-            generations=args.generations, hold_box=args.hold_box, progress=progress,
+            generations=300 if args.generations is None else args.generations,
+            hold_box=args.hold_box, progress=progress,
         )  # fmt: skip
     finally:
         for bar in bars.values():
@@ -148,6 +152,73 @@ def command(args: argparse.Namespace) -> int:
     print(f"  epsilon {c.epsilon:.6g}")
     print(f"wrote {out}")
     return 0 if found.report.all_hold else 1
+
+
+def _bars() -> tuple[Callable[[str, int, int], None], dict[str, Any]]:
+    """A progress callback drawing one bar per stage on stderr, and the bars (to close)."""
+    from tqdm import tqdm
+
+    bars: dict[str, Any] = {}
+
+    def progress(stage: str, done: int, total: int) -> None:
+        if stage not in bars:
+            bars[stage] = tqdm(
+                total=total, desc=f"{stage:<8}", unit="step", leave=True, file=sys.stderr,
+                disable=None,
+            )  # fmt: skip
+        bars[stage].total = total
+        bars[stage].update(done - bars[stage].n)
+
+    return progress, bars
+
+
+def computed_command(sc: Scenario, args: argparse.Namespace, out: Path) -> int:
+    """``--certificate computed`` (:mod:`rled.analysis.law_tuning.computed`): search,
+    certify, shrink; write the tuned scenario; exit 0 when the gains found meet the
+    budget on every verification plant, 1 otherwise."""
+    from rled.analysis.law_tuning import DEFAULT_CURRENT, Budget, SearchSettings
+    from rled.analysis.law_tuning.computed import computed_tune
+    from rled.cli.check import print_certificate
+    from rled.cli.tuned import print_verdicts, supply_of
+
+    for key, flag in (("radius", "--radius"), ("hold_box", "--hold-box")):
+        if getattr(args, key):
+            raise ParameterError(
+                f"{flag} is the paper's certificate's; the computed certificate's set holds "
+                "the scenario's initial state and its voltage bound covers every plant of the "
+                f"box: drop {flag}"
+            )
+    supply = supply_of(sc, args.umax)
+    rating = sc.plant.limits[0]
+    current = float(rating.max()) if np.isfinite(rating).all() else DEFAULT_CURRENT
+    budget = Budget(supply=supply, current=current, horizon=sc.duration)
+    extra = {} if args.generations is None else {"generations": args.generations}
+    settings = SearchSettings(seed=args.seed, **extra)
+    progress, bars = _bars()
+    start = time.perf_counter()
+    try:
+        found = computed_tune(sc, budget=budget, settings=settings, progress=progress)
+    finally:
+        for bar in bars.values():
+            bar.close()
+    elapsed = time.perf_counter() - start
+    c = found.controller
+    title = f"{sc.title} [gains from rled tune --certificate computed, seed {args.seed}, " \
+            f"umax {supply:g} V]"  # fmt: skip
+    text = scenario_toml(sc, controller=c, title=title)
+    atomic_write(out, lambda f: f.write(text))
+    print(title)
+    print(f"uncertainty: {sc.uncertainty.describe()}")
+    print_certificate(found.certificate)
+    print(f"\nsearch and certificates: {elapsed:.1f} s, {found.certifications} certificates "
+          f"computed; the gains are s = {found.blend:.4g} of the way from the scenario's own "
+          "(s = 0) to the fast search's (s = 1)")  # fmt: skip
+    print_verdicts([found.fast, found.verdict], budget, args.seed)
+    for key in GAIN_NAMES:
+        print(f"  {key:<6} {[round(float(v), 4) for v in getattr(c, key)]}")
+    print(f"  epsilon {c.epsilon:.6g}")
+    print(f"wrote {out}")
+    return 0 if found.verdict.meets else 1
 
 
 def settling_comparison(original: float, tuned: float) -> str:

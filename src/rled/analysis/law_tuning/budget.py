@@ -103,7 +103,8 @@ class Verdict:
     gains : dict
         The searched gains.
     certified : bool
-        Whether the gains carry the paper's certificate (Remark 2 over the box).
+        Whether the gains carry a certificate over the box: the paper's (Remark 2), or
+        the computed one where the label says so.
     meets : bool
         Whether every verification plant met the budget.
     settling, peak_voltage, peak_current, final_error : ndarray, shape (n,)
