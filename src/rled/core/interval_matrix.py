@@ -46,14 +46,16 @@ def _point_product(p: FloatArray, b: Interval) -> Interval:
     P B̃ ± |P| r, exactly.  Computed: fl(P B̃) is within γ_k |P||B̃| of P B̃ (Higham,
     *Accuracy and Stability of Numerical Algorithms*, 2002, Sec. 3.5; γ_k = ku/(1 − ku),
     u = 2⁻⁵³), and the float products and sums of non-negative terms that bound the
-    radius fall short of the exact value by less than the factor 1 + g, g = 2(k + 4)
-    eps ≥ 4γ_{k+2}; k·tiny covers underflow (at most 2⁻¹⁰⁷⁵ per operation)."""
+    radius (r itself, the differences hi − B̃ and B̃ − lo in round-to-nearest, each
+    short by at most the unit roundoff) fall short of the exact value by less than the
+    factor 1 + g, g = 2(k + 8) eps ≥ 4γ_{k+6}; k·tiny covers underflow (at most 2⁻¹⁰⁷⁵
+    per operation).  Only the two ends are rounded outwards one by one."""
     mid = 0.5 * b.lo + 0.5 * b.hi
-    rad = np.maximum(up(b.hi - mid), up(mid - b.lo))
+    rad = np.maximum(b.hi - mid, mid - b.lo)
     k = p.shape[-1]
-    g = 2 * (k + 4) * np.finfo(float).eps
+    g = 2 * (k + 8) * np.finfo(float).eps
     centre = p @ mid
-    radius = up(up((np.abs(p) @ (rad + g * np.abs(mid))) * (1 + g)) + k * np.finfo(float).tiny)
+    radius = (np.abs(p) @ (rad + g * np.abs(mid))) * (1 + g) + k * np.finfo(float).tiny
     return Interval(down(centre - radius), up(centre + radius))
 
 

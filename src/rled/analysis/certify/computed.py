@@ -24,8 +24,8 @@ motor parameters, in three steps (issue 31):
    and every plant of the box: a branch and bound over boxes of q, each enclosed in
    interval arithmetic (outward rounding) at every vertex of y's box and every corner of
    θ, and tested by the definiteness test, splitting what fails.  The rate climbs the
-   ladder :data:`LADDER` of fractions of the design's α while the proof holds (with P
-   solved for a rate halfway to the design's, room for the enclosures' width).
+   ladder :data:`LADDER` of fractions of the design's α while the proof holds, with one
+   P solved for :data:`MARGIN` of it (room for the enclosures' width).
 3. **What it certifies.**  V(t) ≤ c e^{−2αt} for every plant, so joint j is inside its
    band b_j (2 % of its step) once μ_j c e^{−2αt} ≤ b_j²: the settling bound
    T = max_j ln(μ_j c / b_j²) / (2α).  The command u = w* + a_jᵀx (a_j
@@ -42,13 +42,14 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rled.analysis.certify.emulation import sample_time_bound, sampled_bounds
-from rled.analysis.certify.error_loop import ErrorLoop, cells, rate_vertices
+from rled.analysis.certify.error_loop import ErrorLoop, rate_vertices
 from rled.analysis.certify.lmi import Design
 from rled.analysis.metrics import SETTLING_BAND
 from rled.core.errors import ParameterError
@@ -65,10 +66,15 @@ if TYPE_CHECKING:
 
 #: Fractions of the design's α the verification climbs while the proof holds (the
 #: highest proved is kept), and the one it falls back to where the first fails.
-LADDER = (0.5, 0.65, 0.8)
+LADDER = (0.5, 0.65, 0.8, 0.85, 0.9)
 FALLBACK = 0.25
+#: The rate, as a fraction of the design's α, P is solved for on the ladder: room for the
+#: enclosures' width (the fallback's P is solved halfway between its α and the design's).
+MARGIN = 0.95
 #: Times the design is refined on the q-box of a failed verification, per α.
 REFINEMENTS = 2
+#: Cells (q-box, corner of θ, vertex of y) enclosed and tested at once.
+BATCH = 4096
 #: Most corners of the motor box tested (2⁹: three parameters of three joints).
 MAX_VERTICES = 512
 
@@ -299,13 +305,16 @@ def certify(
         )
     design = Design(loop, np.asarray(scale, dtype=float), corners, np.atleast_2d(samples))
     top = design.largest_alpha()
+    state: dict[str, FloatArray | None] = {"p": design.lyapunov(MARGIN * top)}
 
-    def attempt(fraction: float) -> ComputedCertificate | None:
-        """The verification at α = fraction·top, its P solved with room for the
-        enclosures' width and refined on the q-box of a failure; None: no P."""
+    def attempt(fraction: float, margin: float) -> ComputedCertificate | None:
+        """The verification at α = fraction·top with the P solved at rate margin·top
+        (room for the enclosures' width), P refined on the q-box of a failure; None: no
+        P."""
         alpha = fraction * top
-        margin = 0.5 * (alpha + top)
-        p = design.lyapunov(margin)
+        if margin != MARGIN:
+            state["p"] = design.lyapunov(margin * top)
+        p = state["p"]
         if p is None:
             return None
         for _ in range(REFINEMENTS):
@@ -313,20 +322,20 @@ def certify(
                             max_cells, top)  # fmt: skip
             if found.holds or not design.add_range(found.q_range):
                 break
-            refined = design.lyapunov(margin)
+            refined = design.lyapunov(margin * top)
             if refined is None:
                 break
-            p = refined
+            p = state["p"] = refined
         return found
 
-    first = attempt(LADDER[0])
+    first = attempt(LADDER[0], MARGIN)
     if first is None or not first.holds:
-        fallback = attempt(FALLBACK)
+        fallback = attempt(FALLBACK, 0.5 * (1 + FALLBACK))
         last = fallback if fallback is not None else first
     else:
         last = first
         for fraction in LADDER[1:]:
-            higher = attempt(fraction)
+            higher = attempt(fraction, MARGIN)
             if higher is None or not higher.holds:
                 break
             last = higher
@@ -406,35 +415,45 @@ def _branch_and_bound(loop: ErrorLoop, p: FloatArray, s: FloatArray, corners: In
                       max_cells: int) -> tuple[int, str, bool]:  # fmt: skip
     """Test 𝓜̃ᵀP + P𝓜̃ + fixed ≼ 0 over boxes of q, every |y_j| ≤ r_j, at every corner of
     θ, splitting each failing box along its widest side until all pass or the budget
-    ends."""
+    ends.  A cell (corner of θ, vertex of y) that passes on a box passes on every box
+    inside it (the enclosure over the larger box holds the smaller's matrices), so a
+    box's halves test only the cells that failed on it."""
     n = loop.n
     ys = rate_vertices(rates)
-    nv = corners.lo.shape[0] * ys.shape[0]
-    boxes = [(q_range[:, 0].copy(), q_range[:, 1].copy())]
+    ny = ys.shape[0]
+    every = np.arange(corners.lo.shape[0] * ny)
+    boxes = deque([(q_range[:, 0].copy(), q_range[:, 1].copy(), every)])
     tested = 0
     pi = Interval(p)
     similarity = Interval(s[None, :] / s[:, None])  # 𝓜̃ = S⁻¹𝓜S
-    per_batch = max(1, 4096 // nv)
     while boxes:
-        batch, boxes = boxes[:per_batch], boxes[per_batch:]
+        batch = [boxes.popleft()]
+        count = batch[0][2].size
+        while boxes and count + boxes[0][2].size <= BATCH:
+            batch.append(boxes.popleft())
+            count += batch[-1][2].size
+        tested += len(batch)
+        owner = np.concatenate([np.full(b[2].size, k) for k, b in enumerate(batch)])
+        cell = np.concatenate([b[2] for b in batch])
         lo = np.stack([b[0] for b in batch])
         hi = np.stack([b[1] for b in batch])
-        tested += len(batch)
-        big = loop.enclosure(*cells(lo, hi, corners, ys))
+        v, y = cell // ny, cell % ny
+        big = loop.enclosure(lo[owner], hi[owner], corners[v], ys[y])
         x = matmul(pi[None], big * similarity[None])
         held, margins = negative_definite(x + transpose(x) + fixed[None])
-        c = lo.shape[0]
-        ok, bound = held.reshape(c, nv).all(axis=1), margins.reshape(c, nv).max(axis=1)
-        for k in np.flatnonzero(~ok):
+        failed = ~np.asarray(held, dtype=bool)
+        for k in np.unique(owner[failed]):
+            mine = owner == k
             if tested + len(boxes) + 2 > max_cells:
                 where = ", ".join(f"q{j + 1} in [{lo[k, j]:.4g}, {hi[k, j]:.4g}]"
                                   for j in range(n))  # fmt: skip
-                words = (f"the bound on dV/dt + 2 alpha V is {bound[k]:.3g} > 0 at {where} "
-                         f"(the budget of {max_cells} boxes ran out)")  # fmt: skip
+                words = (f"the bound on dV/dt + 2 alpha V is {margins[mine].max():.3g} > 0 at "
+                         f"{where} (the budget of {max_cells} boxes ran out)")  # fmt: skip
                 return tested, words, False
+            failing = cell[mine & failed]
             side = int(np.argmax(hi[k] - lo[k]))
             mid = 0.5 * (lo[k, side] + hi[k, side])
             left_hi, right_lo = hi[k].copy(), lo[k].copy()
             left_hi[side], right_lo[side] = mid, mid
-            boxes += [(lo[k], left_hi), (right_lo, hi[k])]
+            boxes += [(lo[k], left_hi, failing), (right_lo, hi[k], failing)]
     return tested, "", True

@@ -119,7 +119,7 @@ def sampled_bounds(
     g = matmul(Interval(rows * s[None, :])[None], big * Interval(s[None, :] / s[:, None])[None])
     gram = matmul(transpose(g), g)  # (c·V, m, m) ∋ GᵀG
     mid = 0.5 * (gram.lo + gram.hi)
-    mu = float(np.max([np.max(np.linalg.eigvals(np.linalg.solve(p, x)).real) for x in mid]))
+    mu = float(np.max(np.linalg.eigvals(np.linalg.solve(p[None], mid)).real))
     pi = Interval(p)[None]
     mu_g = math.inf
     for grow in (1e-3, 1e-1, 1.0, 10.0, 100.0):

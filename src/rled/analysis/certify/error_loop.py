@@ -117,8 +117,9 @@ class ErrorLoop:
         Gauss-Legendre quadrature."""
         nodes, weights = np.polynomial.legendre.leggauss(_NODES)
         qd = self.controller.q_desired
-        return np.asarray(sum(0.5 * w * self.gravity_jacobian(qd + 0.5 * (1 + s) * (q - qd))
-                              for s, w in zip(nodes, weights, strict=True)))  # fmt: skip
+        at = qd[None] + 0.5 * (1 + nodes[:, None]) * (np.asarray(q, dtype=float) - qd)[None]
+        box = self._jacobian_box(Interval(at))
+        return np.asarray(np.einsum("k,kij->ij", 0.5 * weights, 0.5 * (box.lo + box.hi)))
 
     def matrix(
         self, q: FloatArray, theta: FloatArray, rate: FloatArray | None = None

@@ -22,6 +22,12 @@ from rled.analysis.certify.error_loop import ErrorLoop
 from rled.core.interval import Interval
 from rled.core.validation import FloatArray
 
+#: Violated pairs (the worst first) added to the LMIs per cutting-plane round.
+CUTS = 24
+#: Configurations of the pool closer than this [rad] are one (a run's samples at rest
+#: repeat q_d, and repeated LMIs only slow the solver).
+SAME = 1e-6
+
 
 class Design:
     """P for a rate α by cutting planes (module docstring).  The LMIs start at
@@ -35,7 +41,13 @@ class Design:
                  samples: FloatArray) -> None:  # fmt: skip
         self.loop, self.scale = loop, scale
         mid = 0.5 * (corners.lo + corners.hi)
-        self.points = [np.asarray(q, dtype=float) for q in samples]
+        points = [np.asarray(q, dtype=float) for q in samples]
+        #: The pool's configurations, one of each within :data:`SAME`, the last given last
+        #: (q_d, where :meth:`largest_alpha` reads the linear systems).
+        self.points = [points[-1]]
+        for q in points[-2::-1]:
+            if np.min(np.abs(np.array(self.points) - q).max(axis=1)) > SAME:
+                self.points.insert(0, q)
         self.corners = mid
         self._matrices: dict[tuple[int, int], FloatArray] = {}
         #: The (configuration, corner) pairs constrained so far: kept across rates, as
@@ -57,7 +69,7 @@ class Design:
         axes = [np.linspace(lo, hi, 3) for lo, hi in q_range]
         grid = np.array(list(itertools.product(*axes)))
         known = np.array(self.points)
-        new = [q for q in grid if np.min(np.abs(known - q).max(axis=1)) > 1e-9]
+        new = [q for q in grid if np.min(np.abs(known - q).max(axis=1)) > SAME]
         self.points += new
         return bool(new)
 
@@ -101,7 +113,7 @@ class Design:
             if not worst:
                 self.active = active
                 return p
-            active |= {(k, v) for _, k, v in sorted(worst, reverse=True)[:8]}
+            active |= {(k, v) for _, k, v in sorted(worst, reverse=True)[:CUTS]}
             self.active = active
         return None
 
