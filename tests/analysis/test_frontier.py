@@ -14,7 +14,8 @@ import pytest
 import rled
 from rled.analysis.cap_sensitivity import KindSensitivity, Sensitivity, varied_kinds
 from rled.analysis.certify.check import check
-from rled.analysis.frontier import FrontierPoint, frontier, largest_uncertainty
+from rled.analysis.frontier import FrontierPoint, _computed, frontier, largest_uncertainty
+from rled.analysis.law_tuning import SearchSettings
 from rled.cli import main
 from rled.model.uncertainty import Uncertainty
 
@@ -36,6 +37,7 @@ def test_points_are_certified_on_their_box_and_within_the_cap(
         assert rep.all_hold
         assert p.epsilon <= p.max_epsilon * (1 + 1e-9)  # the cap caps the tuned ε too
     assert points[1].max_epsilon < points[0].max_epsilon
+    assert "computed_bound" not in points[0].row()  # not asked, not written
 
 
 def test_largest_uncertainty_meeting_a_target() -> None:
@@ -55,9 +57,27 @@ def test_largest_uncertainty_meeting_a_target() -> None:
 def test_cli_writes_its_files(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The files and the report; the sensitivity's own searches are tested in
-    test_uncertainty (here a stand-in, to keep the suite short)."""
+    """The files and the report, with the computed certificate's columns; the
+    sensitivity's own searches are tested in test_uncertainty and the computed tune in
+    test_computed_tune (here stand-ins, to keep the suite short; the second names the
+    box and seed it is given, and refuses a narrower box, which the frontier reads as
+    nothing certified)."""
+    from types import SimpleNamespace
+
+    import rled.analysis.law_tuning.computed as computed
     import rled.cli.frontier as cli
+    from rled.core.errors import RLEDError
+
+    asked: list[tuple[str, int]] = []
+
+    def tune(sc: rled.Scenario, *, budget: object, settings: SearchSettings) -> SimpleNamespace:
+        asked.append((sc.uncertainty.describe(), settings.seed))
+        if sc.uncertainty.motors < 0.1:
+            raise RLEDError("nothing certifies")
+        return SimpleNamespace(certificate=SimpleNamespace(settling_bound=0.7),
+                               verdict=SimpleNamespace(settling=np.array([0.4, 0.2])))  # fmt: skip
+
+    monkeypatch.setattr(computed, "computed_tune", tune)
 
     def sensitivity(sc: rled.Scenario, **kwargs: object) -> Sensitivity:
         assert set(varied_kinds(sc.uncertainty)) == {"torque_constant", "resistance", "inductance"}
@@ -67,10 +87,16 @@ def test_cli_writes_its_files(
 
     monkeypatch.setattr(cli, "cap_sensitivity", sensitivity)
     out = tmp_path / "f"
-    args = ["frontier", "--uncertainty", "0.1", "--target-settling", "30", "--out", str(out)]
+    args = ["frontier", "--uncertainty", "0.1", "--target-settling", "30", "--out", str(out),
+            "--certificate", "both", "--seed", "3"]  # fmt: skip
     assert main(args) == 0
+    assert asked == [("motors ±10 %, robot ±0 %", 3)]
     data = json.loads((out / "frontier.json").read_text())
     assert len(data["points"]) == 1 and data["largest_uncertainty"] == {"1": 0.1}
+    assert data["points"][0]["computed_bound"] == 0.7
+    assert data["points"][0]["computed_settling"] == 0.4
+    narrow = replace(rled.load_scenario("paper"), uncertainty=Uncertainty(motors=0.05))
+    assert _computed(narrow, 160.0, SearchSettings()) == (math.inf, math.inf)
     assert data["sensitivity"]["kinds"][0]["kind"] == "resistance"
     assert (out / "frontier.csv").read_text().startswith("delta,kinds,radius,umax,max_epsilon")
     assert (out / "frontier.png").stat().st_size > 10_000

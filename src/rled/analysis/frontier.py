@@ -16,7 +16,11 @@ Shorter searches were measured and dropped (``benchmarks/bench_frontier.py``,
 winner gave 41 s at ±10 % (that winner is not certified on the wider box), a
 150-generation one from the cap's gains 20.7 s and took longer in all than nine full
 tunes; the full tune gives 13.85 s.
-* the binding conditions at the cap, and the tuned gains.
+* the binding conditions at the cap, and the tuned gains;
+* where asked, the computed certificate's point (issue 31): ``rled tune --certificate
+  computed`` (:func:`rled.analysis.law_tuning.computed.computed_tune`) on that box, its
+  certified settling bound and the worst settling its gains are measured at on the
+  box's plants (``inf`` where nothing certifies from the scenario's initial state).
 
 :func:`largest_uncertainty` answers the inverse question from the frontier: the
 largest δ of the grid whose certified settling meets a target.
@@ -26,12 +30,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rled.analysis.epsilon_cap import max_epsilon, scenario_umax
+from rled.analysis.law_tuning.search import SearchSettings
 from rled.analysis.metrics import metrics
 from rled.analysis.tune import TuneSettings, search_options, tune
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
@@ -71,6 +76,11 @@ class FrontierPoint:
     gains : dict
         The tuned gains by name (:data:`rled.control.proposition1.GAIN_NAMES`, lists),
         empty when none was found.
+    computed_bound : float
+        The computed certificate's settling bound of its tune's gains [s] (inf: none
+        certified; NaN: not asked).
+    computed_settling : float
+        Those gains' worst 2 % settling over the box's plants, simulated [s].
     """
 
     delta: float
@@ -82,15 +92,26 @@ class FrontierPoint:
     settling: float
     epsilon: float
     gains: dict[str, list[float]]
+    computed_bound: float = math.nan
+    computed_settling: float = math.nan
 
     def row(self) -> dict[str, Any]:
-        """The point as a flat record (a CSV row, a JSON object)."""
+        """The point as a flat record (a CSV row, a JSON object); the computed
+        certificate's columns only where it was asked."""
+        computed = (
+            {}
+            if math.isnan(self.computed_bound)
+            else {
+                "computed_bound": self.computed_bound,
+                "computed_settling": self.computed_settling,
+            }
+        )
         return {
             "delta": self.delta, "kinds": " ".join(self.kinds), "radius": self.radius,
             "umax": self.umax,
             "max_epsilon": self.max_epsilon, "binding": " ".join(self.binding),
             "settling": self.settling, "epsilon": self.epsilon,
-        } | {
+        } | computed | {
             f"{k}_{j + 1}": v for k, vals in self.gains.items() for j, v in enumerate(vals)
         }  # fmt: skip
 
@@ -163,6 +184,7 @@ def frontier(
     umax: float | None = None,
     generations: int = GENERATIONS,
     seed: int = 0,
+    computed: SearchSettings | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[FrontierPoint]:
     """The frontier of a scenario (module docstring).
@@ -186,6 +208,9 @@ def frontier(
         Generations of each point's tune.
     seed : int
         Seed of every search.
+    computed : SearchSettings, optional
+        Where given, each point also gets the computed certificate's tune with this
+        search (module docstring); its seed is ``seed``.
     progress : callable, optional
         ``progress(done, total)`` after each point.
     """
@@ -200,7 +225,7 @@ def frontier(
     kinds = check_kinds(kinds)
     radii = tuple(scalar("--radius", r) for r in (radii or (sc.radius,)))
     limit = scenario_umax(sc, umax)
-    points = []
+    points: list[FrontierPoint] = []
     total, done = len(radii) * len(deltas), 0
     for r in radii:
         for d in sorted(deltas):
@@ -227,16 +252,42 @@ def frontier(
                 settling = float(m.settling_time.max())
                 eps = float(c.epsilon)
                 gains = {k: np.atleast_1d(getattr(c, k)).tolist() for k in GAIN_NAMES}
+            bound = measured = math.nan
+            if computed is not None and r == radii[0]:  # the radius is the paper's alone
+                bound, measured = _computed(replace(sc, uncertainty=unc), limit,
+                                            replace(computed, seed=seed))  # fmt: skip
+            elif computed is not None:
+                bound, measured = _same_box(points, d)
             points.append(
                 FrontierPoint(
                     delta=d, kinds=kinds, radius=r, umax=limit, max_epsilon=cap.max_epsilon,
                     binding=cap.binding, settling=settling, epsilon=eps, gains=gains,
+                    computed_bound=bound, computed_settling=measured,
                 )
             )  # fmt: skip
             done += 1
             if progress is not None:
                 progress(done, total)
     return points
+
+
+def _computed(sc: Scenario, supply: float, settings: SearchSettings) -> tuple[float, float]:
+    """(certified bound, measured worst settling) of the computed certificate's tune on
+    the scenario's box; (inf, inf) where nothing certifies."""
+    from rled.analysis.law_tuning.computed import budget_of, computed_tune
+
+    try:
+        found = computed_tune(sc, budget=budget_of(sc, supply), settings=settings)
+    except RLEDError:
+        return math.inf, math.inf
+    return float(found.certificate.settling_bound), float(np.max(found.verdict.settling))
+
+
+def _same_box(points: Sequence[FrontierPoint], delta: float) -> tuple[float, float]:
+    """The computed columns of the first radius's point at ``delta`` (the computed
+    certificate does not depend on the paper's radius r)."""
+    first = next(p for p in points if p.delta == delta)
+    return first.computed_bound, first.computed_settling
 
 
 def largest_uncertainty(points: Sequence[FrontierPoint], target: float) -> dict[float, float]:

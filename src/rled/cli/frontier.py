@@ -20,11 +20,13 @@ from rled.analysis.frontier import (
     largest_uncertainty,
     scenario_delta,
 )
+from rled.analysis.law_tuning.search import SearchSettings
 from rled.analysis.metrics import metrics
 from rled.cli.common import SEED, add_format, add_scenario, load, number, output_folder, path
 from rled.core.errors import ParameterError
 from rled.io.files import claim, json_file, write_set
-from rled.io.plots import figure_files, formats, frontier_figure
+from rled.io.frontier_plots import frontier_figure
+from rled.io.plots import figure_files, formats
 
 #: The default grid of motor half-widths.
 DELTAS = "0,0.01,0.025,0.05,0.075,0.1"
@@ -53,6 +55,13 @@ def add(sub: Any) -> None:
                     help="also report the largest half-width whose certified settling "
                     "meets this [s], and the epsilon cap's sensitivity to each kind's "
                     "width in the scenario's box")  # fmt: skip
+    fr.add_argument(
+        "--certificate", choices=("paper", "both"), default="paper",
+        help="paper: the paper's certificate (default); both: also, at each half-width, rled "
+        "tune --certificate computed (the computed certificate from the scenario's initial "
+        "state): its certified settling bound and its gains' simulated worst settling "
+        "(minutes per point)",
+    )  # fmt: skip
     fr.add_argument("--seed", type=SEED, default=0, help="seed of every search (default 0)")
     fr.add_argument("--out", type=path, default=None,
                     help="output folder (default rled-out/<scenario>/frontier)")  # fmt: skip
@@ -88,6 +97,7 @@ def command(args: argparse.Namespace) -> int:
     try:
         points = frontier(
             sc, deltas=deltas, kinds=chosen, radii=radii, umax=args.umax, seed=args.seed,
+            computed=SearchSettings() if args.certificate == "both" else None,
             progress=progress,
         )  # fmt: skip
         if args.target_settling is not None and varied_kinds(sc.uncertainty):
@@ -126,20 +136,29 @@ def command(args: argparse.Namespace) -> int:
         sc.plant, sc.controller, sc.initial_state, uncertainty=sc.uncertainty,
         radius=sc.radius, bound_norm=sc.bound_norm,
     ).all_hold  # fmt: skip
+    first = [p for p in points if p.radius == points[0].radius]
+    computed = None if args.certificate == "paper" else (
+        100.0 * np.array([p.delta for p in first]), np.array([p.computed_bound for p in first]),
+        np.array([p.computed_settling for p in first]))  # fmt: skip
     figure = frontier_figure(
         curves, paper=(100 * scenario_delta(sc, chosen), float(own)), paper_certified=certified,
         title=f"{sc.title}: certified frontier (umax {points[0].umax:g} V)",
         what=("motor" if chosen == ("motors",) else ", ".join(chosen)) + " uncertainty",
+        computed=computed,
     )  # fmt: skip
     files = {"frontier.csv": (dump_csv, False), "frontier.json": json_file(result),
              **figure_files(figure, "frontier", kinds)}  # fmt: skip
     written = write_set(folder, files, {"scenario": sc.name, "seed": args.seed},
                         command="frontier")  # fmt: skip
     print(sc.title)
-    print(f"{'radius':>6} {'delta':>6} {'max eps':>8} {'settling [s]':>12} {'eps':>7}  binding")
+    both = args.certificate == "both"
+    extra = f" {'computed bound [s]':>18} {'its gains [s]':>13}" if both else ""
+    print(f"{'radius':>6} {'delta':>6} {'max eps':>8} {'settling [s]':>12} {'eps':>7}{extra}"
+          "  binding")  # fmt: skip
     for p in points:
+        extra = f" {p.computed_bound:>18.3f} {p.computed_settling:>13.3f}" if both else ""
         print(f"{p.radius:>6g} {p.delta:>6g} {p.max_epsilon:>8.4f} {p.settling:>12.2f} "
-              f"{p.epsilon:>7.4f}  {' '.join(p.binding)}")  # fmt: skip
+              f"{p.epsilon:>7.4f}{extra}  {' '.join(p.binding)}")  # fmt: skip
     if args.target_settling is not None:
         for r, d in result["largest_uncertainty"].items():
             what = "none of the grid" if d != d else f"±{100 * d:g} %"

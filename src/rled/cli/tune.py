@@ -12,8 +12,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from rled.analysis.tune import tune_scenario
 from rled.cli.check import print_report
 from rled.cli.common import (
@@ -176,8 +174,8 @@ def computed_command(sc: Scenario, args: argparse.Namespace, out: Path) -> int:
     """``--certificate computed`` (:mod:`rled.analysis.law_tuning.computed`): search,
     certify, shrink; write the tuned scenario; exit 0 when the gains found meet the
     budget on every verification plant, 1 otherwise."""
-    from rled.analysis.law_tuning import DEFAULT_CURRENT, Budget, SearchSettings
-    from rled.analysis.law_tuning.computed import computed_tune
+    from rled.analysis.law_tuning import SearchSettings
+    from rled.analysis.law_tuning.computed import budget_of, computed_tune
     from rled.cli.check import print_certificate
     from rled.cli.tuned import print_verdicts, supply_of
 
@@ -189,9 +187,7 @@ def computed_command(sc: Scenario, args: argparse.Namespace, out: Path) -> int:
                 f"box: drop {flag}"
             )
     supply = supply_of(sc, args.umax)
-    rating = sc.plant.limits[0]
-    current = float(rating.max()) if np.isfinite(rating).all() else DEFAULT_CURRENT
-    budget = Budget(supply=supply, current=current, horizon=sc.duration)
+    budget = budget_of(sc, supply)
     extra = {} if args.generations is None else {"generations": args.generations}
     settings = SearchSettings(seed=args.seed, **extra)
     progress, bars = _bars()

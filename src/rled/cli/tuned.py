@@ -73,7 +73,8 @@ def tune_laws(
     """
     from tqdm import tqdm
 
-    from rled.io.plots import figure_files, law_frontier_figure
+    from rled.io.frontier_plots import law_frontier_figure
+    from rled.io.plots import figure_files
 
     supply = supply_of(sc, args.supply)
     settings = SearchSettings(seed=args.seed, generations=args.generations)

@@ -19,7 +19,7 @@ from rled.core.validation import FloatArray
 def matmul(a: Interval, b: Interval) -> Interval:
     """[a] [b] over the last two axes (leading axes broadcast), rounded outwards.
 
-    Where one factor is a point matrix and the other finite, in midpoint-radius form
+    Where one factor is a point matrix and both are finite, in midpoint-radius form
     (:func:`_point_product`, two floating-point matrix products, the same enclosure but
     for rounding); otherwise entry by entry, each product and partial sum rounded
     outwards.
@@ -28,10 +28,11 @@ def matmul(a: Interval, b: Interval) -> Interval:
     ----------
     a, b : Interval, shapes (..., n, k) and (..., k, m)
     """
-    if a.degenerate and _finite(b):
-        return _point_product(a.lo, b)
-    if b.degenerate and _finite(a):
-        return transpose(_point_product(np.swapaxes(b.lo, -1, -2), transpose(a)))
+    if _finite(a) and _finite(b):
+        if a.degenerate:
+            return _point_product(a.lo, b)
+        if b.degenerate:
+            return transpose(_point_product(np.swapaxes(b.lo, -1, -2), transpose(a)))
     return (a[..., :, :, None] * b[..., None, :, :]).sum(axis=-2)
 
 

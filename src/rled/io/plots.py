@@ -74,7 +74,7 @@ def figure_files(
     return {f"{stem}.{kind}": (partial(fig.savefig, format=kind, dpi=110), True) for kind in kinds}
 
 
-def _styled(draw: Callable[P, R]) -> Callable[P, R]:
+def in_style(draw: Callable[P, R]) -> Callable[P, R]:
     """Draw under :data:`STYLE` (rcParams are read when each artist is made)."""
 
     @wraps(draw)
@@ -87,19 +87,19 @@ def _styled(draw: Callable[P, R]) -> Callable[P, R]:
     return styled
 
 
-def _figure(width: float, height: float) -> Figure:
+def blank_figure(width: float, height: float) -> Figure:
     from matplotlib.figure import Figure
 
     return Figure(figsize=(width, height), layout="constrained")
 
 
-def _colour(k: int) -> Any:
+def colour(k: int) -> Any:
     from matplotlib import colormaps
 
     return colormaps["tab10"](k % 10)
 
 
-def _outside(ax: Axes, **kw: Any) -> None:
+def legend_outside(ax: Axes, **kw: Any) -> None:
     """The legend to the right of the axes, off the data."""
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
 
@@ -114,7 +114,7 @@ def _steady_limits(ax: Axes, t: FloatArray, values: FloatArray) -> None:
         ax.set_ylim(lo - pad, hi + pad)
 
 
-@_styled
+@in_style
 def response_figure(
     traj: Trajectory,
     q_desired: FloatArray,
@@ -139,13 +139,13 @@ def response_figure(
     start : Trajectory, optional
         The first 50 ms or more, finely sampled, for the start panels.
     """
-    fig = _figure(11.0, 10.0)
+    fig = blank_figure(11.0, 10.0)
     ax = fig.subplot_mosaic(
         [["q", "q"], ["u", "u0"], ["i", "i0"], ["e", "e"]], width_ratios=[2.6, 1.0]
     )
     n = traj.n
     for j in range(n):
-        c = _colour(j)
+        c = colour(j)
         ax["q"].plot(traj.t, traj.q[:, j], color=c, label=f"$q_{j + 1}$")
         ax["q"].axhline(q_desired[j], color=c, ls="--", lw=0.8, label=f"$q_{{{j + 1}d}}$")
         ax["u"].plot(traj.t, traj.voltage[:, j], color=c, label=f"$u_{j + 1}$")
@@ -167,7 +167,7 @@ def response_figure(
         _start(ax["u0"], first, "voltage", traj.peaks.voltage, traj.peaks.voltage_time, "V")
         _start(ax["i0"], first, "current", traj.peaks.current, traj.peaks.current_time, "A")
     for key in ("q", "e"):
-        _outside(ax[key], ncol=1)
+        legend_outside(ax[key], ncol=1)
     for main, side in (("u", "u0"), ("i", "i0")):  # the lines' legend with the peaks'
         lines, names = ax[main].get_legend_handles_labels()
         marks, texts = ax[side].get_legend_handles_labels()
@@ -184,7 +184,7 @@ def _start(
     early = run.t <= max(START, 1.2 * float(np.max(when)))
     values = getattr(run, what)
     for j in range(values.shape[1]):
-        c = _colour(j)
+        c = colour(j)
         sign = np.sign(values[early, j][np.argmax(np.abs(values[early, j]))]) or 1.0
         ax.plot(1e3 * run.t[early], values[early, j], color=c)
         ax.plot([1e3 * when[j]], [sign * peak[j]], marker="v" if sign > 0 else "^",
@@ -195,7 +195,7 @@ def _start(
     ax.set_title("first 50 ms, true peaks", fontsize=8)
 
 
-@_styled
+@in_style
 def comparison_figure(
     runs: Mapping[str, Trajectory],
     q_desired: FloatArray,
@@ -227,7 +227,7 @@ def comparison_figure(
         Law → its first 50 ms (or more) sampled finely.
     """
     n = q_desired.size
-    fig = _figure(3.4 * n + 1.0, 9.0)
+    fig = blank_figure(3.4 * n + 1.0, 9.0)
     axes = fig.subplots(3, n, sharex=True, squeeze=False)
     for k, (name, traj) in enumerate(runs.items()):
         style = {"ls": ":", "lw": 1.0} if name in failed else {}
@@ -240,10 +240,10 @@ def comparison_figure(
                     tail = traj.t > START
                     early = (fine.q, fine.voltage, fine.current)[row][head, j]
                     t, v = np.concatenate((fine.t[head], t[tail])), np.concatenate((early, v[tail]))
-                axes[row, j].plot(t, v, color=_colour(k),
+                axes[row, j].plot(t, v, color=colour(k),
                                   label=(labels or {}).get(name, name), **style)  # fmt: skip
             if name in failed:
-                axes[0, j].axvline(traj.t[-1], color=_colour(k), ls=":", lw=0.8)
+                axes[0, j].axvline(traj.t[-1], color=colour(k), ls=":", lw=0.8)
     good = [r for name, r in runs.items() if name not in failed]
     good += [r for name, r in (starts or {}).items() if name not in failed]
     for j in range(n):
@@ -269,7 +269,7 @@ def comparison_figure(
     return fig
 
 
-@_styled
+@in_style
 def histogram_figure(
     columns: Mapping[str, FloatArray],
     nominal: Mapping[str, float],
@@ -293,20 +293,20 @@ def histogram_figure(
 
     keys = list(columns)
     rows = -(-len(keys) // 3)
-    fig = _figure(10.5, 2.8 * rows + 0.6)
+    fig = blank_figure(10.5, 2.8 * rows + 0.6)
     axes = fig.subplots(rows, 3, squeeze=False).ravel()
     for ax, key in zip(axes, keys, strict=False):
         col = np.asarray(columns[key])
         col = col[np.isfinite(col)]
         # one filled step artist instead of 30 bar patches: measured 1.4x faster to draw
         counts, edges = np.histogram(col, bins=30)
-        ax.stairs(counts, edges, fill=True, color=_colour(0), alpha=0.6, label="samples")
+        ax.stairs(counts, edges, fill=True, color=colour(0), alpha=0.6, label="samples")
         if col.size:
             for q, style in zip((5, 50, 95), (":", "-", ":"), strict=True):
                 ax.axvline(float(np.percentile(col, q)), color="black", ls=style, lw=0.9,
                            label={5: "5 %", 50: "median (50 %)", 95: "5 and 95 %"}[q])  # fmt: skip
         if key in nominal:
-            ax.axvline(nominal[key], color=_colour(3), lw=1.4, label="nominal plant")
+            ax.axvline(nominal[key], color=colour(3), lw=1.4, label="nominal plant")
         ax.set_xlabel(key)
         ax.set_ylabel("count")
         ax.ticklabel_format(axis="x", useOffset=False)
@@ -320,51 +320,7 @@ def histogram_figure(
     return fig
 
 
-@_styled
-def frontier_figure(
-    curves: Mapping[str, tuple[FloatArray, FloatArray, FloatArray]],
-    *,
-    paper: tuple[float, float] | None = None,
-    paper_certified: bool = True,
-    title: str = "",
-    what: str = "motor uncertainty",
-) -> Figure:
-    """Certified settling time and ε cap against the box half-width of some kinds.
-
-    Parameters
-    ----------
-    curves : Mapping[str, (ndarray, ndarray, ndarray)]
-        Legend label (a radius or umax) → δ [%], certified settling [s] (inf: none),
-        ε cap [1/s], each shape (K,).
-    paper : (float, float), optional
-        The scenario's own gains: (δ [%], settling [s]), marked.
-    paper_certified : bool
-        Whether those gains pass the check on their box (the legend says so).
-    title : str
-        What the frontier is of.
-    what : str
-        The half-width's kinds, for the axis label.
-    """
-    fig = _figure(10.5, 4.0)
-    left, right = fig.subplots(1, 2)
-    for k, (name, (delta, settling, cap)) in enumerate(curves.items()):
-        ok = np.isfinite(settling)
-        left.plot(delta[ok], settling[ok], "o-", color=_colour(k), label=name)
-        right.plot(delta, cap, "o-", color=_colour(k), label=name)
-    if paper is not None:
-        own = "scenario's own gains" + ("" if paper_certified else " (not certified)")
-        left.plot(*paper, "*", ms=12, color="black", label=own)
-    left.set_xlabel(f"{what} ±δ [%]")
-    left.set_ylabel("certified 2 % settling [s]")
-    right.set_xlabel(f"{what} ±δ [%]")
-    right.set_ylabel("largest certifiable ε [1/s]")
-    left.legend()
-    right.legend()
-    fig.suptitle(title or "certified design frontier")
-    return fig
-
-
-@_styled
+@in_style
 def identification_figure(
     t: FloatArray,
     measured: FloatArray,
@@ -388,62 +344,23 @@ def identification_figure(
         What was identified.
     """
     n = measured.shape[1]
-    fig = _figure(5.0 * n, 7.5 if torque is not None else 5.0)
+    fig = blank_figure(5.0 * n, 7.5 if torque is not None else 5.0)
     axes = fig.subplots(3 if torque is not None else 2, n, squeeze=False, sharex=True)
     if torque is not None:
         tk, tau, model = torque
         for j in range(n):
-            axes[2, j].plot(tk, tau[:, j], ".", ms=2, color=_colour(0), label="K_b i")
-            axes[2, j].plot(tk, model[:, j], lw=0.6, color=_colour(1), label="eq. (2) fit")
+            axes[2, j].plot(tk, tau[:, j], ".", ms=2, color=colour(0), label="K_b i")
+            axes[2, j].plot(tk, model[:, j], lw=0.6, color=colour(1), label="eq. (2) fit")
             axes[2, j].set_ylabel("τ [N m]")
             axes[2, j].legend(loc="upper right")
     for j in range(n):
-        axes[0, j].plot(t, measured[:, j], lw=0.6, color=_colour(0), label="measured")
-        axes[0, j].plot(t, predicted[:, j], lw=0.6, color=_colour(1), label="predicted")
+        axes[0, j].plot(t, measured[:, j], lw=0.6, color=colour(0), label="measured")
+        axes[0, j].plot(t, predicted[:, j], lw=0.6, color=colour(1), label="predicted")
         axes[0, j].set_title(f"joint {j + 1}")
         axes[0, j].set_ylabel("i [A]")
         axes[0, j].legend(loc="upper right")
-        axes[1, j].plot(t, measured[:, j] - predicted[:, j], lw=0.4, color=_colour(2))
+        axes[1, j].plot(t, measured[:, j] - predicted[:, j], lw=0.4, color=colour(2))
         axes[1, j].set_ylabel("measured − predicted [A]")
         axes[-1, j].set_xlabel("t [s]")
     fig.suptitle(title or "identification fit")
-    return fig
-
-
-def law_frontier_figure(found: Mapping[float, Sequence[Any]], *, title: str = "",
-                        supply: float) -> Figure:  # fmt: skip
-    """Per law, its worst-plant settling time (slowest joint) against the current rating
-    it was tuned to (``rled compare --tune --current-rating a,b,...``); a gap where a law
-    does not meet the budget, and "(never meets it)" in the legend of a law that meets
-    none.
-
-    Parameters
-    ----------
-    found : Mapping[float, sequence of Verdict]
-        Rating [A] → the verdicts of :func:`rled.analysis.law_tuning.tune_all`.
-    title : str
-        The scenario's title.
-    supply : float
-        The supply of every budget [V], for the title.
-    """
-    from matplotlib.ticker import FixedLocator, NullLocator
-
-    fig = _figure(9.0, 4.5)
-    ax = fig.subplots()
-    ratings = sorted(found)
-    for k, label in enumerate(v.label for v in found[ratings[0]]):
-        rows = [next(v for v in found[r] if v.label == label) for r in ratings]
-        ys = [float(np.max(v.settling)) if v.meets else np.nan for v in rows]
-        never = all(not v.meets for v in rows)
-        ax.plot(ratings, ys, "o-", color=_colour(k),
-                label=f"{label} (never meets it)" if never else label)  # fmt: skip
-    ax.set_xscale("log")
-    ax.xaxis.set_major_locator(FixedLocator(ratings))
-    ax.xaxis.set_minor_locator(NullLocator())
-    ax.set_xticklabels([f"{r:g}" for r in ratings])
-    ax.set_xlabel("current rating [A]")
-    ax.set_ylabel("worst-plant 2 % settling, slowest joint [s]")
-    ax.set_title(f"{title}\nevery law tuned to peak |u| ≤ {supply:g} V, peak |i| ≤ the rating",
-                 fontsize=9)  # fmt: skip
-    _outside(ax)
     return fig

@@ -42,19 +42,19 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections import deque
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rled.analysis.certify.branch_bound import branch_and_bound
 from rled.analysis.certify.emulation import sample_time_bound, sampled_bounds
-from rled.analysis.certify.error_loop import ErrorLoop, rate_vertices
+from rled.analysis.certify.error_loop import ErrorLoop
 from rled.analysis.certify.lmi import Design
 from rled.analysis.metrics import SETTLING_BAND
 from rled.core.errors import ParameterError
 from rled.core.interval import Interval, up
-from rled.core.interval_matrix import matmul, negative_definite, quadratic_bound, transpose
+from rled.core.interval_matrix import matmul, quadratic_bound
 from rled.core.validation import FloatArray
 from rled.model.uncertainty import Uncertainty
 
@@ -73,8 +73,6 @@ FALLBACK = 0.25
 MARGIN = 0.95
 #: Times the design is refined on the q-box of a failed verification, per α.
 REFINEMENTS = 2
-#: Cells (q-box, corner of θ, vertex of y) enclosed and tested at once.
-BATCH = 4096
 #: Most corners of the motor box tested (2⁹: three parameters of three joints).
 MAX_VERTICES = 512
 
@@ -382,7 +380,7 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     # |q̇_j| ≤ r_j on the set: the range of y in C(q, y) (error_loop's quasi-LPV form)
     rates = np.sqrt([_extent(p, s, 2 * n + j) * level for j in range(n)]) * (1 + 1e-12)
     fixed = Interval(2 * alpha) * pi
-    cells, failure, holds = _branch_and_bound(loop, p, s, corners, q_range, rates, fixed, max_cells)
+    cells, failure, holds = branch_and_bound(loop, p, s, corners, q_range, rates, fixed, max_cells)
     # what the set certifies
     rows = loop.voltage_rows() * s[None, :]
     km = theta[0] * loop.plant.drives.gear_ratio
@@ -408,52 +406,3 @@ def _extent(p: FloatArray, s: FloatArray, k: int) -> float:
     e = np.zeros(p.shape[0])
     e[k] = s[k]
     return quadratic_bound(p, np.outer(e, e))
-
-
-def _branch_and_bound(loop: ErrorLoop, p: FloatArray, s: FloatArray, corners: Interval,
-                      q_range: FloatArray, rates: FloatArray, fixed: Interval,
-                      max_cells: int) -> tuple[int, str, bool]:  # fmt: skip
-    """Test 𝓜̃ᵀP + P𝓜̃ + fixed ≼ 0 over boxes of q, every |y_j| ≤ r_j, at every corner of
-    θ, splitting each failing box along its widest side until all pass or the budget
-    ends.  A cell (corner of θ, vertex of y) that passes on a box passes on every box
-    inside it (the enclosure over the larger box holds the smaller's matrices), so a
-    box's halves test only the cells that failed on it."""
-    n = loop.n
-    ys = rate_vertices(rates)
-    ny = ys.shape[0]
-    every = np.arange(corners.lo.shape[0] * ny)
-    boxes = deque([(q_range[:, 0].copy(), q_range[:, 1].copy(), every)])
-    tested = 0
-    pi = Interval(p)
-    similarity = Interval(s[None, :] / s[:, None])  # 𝓜̃ = S⁻¹𝓜S
-    while boxes:
-        batch = [boxes.popleft()]
-        count = batch[0][2].size
-        while boxes and count + boxes[0][2].size <= BATCH:
-            batch.append(boxes.popleft())
-            count += batch[-1][2].size
-        tested += len(batch)
-        owner = np.concatenate([np.full(b[2].size, k) for k, b in enumerate(batch)])
-        cell = np.concatenate([b[2] for b in batch])
-        lo = np.stack([b[0] for b in batch])
-        hi = np.stack([b[1] for b in batch])
-        v, y = cell // ny, cell % ny
-        big = loop.enclosure(lo[owner], hi[owner], corners[v], ys[y])
-        x = matmul(pi[None], big * similarity[None])
-        held, margins = negative_definite(x + transpose(x) + fixed[None])
-        failed = ~np.asarray(held, dtype=bool)
-        for k in np.unique(owner[failed]):
-            mine = owner == k
-            if tested + len(boxes) + 2 > max_cells:
-                where = ", ".join(f"q{j + 1} in [{lo[k, j]:.4g}, {hi[k, j]:.4g}]"
-                                  for j in range(n))  # fmt: skip
-                words = (f"the bound on dV/dt + 2 alpha V is {margins[mine].max():.3g} > 0 at "
-                         f"{where} (the budget of {max_cells} boxes ran out)")  # fmt: skip
-                return tested, words, False
-            failing = cell[mine & failed]
-            side = int(np.argmax(hi[k] - lo[k]))
-            mid = 0.5 * (lo[k, side] + hi[k, side])
-            left_hi, right_lo = hi[k].copy(), lo[k].copy()
-            left_hi[side], right_lo[side] = mid, mid
-            boxes += [(lo[k], left_hi, failing), (right_lo, hi[k], failing)]
-    return tested, "", True

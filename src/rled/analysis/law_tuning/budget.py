@@ -134,7 +134,8 @@ class Verdict:
 
 def box_plants(sc: Scenario, *, corners: int | None, random_plants: int, seed: int) -> list[Plant]:
     """The nominal plant, corners of the box and seeded random plants of it, each
-    without its limits (:func:`unlimited`).
+    without its limits (:func:`unlimited`); the nominal plant alone where the scenario
+    has no box.
 
     Parameters
     ----------
@@ -148,6 +149,9 @@ def box_plants(sc: Scenario, *, corners: int | None, random_plants: int, seed: i
     seed : int
         Seed of the choice of corners and of the draws.
     """
+    nominal = unlimited(sc.plant)
+    if sc.uncertainty.exact:
+        return [nominal]
     params = uncertain_parameters(sc)
     rng = np.random.default_rng(seed)
     count = 2 ** len(params)
@@ -159,7 +163,6 @@ def box_plants(sc: Scenario, *, corners: int | None, random_plants: int, seed: i
     ends = np.array([[p.lo, p.hi] for p in params])
     rows = [ends[np.arange(len(params)), np.asarray(pick)] for pick in picks]
     rows += list(draw(params, random_plants, seed=seed + 1)) if random_plants else []
-    nominal = unlimited(sc.plant)
     return [nominal] + [sample_plant(nominal, params, r) for r in rows]
 
 

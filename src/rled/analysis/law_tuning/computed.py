@@ -32,7 +32,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rled.analysis.certify.computed import ComputedCertificate, certify_scenario
-from rled.analysis.law_tuning.budget import Budget, Verdict, box_plants, verdict
+from rled.analysis.law_tuning.budget import (
+    DEFAULT_CURRENT,
+    Budget,
+    Verdict,
+    box_plants,
+    verdict,
+)
 from rled.analysis.law_tuning.search import SearchSettings, searched_gains, tune_law
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
 from rled.core.errors import ParameterError, RLEDError
@@ -72,6 +78,23 @@ class ComputedTune:
     certificate: ComputedCertificate
     blend: float
     certifications: int
+
+
+def budget_of(sc: Scenario, supply: float) -> Budget:
+    """The budget of the computed tune: ``supply`` [V], the scenario's current limit
+    (else :data:`~rled.analysis.law_tuning.budget.DEFAULT_CURRENT`), its duration as the
+    horizon.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    supply : float
+        The supply [V].
+    """
+    rating = sc.plant.limits[0]
+    current = float(rating.max()) if np.isfinite(rating).all() else DEFAULT_CURRENT
+    return Budget(supply=supply, current=current, horizon=sc.duration)
 
 
 def segment(near: Proposition1, far: Proposition1, s: float) -> Proposition1:
