@@ -129,10 +129,10 @@ def test_the_shrink_keeps_the_last_certified_s(
 def test_the_cli_refuses_the_papers_options_with_the_computed_certificate(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    for extra in (["--radius", "0.5"], ["--hold-box"]):
+    for extra in (["--radius", "0.5"], ["--hold-box"], ["--solver", "reference"]):
         out = tmp_path / "t.toml"
         code = main(["tune", "--certificate", "computed", *extra, "--out", str(out)])
         assert code == 2
         err = capsys.readouterr().err
-        assert f"{extra[0]} is the paper's certificate's" in err and err.count("\n") == 1
+        assert f"{extra[0]} " in err and "drop " + extra[0] in err and err.count("\n") == 1
         assert not out.exists()

@@ -186,6 +186,11 @@ def computed_command(sc: Scenario, args: argparse.Namespace, out: Path) -> int:
                 "the scenario's initial state and its voltage bound covers every plant of the "
                 f"box: drop {flag}"
             )
+    if args.solver is not None:
+        raise ParameterError(
+            "--solver sets the paper's certificate's search; the computed certificate's "
+            "search and verdicts run on the paths rled compare --tune uses: drop --solver"
+        )
     supply = supply_of(sc, args.umax)
     budget = budget_of(sc, supply)
     extra = {} if args.generations is None else {"generations": args.generations}
