@@ -19,6 +19,8 @@ _EXPORTS = {
     "AdaptivePD": "rled.control.baselines.adaptive_pd",
     "Batch": "rled.sim.trajectory",
     "CheckReport": "rled.analysis.certify.check",
+    "ComputedCertificate": "rled.analysis.certify.computed",
+    "ComputedTune": "rled.analysis.law_tuning.computed",
     "CompiledRegulator": "rled.export.loader",
     "Controller": "rled.control.protocol",
     "DiscreteController": "rled.control.protocol",
@@ -51,7 +53,9 @@ _EXPORTS = {
     "TuneSettings": "rled.analysis.tune",
     "URDFRobot": "rled.model.robots.urdf",
     "Uncertainty": "rled.model.uncertainty",
+    "certify_scenario": "rled.analysis.certify.computed",
     "check": "rled.analysis.certify.check",
+    "computed_tune": "rled.analysis.law_tuning.computed",
     "controller": "rled.control.registry",
     "embedded_scenarios": "rled.io.scenario",
     "load_scenario": "rled.io.scenario",
@@ -71,6 +75,8 @@ __all__ = [
     "Batch",
     "CheckReport",
     "CompiledRegulator",
+    "ComputedCertificate",
+    "ComputedTune",
     "Controller",
     "DiscreteController",
     "Drives",
@@ -99,7 +105,9 @@ __all__ = [
     "TuneSettings",
     "URDFRobot",
     "Uncertainty",
+    "certify_scenario",
     "check",
+    "computed_tune",
     "controller",
     "embedded_scenarios",
     "load_scenario",
@@ -127,6 +135,8 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:
     from rled.analysis.certify.check import CheckReport, check
+    from rled.analysis.certify.computed import ComputedCertificate, certify_scenario
+    from rled.analysis.law_tuning.computed import ComputedTune, computed_tune
     from rled.analysis.metrics import Metrics, metrics
     from rled.analysis.tune import TuneResult, TuneSettings, tune
     from rled.control.baselines.adaptive_pd import AdaptivePD
