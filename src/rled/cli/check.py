@@ -99,7 +99,7 @@ def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
         )
     print(
         "computing the certificate: LMIs by cutting planes, then a branch and bound in "
-        "interval arithmetic (minutes on a ±10 % box)",
+        "interval arithmetic (about a minute on a ±10 % box)",
         file=sys.stderr,
         flush=True,
     )

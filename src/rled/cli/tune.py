@@ -63,7 +63,7 @@ def add(sub: Any) -> None:
         help="paper: gains that meet Proposition 1's conditions over the box (default); "
         "computed: a search without the conditions, its winner certified by the computed "
         "certificate from the scenario's initial state, shrunk toward the scenario's own "
-        "gains until it certifies (minutes per certificate on a +-10%% box)",
+        "gains until it certifies (about a minute per certificate on a +-10%% box)",
     )  # fmt: skip
     tun.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
     tun.add_argument(
