@@ -45,10 +45,10 @@ def test_the_segment_is_geometric_in_positive_gains_and_linear_in_kd() -> None:
     np.testing.assert_allclose(half.KD, 0.0, atol=1e-12)  # halfway between K and −K
     assert half.epsilon == pytest.approx(near_c.epsilon / 3)
     np.testing.assert_allclose(half.KV, near_c.KV)
-    for s, want in ((0.0, near_c), (1.0, far_c)):
+    for s, want in ((0.0, near_c), (1.0, far_c)):  # the ends exactly: what was searched
         got = segment(near_c, far_c, s)
-        for key in ("KP", "KD", "KV", "A", "B", "Gamma"):
-            np.testing.assert_allclose(getattr(got, key), getattr(want, key), rtol=1e-12)
+        for key in ("KP", "KD", "KV", "A", "B", "Gamma", "epsilon"):
+            np.testing.assert_array_equal(getattr(got, key), getattr(want, key))
 
 
 def test_the_tuned_gains_are_certified_and_settle_within_the_bound(near: rled.Scenario) -> None:

@@ -99,8 +99,8 @@ def budget_of(sc: Scenario, supply: float) -> Budget:
 
 def segment(near: Proposition1, far: Proposition1, s: float) -> Proposition1:
     """The gains a fraction ``s`` of the way from ``near`` to ``far``: geometric in each
-    gain that is positive at both ends, linear in the others (K̄_D may change sign);
-    q_d and Φ(q_d) are ``near``'s.
+    gain that is positive at both ends, linear in the others (K̄_D may change sign),
+    each end's own gains exactly at s = 0 and s = 1; q_d and Φ(q_d) are ``near``'s.
 
     Parameters
     ----------
@@ -113,7 +113,10 @@ def segment(near: Proposition1, far: Proposition1, s: float) -> Proposition1:
     for name in (*GAIN_NAMES, "epsilon"):
         a = np.asarray(getattr(near, name), dtype=float)
         b = np.asarray(getattr(far, name), dtype=float)
-        v = a * (b / a) ** s if np.all(a > 0) and np.all(b > 0) else a + s * (b - a)
+        if s in (0.0, 1.0):
+            v = a if s == 0.0 else b
+        else:
+            v = a * (b / a) ** s if np.all(a > 0) and np.all(b > 0) else a + s * (b - a)
         out[name] = float(v) if name == "epsilon" else v
     return replace(near, **out)  # type: ignore[arg-type]
 
