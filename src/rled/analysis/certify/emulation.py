@@ -14,9 +14,10 @@ loop stays stable, from two bounds on the set:
   S_i⁻¹)^½ (P_ii and S_i the current block of P and of the scaling);
 * **the error's side**: |ė| = |u̇| ≤ h√V + ℓ|e|, with u̇ = A_u(𝓜(q, θ, q̇)x + B e):
   h = √μ_G, where zᵀGᵀGz ≤ μ_G zᵀPz for G = A_u S 𝓜̃ over boxes of the set's q-range,
-  its box of q̇ (the Coriolis term, as in the certificate) and every corner of the motor
-  box (‖G(θ)z‖ is convex in G, which is multi-affine in θ, so its largest value over the
-  box is at a corner), proved by the definiteness test of [GᵀG] − μ_G P; ℓ = ‖A_u B‖,
+  at every vertex of its box of q̇ (the Coriolis term, as in the certificate) and every
+  corner of the motor box (‖Gz‖ is convex in G, which is multi-affine in θ and affine in
+  y, so its largest value over both boxes is at a vertex), proved by the definiteness
+  test of [GᵀG] − μ_G P; ℓ = ‖A_u B‖,
   zero for Proposition 1, whose voltage does not read the current.
 
 With W(e) = κ|e| and Young's inequality (2β√V|e| ≤ εV + β²|e|²/ε), the conditions of
