@@ -104,7 +104,7 @@ def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
         flush=True,
     )
     cert = certify_scenario(sc, umax=args.umax)
-    ok = cert.holds and cert.within_supply is not False
+    ok = cert.certified
     if args.json:
         print(json.dumps(cert.as_dict(), indent=2))
         return 0 if ok else 1
@@ -138,7 +138,7 @@ def print_certificate(cert: ComputedCertificate) -> None:
     print(f"voltage bound on the set: |u| <= {volts} V{supply}")
     if not cert.holds:
         print(f"error: not proved: {cert.failure}")
-    print(f"certified: {'yes' if cert.holds and cert.within_supply is not False else 'no'}")
+    print(f"certified: {'yes' if cert.certified else 'no'}")
 
 
 def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:

@@ -137,6 +137,12 @@ class ComputedCertificate:
         """Whether the set lies where |u| ≤ umax for every plant (None: no umax)."""
         return None if self.umax is None else bool(np.all(self.voltage_bound <= self.umax))
 
+    @property
+    def certified(self) -> bool:
+        """The verdict: V̇ ≤ −2αV proved on the set, and the set within the supply where
+        one is given (so the limiter never acts)."""
+        return self.holds and self.within_supply is not False
+
     def as_dict(self) -> dict[str, Any]:
         """A JSON-ready report."""
         return {

@@ -175,7 +175,7 @@ def computed_tune(
                                 umax=budget.supply, max_cells=max_cells)  # fmt: skip
         made.append(cert)
         report("certify", len(made), total)
-        return cert if cert.holds and cert.within_supply else None
+        return cert if cert.certified else None  # umax is given: within the supply too
 
     best, s_best = certified(1.0), 1.0
     if best is None:
