@@ -9,7 +9,7 @@ from collections import deque
 
 import numpy as np
 
-from rled.analysis.certify.error_loop import ErrorLoop, rate_vertices
+from rled.analysis.certify.error_loop import ErrorLoop, cells, rate_vertices
 from rled.core.interval import Interval
 from rled.core.interval_matrix import matmul, negative_definite, transpose
 from rled.core.validation import FloatArray
@@ -55,8 +55,7 @@ def branch_and_bound(loop: ErrorLoop, p: FloatArray, s: FloatArray, corners: Int
     """
     n = loop.n
     ys = rate_vertices(rates)
-    ny = ys.shape[0]
-    every = np.arange(corners.lo.shape[0] * ny)
+    every = np.arange(corners.lo.shape[0] * ys.shape[0])
     boxes = deque([(q_range[:, 0].copy(), q_range[:, 1].copy(), every)])
     tested = 0
     pi = Interval(p)
@@ -72,8 +71,7 @@ def branch_and_bound(loop: ErrorLoop, p: FloatArray, s: FloatArray, corners: Int
         cell = np.concatenate([b[2] for b in batch])
         lo = np.stack([b[0] for b in batch])
         hi = np.stack([b[1] for b in batch])
-        v, y = cell // ny, cell % ny
-        big = loop.enclosure(lo[owner], hi[owner], corners[v], ys[y])
+        big = loop.enclosure(*cells(lo, hi, corners, ys, owner, cell))
         x = matmul(pi[None], big * similarity[None])
         held, margins = negative_definite(x + transpose(x) + fixed[None])
         failed = ~np.asarray(held, dtype=bool)

@@ -116,7 +116,10 @@ def sampled_bounds(
     grid = np.array(np.meshgrid(*[np.arange(per)] * n, indexing="ij")).reshape(n, -1).T
     lo = np.array([[edges[j][c[j]] for j in range(n)] for c in grid])
     hi = np.array([[edges[j][c[j] + 1] for j in range(n)] for c in grid])
-    big = loop.enclosure(*cells(lo, hi, corners, rate_vertices(rates)))
+    ys = rate_vertices(rates)
+    each = corners.lo.shape[0] * ys.shape[0]
+    owner, cell = np.divmod(np.arange(lo.shape[0] * each), each)
+    big = loop.enclosure(*cells(lo, hi, corners, ys, owner, cell))
     g = matmul(Interval(rows * s[None, :])[None], big * Interval(s[None, :] / s[:, None])[None])
     gram = matmul(transpose(g), g)  # (c·V, m, m) ∋ GᵀG
     mid = 0.5 * (gram.lo + gram.hi)

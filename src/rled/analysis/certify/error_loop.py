@@ -40,7 +40,7 @@ from rled.control.proposition1 import Proposition1, psi
 from rled.core.errors import ParameterError
 from rled.core.interval import Interval
 from rled.core.interval_matrix import inverse, matmul
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, IntArray
 from rled.model.plant import Plant
 from rled.model.rigid_body import FourierDynamics
 
@@ -307,13 +307,11 @@ def rate_vertices(rates: FloatArray) -> FloatArray:
     return np.asarray(signs * rates[None, :])
 
 
-def cells(lo: FloatArray, hi: FloatArray, corners: Interval,
-           ys: FloatArray) -> tuple[FloatArray, FloatArray, Interval, FloatArray]:  # fmt: skip
-    """:meth:`ErrorLoop.enclosure`'s arguments for every q-box (c, n), corner of θ (V, 4,
-    n) and vertex of y (Y, n), in that order: c·V·Y cells."""
-    c, nv, ny = lo.shape[0], corners.lo.shape[0], ys.shape[0]
-    each = nv * ny
-    th = Interval(np.tile(np.repeat(corners.lo, ny, axis=0), (c, 1, 1)),
-                  np.tile(np.repeat(corners.hi, ny, axis=0), (c, 1, 1)))  # fmt: skip
-    return (np.repeat(lo, each, axis=0), np.repeat(hi, each, axis=0), th,
-            np.tile(ys, (c * nv, 1)))  # fmt: skip
+def cells(lo: FloatArray, hi: FloatArray, corners: Interval, ys: FloatArray, owner: IntArray,
+          cell: IntArray) -> tuple[FloatArray, FloatArray, Interval, FloatArray]:  # fmt: skip
+    """:meth:`ErrorLoop.enclosure`'s arguments for the cells k: the q-box ``owner[k]`` of
+    ``lo``, ``hi`` (c, n), the corner ``cell[k] // Y`` of θ (V, 4, n) and the vertex
+    ``cell[k] % Y`` of y (Y, n).  Every cell of every box: ``owner, cell =
+    divmod(arange(c·V·Y), V·Y)``."""
+    v, y = np.divmod(cell, ys.shape[0])
+    return lo[owner], hi[owner], corners[v], ys[y]
