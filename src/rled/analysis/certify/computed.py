@@ -309,37 +309,34 @@ def certify(
         )
     design = Design(loop, np.asarray(scale, dtype=float), corners, np.atleast_2d(samples))
     top = design.largest_alpha()
-    state: dict[str, FloatArray | None] = {"p": design.lyapunov(MARGIN * top)}
+    Found = tuple[ComputedCertificate | None, FloatArray | None]
 
-    def attempt(fraction: float, margin: float) -> ComputedCertificate | None:
-        """The verification at α = fraction·top with the P solved at rate margin·top
-        (room for the enclosures' width), P refined on the q-box of a failure; None: no
-        P."""
-        alpha = fraction * top
-        if margin != MARGIN:
-            state["p"] = design.lyapunov(margin * top)
-        p = state["p"]
+    def attempt(fraction: float, margin: float, p: FloatArray | None) -> Found:
+        """The verification at α = fraction·top with P (solved at rate margin·top: room for
+        the enclosures' width), P refined on the q-box of a failure; the verdict (None: no
+        P) and the P it ended with."""
         if p is None:
-            return None
+            return None, None
         for _ in range(REFINEMENTS):
-            found = _verify(loop, p, design.scale, theta, corners, x0, alpha, band, umax,
-                            max_cells, top)  # fmt: skip
+            found = _verify(loop, p, design.scale, theta, corners, x0, fraction * top, band,
+                            umax, max_cells, top)  # fmt: skip
             if found.holds or not design.add_range(found.q_range):
                 break
             refined = design.lyapunov(margin * top)
             if refined is None:
                 break
-            p = state["p"] = refined
-        return found
+            p = refined
+        return found, p
 
-    first = attempt(LADDER[0], MARGIN)
+    first, p = attempt(LADDER[0], MARGIN, design.lyapunov(MARGIN * top))
     if first is None or not first.holds:
-        fallback = attempt(FALLBACK, 0.5 * (1 + FALLBACK))
+        low = 0.5 * (1 + FALLBACK)
+        fallback, _ = attempt(FALLBACK, low, design.lyapunov(low * top))
         last = fallback if fallback is not None else first
     else:
         last = first
         for fraction in LADDER[1:]:
-            higher = attempt(fraction, MARGIN)
+            higher, p = attempt(fraction, MARGIN, p)
             if higher is None or not higher.holds:
                 break
             last = higher
