@@ -227,6 +227,7 @@ def frontier(
     limit = scenario_umax(sc, umax)
     points: list[FrontierPoint] = []
     total, done = len(radii) * len(deltas), 0
+    by_box: dict[float, tuple[float, float]] = {}  # the computed certificate's, per δ
     for r in radii:
         for d in sorted(deltas):
             unc = sc.uncertainty.scaled(kinds, d)
@@ -253,11 +254,11 @@ def frontier(
                 eps = float(c.epsilon)
                 gains = {k: np.atleast_1d(getattr(c, k)).tolist() for k in GAIN_NAMES}
             bound = measured = math.nan
-            if computed is not None and r == radii[0]:  # the radius is the paper's alone
-                bound, measured = _computed(replace(sc, uncertainty=unc), limit,
-                                            replace(computed, seed=seed))  # fmt: skip
-            elif computed is not None:
-                bound, measured = _same_box(points, d)
+            if computed is not None:  # one per box: it does not depend on the radius r
+                if d not in by_box:
+                    by_box[d] = _computed(replace(sc, uncertainty=unc), limit,
+                                          replace(computed, seed=seed))  # fmt: skip
+                bound, measured = by_box[d]
             points.append(
                 FrontierPoint(
                     delta=d, kinds=kinds, radius=r, umax=limit, max_epsilon=cap.max_epsilon,
@@ -281,13 +282,6 @@ def _computed(sc: Scenario, supply: float, settings: SearchSettings) -> tuple[fl
     except RLEDError:
         return math.inf, math.inf
     return float(found.certificate.settling_bound), float(np.max(found.verdict.settling))
-
-
-def _same_box(points: Sequence[FrontierPoint], delta: float) -> tuple[float, float]:
-    """The computed columns of the first radius's point at ``delta`` (the computed
-    certificate does not depend on the paper's radius r)."""
-    first = next(p for p in points if p.delta == delta)
-    return first.computed_bound, first.computed_settling
 
 
 def largest_uncertainty(points: Sequence[FrontierPoint], target: float) -> dict[float, float]:
