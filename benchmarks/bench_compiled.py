@@ -242,9 +242,13 @@ def python_loop() -> None:
     first = run()  # compiled or loaded, not timed
     typed = best_time(run, repeat=3)
     wrapped = KernelSet.callbacks
-    KernelSet.callbacks = property(  # type: ignore[method-assign]  # the baseline: raw cfuncs
-        lambda self: (*(c.cfunc for c in self.module.callbacks()[:3]), self.module.callbacks()[3])
-    )
+
+    def raw_cfuncs(self: KernelSet) -> tuple[object, ...]:  # the baseline
+        kern = self.module.callbacks()
+        lu = self.linear.callbacks()
+        return (*(c.cfunc for c in kern[:3]), kern[3], *(c.cfunc for c in lu))
+
+    KernelSet.callbacks = property(raw_cfuncs)  # type: ignore[method-assign, assignment]
     try:
         raw = best_time(run, repeat=3)
         same = np.array_equal(run().q, first.q)

@@ -3,54 +3,86 @@
 Run by hand: ``python benchmarks/bench_montecarlo.py [--small 1000 --large 3000]``.  The
 paper's Section 4 scenario with its ±10 % motor box, on 2 worker processes (the CLI's
 default), CSV, metrics, histograms and all, for each tolerance and each path: LSODA
-(``simulation.method = "LSODA"``, the compiled path before issue 16) is the baseline,
-RODAS on the generated kernels (the default) the path measured.  Each pair is timed in
-this one bench run, each count as a fresh ``rled montecarlo`` process; the marginal rate
+(``simulation.method = "LSODA"``, the compiled path before issue 16) is the first
+baseline; RODAS on the generated kernels with the dense LU of its iteration matrix (the
+default path before the structured LU, :mod:`rled.sim.elimination`; here its kernels'
+``factor`` declines, so RODAS factors densely) the second; RODAS on the generated
+kernels with their structured LU (the default) the path measured.  Each count runs in
+this process through :func:`rled.io.montecarlo.montecarlo`, as the CLI calls it (its
+worker processes fork from this one, so they run the path set here); the marginal rate
 is (large − small) / (t_large − t_small), each time the best of :data:`REPEAT` runs,
-which removes the start-up (imports, loading numba's cache, the worker pool) common to
-both.  The error column is max |q − q_ref|
-of one Section 4 run at that tolerance on the default path, against rtol 1e-11.
+which removes what both counts share (the worker pool's start, the kernels' load, the
+summary and figures).  The error column is max |q − q_ref| of one Section 4 run at that
+tolerance on the default path, against rtol 1e-11.  Then where a run's time goes: the
+same blocks in this one process, the kernels' share (integration, true peaks and
+metrics, which run together in :func:`rled.sim.entries.summaries`) timed apart from the
+rest (sampling the plants, packing them, the CSV rows).
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
+import contextlib
 import tempfile
 import time
-import tomllib
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
+import numba
 import numpy as np
-import tomli_w
 
 import rled
 from common import machine
+from rled.analysis.montecarlo import runner
+from rled.analysis.montecarlo.sampling import draw, uncertain_parameters
+from rled.io.montecarlo import montecarlo
+from rled.sim import rodas
+from rled.sim.entries import FACTOR, SOLVE, Callback
 
 TOLERANCES = (1e-5, 1e-6)
-METHODS = ("LSODA", None)  # the baseline, then the default (RODAS on generated kernels)
+#: The baselines, then the default (RODAS on generated kernels, structured LU).
+PATHS = ("LSODA", "RODAS+gen, dense LU", "RODAS+gen (default)")
 #: Each count is run this many times and its shortest time kept (the machine is shared).
 REPEAT = 3
 
 
-def scenario_file(folder: Path, rtol: float, method: str | None) -> Path:
-    doc = tomllib.loads(rled.embedded_scenarios()["paper"])
-    doc["simulation"] |= {"rtol": rtol, "atol": rtol}
-    if method is not None:
-        doc["simulation"]["method"] = method
-    path = folder / f"paper_{rtol:g}_{method or 'default'}.toml"
-    path.write_text(tomli_w.dumps(doc))
-    return path
+@numba.cfunc(FACTOR)
+def _declines(a, rec):  # type: ignore[no-untyped-def]
+    return False
 
 
-def run_seconds(scenario: Path, samples: int, out: Path) -> float:
-    command = [str(Path(sys.executable).parent / "rled"), "montecarlo", str(scenario), "--samples",
-               str(samples), "--seed", "1", "--out", str(out), "--workers", "2"]  # fmt: skip
-    start = time.perf_counter()
-    subprocess.run(command, check=True, capture_output=True)
-    return time.perf_counter() - start
+@numba.cfunc(SOLVE)
+def _never(a, rec, b):  # type: ignore[no-untyped-def]
+    pass
+
+
+@contextlib.contextmanager
+def dense_lu() -> Iterator[None]:
+    """Every kernel set's ``factor`` declines while inside: RODAS factors W densely."""
+    saved = rodas.KernelSet.callbacks
+    rodas.KernelSet.callbacks = property(  # type: ignore[method-assign]
+        lambda self: (*self.module.callbacks(), Callback(_declines), Callback(_never))
+    )
+    try:
+        yield
+    finally:
+        rodas.KernelSet.callbacks = saved  # type: ignore[method-assign]
+
+
+def scenario(rtol: float, path: str) -> rled.Scenario:
+    sc = rled.load_scenario("paper")
+    method = "LSODA" if path == "LSODA" else None
+    return replace(sc, solver=replace(sc.solver, rtol=rtol, atol=rtol, method=method))
+
+
+def run_seconds(sc: rled.Scenario, samples: int, path: str) -> float:
+    with tempfile.TemporaryDirectory() as tmp, (
+        dense_lu() if "dense" in path else contextlib.nullcontext()
+    ):  # fmt: skip
+        start = time.perf_counter()
+        montecarlo(sc, samples=samples, seed=1, out=Path(tmp) / "mc", workers=2)
+        return time.perf_counter() - start
 
 
 def section4_error(rtol: float) -> float:
@@ -66,6 +98,36 @@ def section4_error(rtol: float) -> float:
     return float(np.abs(run.q - ref.q).max())
 
 
+def shares(rtol: float, samples: int) -> None:
+    """Per run, in this process: the kernels (integration, peaks, metrics) and the rest."""
+    sc = scenario(rtol, "RODAS+gen (default)")
+    params = uncertain_parameters(sc)
+    blocks = runner.blocks_of(sc, list(enumerate(draw(params, samples, 1))))
+    runner.run_chunk(sc, params, blocks[0])  # loaded, not timed
+    spent = [0.0]
+    inner = rodas.run_summaries
+
+    def timed(*args: object, **kw: object) -> object:
+        start = time.perf_counter()
+        found = inner(*args, **kw)  # type: ignore[arg-type]
+        spent[0] += time.perf_counter() - start
+        return found
+
+    rodas.run_summaries = timed  # type: ignore[assignment]
+    try:
+        start = time.perf_counter()
+        for block in blocks:
+            runner.run_chunk(sc, params, block)
+        total = time.perf_counter() - start
+    finally:
+        rodas.run_summaries = inner
+    kernel = spent[0]
+    print(f"{rtol:>6.0e} one process, per run: {1e3 * total / samples:.3f} ms, of which "
+          f"kernels (integration, peaks, metrics) {1e3 * kernel / samples:.3f} ms "
+          f"({100 * kernel / total:.0f} %), sampling, packing and CSV rows "
+          f"{1e3 * (total - kernel) / samples:.3f} ms")  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--small", type=int, default=1000)
@@ -74,25 +136,26 @@ def main() -> None:
     print(machine())
     print(f"marginal runs/s of rled montecarlo, {args.small} and {args.large} samples, 2 workers")
     print(f"{'rtol':>6} {'path':<22} {'t_small [s]':>11} {'t_large [s]':>11} {'runs/s':>8} "
-          f"{'vs LSODA':>8} {'error [rad]':>11}")  # fmt: skip
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        for rtol in TOLERANCES:
-            rates = {}
-            for method in METHODS:
-                path = scenario_file(folder, rtol, method)
-                run_seconds(path, 50, folder / f"w{rtol}{method}")  # compiles, or loads the cache
-                t_small, t_large = (
-                    min(run_seconds(path, count, folder / f"{count}_{rtol}{method}_{r}")
-                        for r in range(REPEAT))
-                    for count in (args.small, args.large)
-                )  # fmt: skip
-                rates[method] = (args.large - args.small) / (t_large - t_small)
-                name = method or "RODAS+gen (default)"
-                error = f"{section4_error(rtol):.1e}" if method is None else ""
-                print(f"{rtol:>6.0e} {name:<22} {t_small:>11.2f} {t_large:>11.2f} "
-                      f"{rates[method]:>8.0f} {rates[method] / rates['LSODA']:>7.1f}x "
-                      f"{error:>11}")  # fmt: skip
+          f"{'vs LSODA':>8} {'vs dense':>8} {'error [rad]':>11}")  # fmt: skip
+    for rtol in TOLERANCES:
+        rates = {}
+        for path in PATHS:
+            sc = scenario(rtol, path)
+            run_seconds(sc, 50, path)  # compiles, or loads the cache
+            t_small, t_large = (
+                min(run_seconds(sc, count, path) for _ in range(REPEAT))
+                for count in (args.small, args.large)
+            )  # fmt: skip
+            rates[path] = (args.large - args.small) / (t_large - t_small)
+            error = f"{section4_error(rtol):.1e}" if path == PATHS[-1] else ""
+            dense = rates.get(PATHS[1])
+            versus = f"{rates[path] / dense:>7.2f}x" if dense else f"{'':>8}"
+            print(f"{rtol:>6.0e} {path:<22} {t_small:>11.2f} {t_large:>11.2f} "
+                  f"{rates[path]:>8.0f} {rates[path] / rates['LSODA']:>7.1f}x {versus} "
+                  f"{error:>11}")  # fmt: skip
+    print("\nwhere a run's time goes (the default path)")
+    for rtol in TOLERANCES:
+        shares(rtol, args.small)
 
 
 if __name__ == "__main__":

@@ -159,7 +159,7 @@ def test_evaluation_budget_and_wrong_controller(paper: rled.Scenario) -> None:
 
 def test_an_lsoda_failure_holds_the_last_reached_state(paper: rled.Scenario) -> None:
     from rled.sim.compiled import _integrate
-    from rled.sim.generated import generic_module
+    from rled.sim.generated import generic_module, linear_module
     from rled.sim.packing import CompiledModel
     from rled.sim.rodas import KernelSet
 
@@ -170,7 +170,7 @@ def test_an_lsoda_failure_holds_the_last_reached_state(paper: rled.Scenario) -> 
     limits = np.array([1e6, 1e9, 0.0])  # the evaluation budget is not what stops it
     args = (model.params, model.ints, np.zeros((2, 2)), limits, np.empty(2 * w))
     t = np.linspace(0.0, 1.0, 11)
-    found = KernelSet("generic", generic_module(model.kernel))
+    found = KernelSet("generic", generic_module(model.kernel), linear_module())
     Y, _, message, t_stop = _integrate(found, y0.ravel(), t, args, w,
                                        SolverOptions(max_evaluations=5))  # fmt: skip
     assert message.startswith("LSODA: ") and Y.shape == (2, 11, w) and 0.0 < t_stop < 1.0

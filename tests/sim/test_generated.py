@@ -109,6 +109,10 @@ def test_rodas_on_generated_kernels_is_the_path_that_ran(paper: rled.Scenario) -
         traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, solver=opts, **kw)
         assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", kernel)
         assert np.abs(traj.q - ref.q).max() < 1e-8
+        # the generated kernels' structured LU factored W (elimination), the generic
+        # ones' the dense LU
+        structured = traj.stats.nlu_structured
+        assert 0 < structured <= traj.stats.nlu if kernel == "generated" else structured == 0
 
 
 def test_every_loop_runs_on_one_compiled_integrator(paper: rled.Scenario) -> None:
@@ -141,7 +145,9 @@ def test_a_callback_is_its_kernel_to_numba(paper: rled.Scenario, rng: np.random.
     assert module is not None
     wrapped = module.callbacks()
     assert module.callbacks() is wrapped  # made once
-    raw = (*(c.cfunc for c in wrapped[:3]), wrapped[3])
+    lu = generated.linear_module(model.kernel, model.params, model.ints, model.width)
+    raw = (*(c.cfunc for c in wrapped[:3]), wrapped[3], *(c.cfunc for c in lu.callbacks()))
+    wrapped = (*wrapped, *lu.callbacks())
     for cfunc, callback in zip(raw[:3], wrapped[:3], strict=True):
         assert isinstance(callback, entries.Callback) and not isinstance(cfunc, entries.Callback)
         assert numba.typeof(callback) == numba.typeof(cfunc)

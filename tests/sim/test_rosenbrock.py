@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from rled.sim import rosenbrock as ros
-from rled.sim.entries import KERNEL, RECORD_ROWS
+from rled.sim.entries import FACTOR, KERNEL, RECORD_ROWS, SOLVE
 from rled.sim.generated import shared_module
 
 
@@ -41,7 +41,7 @@ def _linear(y, args, out):  # type: ignore[no-untyped-def]
 @numba.njit
 def _solve_linear(a, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyped-def]
     out = np.empty((times.size, y0.size))
-    record, stats = np.zeros(1), np.zeros(5, dtype=np.int64)
+    record, stats = np.zeros(1), np.zeros(ros.COUNTS, dtype=np.int64)
     status, _ = _LINEAR(a, y0, times, rtol, atol, h0, fixed,
                               1e9, 1e300, out, record, stats)  # fmt: skip
     return out, status, stats, record
@@ -90,18 +90,31 @@ def _nothing(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-
     out[0] = 0.0
 
 
+@numba.cfunc(FACTOR)
+def _declines(a, rec):  # type: ignore[no-untyped-def]
+    """A ``factor`` that declines: RODAS's dense LU serves."""
+    return False
+
+
+@numba.cfunc(SOLVE)
+def _no_solve(a, rec, b):  # type: ignore[no-untyped-def]
+    """The ``solve`` of a problem whose ``factor`` declines (never called)."""
+
+
 #: A structure row with n = 1 and nothing else, for the entry's scratch.
 _INTS = np.array([1, 0, 0, 0, 0, 0, 0, 0], dtype=np.int64)
 
 
-def _solve(rhs, jac, exact, p, y0, times, rtol, atol, budget=1e9, limit=1e300):  # type: ignore[no-untyped-def]
-    """``rhs`` (and ``jac`` where ``exact``) from y0 over ``times`` on the shared loop
-    entry: its states, status, counts and the time reached."""
+def _solve(rhs, jac, exact, p, y0, times, rtol, atol, budget=1e9, limit=1e300,  # type: ignore[no-untyped-def]
+           linear=(_declines, _no_solve)):  # fmt: skip
+    """``rhs`` (and ``jac`` where ``exact``; ``linear`` the factor and solve of W) from
+    y0 over ``times`` on the shared loop entry: its states, status, counts and the time
+    reached."""
     out = np.empty((times.size, y0.size))
-    record, stats = np.zeros(RECORD_ROWS), np.zeros(5, dtype=np.int64)
+    record, stats = np.zeros(RECORD_ROWS), np.zeros(ros.COUNTS, dtype=np.int64)
     status, t = shared_module().loop(
         np.asarray(p, dtype=float), _INTS, y0.copy(), times, rtol, atol, 1e-6, budget, limit,
-        out, record, stats, rhs, jac, _nothing, exact,
+        out, record, stats, rhs, jac, _nothing, exact, *linear,
     )  # fmt: skip
     return out, status, stats, t
 
@@ -259,3 +272,57 @@ def test_finite_time_blow_up_is_reported(limit: float, expected: int) -> None:
     assert t == pytest.approx(1.0, abs=1e-5)
     if expected == ros.DIVERGED:  # the state reported is the one beyond the limit
         assert limit < out[-1, 0] == pytest.approx(1.0 / (1.0 - t), rel=1e-3)
+
+
+@numba.cfunc(KERNEL)
+def _matrix(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-untyped-def]
+    """f(y) = A y, A row-major in the parameter row."""
+    for i in range(w):
+        s = 0.0
+        for j in range(w):
+            s += p[i * w + j] * y[j]
+        out[i] = s
+
+
+@numba.cfunc(KERNEL)
+def _matrix_jacobian(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-untyped-def]
+    for k in range(w * w):
+        out[k] = p[k]
+
+
+def _chain() -> np.ndarray:
+    """A stiff chain: node k couples to k ± 1, rates from −1 to −1e4, and a far coupling
+    (0 ↔ 5) that fills in."""
+    w = 6
+    a = np.diag(-np.logspace(0, 4, w)) + np.diag(np.full(w - 1, 3.0), 1)
+    a += np.diag(np.full(w - 1, -2.0), -1)
+    a[0, 5], a[5, 0] = 1.0, -1.5
+    return a
+
+
+def test_a_structured_lu_gives_the_dense_run() -> None:
+    """RODAS with the structured LU written for the Jacobian's structure
+    (rled.sim.elimination) on y' = A y: every W factored by it, and the run the dense
+    LU's to rounding and within 10 tolerances of expm(A t) y₀."""
+    from rled.sim import elimination
+
+    a = _chain()
+    nonzeros = list(zip(*np.nonzero(a), strict=True))
+    plan = elimination.elimination_plan(nonzeros, a.shape[0])
+    text = "\n".join(elimination.factor_source(plan, nonzeros) + elimination.solve_source(plan))
+    space: dict[str, object] = {"math": __import__("math")}
+    exec(text, space)  # the generated code under test
+    linear = (numba.cfunc(FACTOR)(space["factor"]), numba.cfunc(SOLVE)(space["solve"]))
+    y0 = np.linspace(1.0, -1.0, a.shape[0])
+    times = np.linspace(0.0, 3.0, 31)
+    runs = {}
+    for name, pair in (("structured", linear), ("dense", (_declines, _no_solve))):
+        out, status, stats, _ = _solve(_matrix, _matrix_jacobian, True, a.ravel(), y0, times,
+                                       1e-8, 1e-10, linear=pair)  # fmt: skip
+        assert status == 0
+        runs[name] = (out, stats)
+    (out, stats), (dense, dense_stats) = runs["structured"], runs["dense"]
+    assert stats[ros.NSTRUCTURED] == stats[ros.NLU] > 0 and dense_stats[ros.NSTRUCTURED] == 0
+    np.testing.assert_allclose(out, dense, rtol=1e-9, atol=1e-12)
+    exact = np.array([expm(a * t) @ y0 for t in times])
+    assert np.abs(out - exact).max() < 1e-7

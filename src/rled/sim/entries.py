@@ -4,14 +4,17 @@ RODAS integrator (:func:`rled.sim.rosenbrock.make_integrator`), the true-peak ob
 one loop, a batch, and a batch reduced to its metrics.
 
 The RODAS entries are compiled **once for every loop**, not once per loop structure:
-a loop's kernels reach them as values, the tuple ``kern`` = (rhs, jac, voltage, exact)
-of compiled C callbacks of one signature, :data:`KERNEL` (numba's first-class
-functions; ``exact`` says whether ``jac`` is the exact Jacobian or RODAS differences
-``rhs``).  Bound into the integrator instead, the kernels made numba type and lower
-RODAS, its observer and the metrics again for every structure, 25-50 s each (measured,
-issue 27).  An entry that takes ``kern`` is typed by the callbacks' signature alone, so
-its compiled (and cached) code serves every law and robot.  Each factory names its
-closures after what it binds (:func:`rled.sim.rosenbrock.specialised`).
+a loop's kernels reach them as values, the tuple ``kern`` = (rhs, jac, voltage, exact,
+factor, solve) of compiled C callbacks, the first three of one signature,
+:data:`KERNEL` (numba's first-class functions; ``exact`` says whether ``jac`` is the
+exact Jacobian or RODAS differences ``rhs``; ``factor`` and ``solve``, of
+:data:`FACTOR` and :data:`SOLVE`, are the structured LU of RODAS's iteration matrix,
+:mod:`rled.sim.elimination`, or a ``factor`` that declines).  Bound into the integrator
+instead, the kernels made numba type and lower RODAS, its observer and the metrics
+again for every structure, 25-50 s each (measured, issue 27).  An entry that takes
+``kern`` is typed by the callbacks' signatures alone, so its compiled (and cached) code
+serves every law and robot.  Each factory names its closures after what it binds
+(:func:`rled.sim.rosenbrock.specialised`).
 """
 
 from __future__ import annotations
@@ -38,6 +41,10 @@ _INT_POINTER = types.CPointer(types.int64)  # type: ignore[no-untyped-call]
 #: argument made numba count references on every call: measured, 2x the run time).
 KERNEL = types.void(_POINTER, _POINTER, _INT_POINTER, _POINTER, _POINTER, _POINTER,
                     types.int64, types.int64, types.int64, types.int64)  # fmt: skip
+#: A loop's structured LU of W = I/(hγ) − J (:mod:`rled.sim.elimination`) as C
+#: callbacks: ``factor(a, rec) -> bool`` on W (w, w) in place, ``solve(a, rec, b)``.
+FACTOR = types.boolean(_POINTER, _POINTER)
+SOLVE = types.void(_POINTER, _POINTER, _POINTER)
 
 
 class Callback(WrapperAddressProtocol):
@@ -338,8 +345,22 @@ def _exact(args: Any) -> bool:
     return args[4][3]  # type: ignore[no-any-return]
 
 
+@register_jitable(error_model="numpy")
+def _factor(args: Any, mat: FloatArray, rec: FloatArray) -> bool:
+    """W factored in place by the loop's ``factor``, or False (the dense LU serves)."""
+    at: Any = _at
+    return args[4][4](at(mat, 0), at(rec, 0))  # type: ignore[no-any-return]
+
+
+@register_jitable(error_model="numpy")
+def _solve(args: Any, mat: FloatArray, rec: FloatArray, b: FloatArray) -> None:
+    """b ← W⁻¹ b by the loop's ``solve`` callback, on :func:`_factor`'s factors."""
+    at: Any = _at
+    args[4][5](at(mat, 0), at(rec, 0), at(b, 0))
+
+
 #: RODAS over any loop's callbacks, its peaks tracked (:func:`peaks_of`); jitable.
-integrate = make_integrator(_rhs, peaks_of(applied_voltage), _jacobian, _exact)
+integrate = make_integrator(_rhs, peaks_of(applied_voltage), _jacobian, _exact, (_factor, _solve))
 
 
 @register_jitable(error_model="numpy")
@@ -379,7 +400,7 @@ def loops(
     output times, rtol, atol, max_evaluations, divergence_limit, then ``out`` (S, T, w)
     receiving the states, ``records`` (S, 6n) the peaks and energies
     (:data:`RECORD_FIELDS`), ``status`` (S, 2) each loop's integrator code and time
-    reached, ``stats`` (S, 5) its counts; ``kern`` the callbacks.
+    reached, ``stats`` (S, :data:`rled.sim.rosenbrock.COUNTS`) its counts; ``kern`` the callbacks.
     """
     for s in range(P.shape[0]):
         code, t = loop(

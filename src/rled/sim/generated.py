@@ -51,7 +51,14 @@ from rled.core.errors import RLEDWarning
 from rled.core.validation import FloatArray, IntArray
 from rled.model import friction, rigid_body
 from rled.sim import kernels, trace
-from rled.sim.kernel_source import SHARED, generic_source, law_modules, shared_source, source
+from rled.sim.kernel_source import (
+    SHARED,
+    generic_source,
+    law_modules,
+    linear_source,
+    shared_source,
+    source,
+)
 
 #: Largest trace (nodes of f, ∂f/∂y and the voltage) generated unless asked for
 #: (``simulation.kernel = "generated"``).  Beyond it the Jacobian's straight-line code
@@ -299,3 +306,38 @@ def loop_module(
             )
         _kernels[key] = _cached(text)
     return _kernels[key]
+
+
+def linear_module(
+    law: LawKernel | None = None, params: FloatArray | None = None, ints: IntArray | None = None,
+    width: int = 0,
+) -> ModuleType:  # fmt: skip
+    """The module of RODAS's iteration-matrix LU (:func:`rled.sim.kernel_source.
+    linear_source`) for the structure of these loops' traced Jacobian, or, called with
+    no loops (the generic kernels, whose Jacobian is differenced), the one that
+    declines; written and imported once per process, compiled once per machine, and
+    shared by every loop structure with the same Jacobian structure.
+
+    Parameters
+    ----------
+    law : LawKernel, optional
+        The loops' law (they trace: :func:`loop_module` gave their kernels).
+    params, ints : ndarray, optional
+        Their rows and structure.
+    width : int
+        State size w.
+    """
+    nonzeros = None
+    if law is not None and params is not None and ints is not None:
+        found = _trace(law, params, ints, width)[1]
+        assert found is not None  # loop_module gave this structure's kernels
+        jac = found[0][1]
+        nonzeros = [(i, k) for i, row in enumerate(jac) for k, v in enumerate(row)
+                    if isinstance(v, trace.Node) or float(v) != 0.0]  # fmt: skip
+    text = linear_source(nonzeros, width)
+    if text not in _linear:
+        _linear[text] = _cached(text)
+    return _linear[text]
+
+
+_linear: dict[str, ModuleType] = {}

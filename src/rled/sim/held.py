@@ -122,7 +122,7 @@ def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMet
     status = np.zeros((1, 2))
     limits = np.array([math.inf, math.inf, 0.0])
     args = (model.params, model.ints, status, limits, np.empty(w))
-    record, counts = np.zeros(RECORD_ROWS * n), np.zeros(5, dtype=np.int64)
+    record, counts = np.zeros(RECORD_ROWS * n), np.zeros(rosenbrock.COUNTS, dtype=np.int64)
     method, found = plan.integrator, plan.kernels
     rodas_loop, callbacks = found.entries.loop, found.callbacks
 

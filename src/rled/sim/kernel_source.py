@@ -22,7 +22,15 @@ from rled.control import sampled as control_sampled
 from rled.control.protocol import LawKernel
 from rled.core import linalg
 from rled.model import friction, plant, rigid_body
-from rled.sim import entries, kernels, metrics_kernel, rosenbrock, sampled_kernel, trace
+from rled.sim import (
+    elimination,
+    entries,
+    kernels,
+    metrics_kernel,
+    rosenbrock,
+    sampled_kernel,
+    trace,
+)
 
 
 def law_modules(law: LawKernel) -> list[ModuleType]:
@@ -86,18 +94,66 @@ def _callbacks(exact: bool) -> list[str]:
     """``callbacks()``: the module's ``rhs``, ``jac`` and ``voltage`` compiled as
     :data:`rled.sim.entries.KERNEL` callbacks on first use, each handed over as a
     :class:`rled.sim.entries.Callback` (its numba type made once), and whether ``jac``
-    is the exact Jacobian (the shared entries' ``kern``)."""
+    is the exact Jacobian (the shared entries' ``kern`` without the LU's callbacks,
+    :func:`linear_source`)."""
     return [
         "", "", "_CALLBACKS = []", "", "",
         "def callbacks():",
         '    """rhs, jac, voltage as C callbacks (compiled once, cached, typed once), and',
-        '    whether jac is exact: the kern of the shared entry points."""',
+        '    whether jac is exact: the kern of the shared entry points, but the LU."""',
         "    if not _CALLBACKS:",
         '        compiled = numba.cfunc(KERNEL, cache=True, error_model="numpy")',
         "        kernels = (Callback(compiled(f)) for f in (rhs, jac, voltage))",
         f"        _CALLBACKS.append((*kernels, {exact}))",
         "    return _CALLBACKS[0]", "",
     ]  # fmt: skip
+
+
+def linear_source(nonzeros: list[tuple[int, int]] | None, width: int) -> str:
+    """The module of RODAS's iteration-matrix LU for one Jacobian structure
+    (:mod:`rled.sim.elimination`): ``factor`` and ``solve`` as straight-line code and
+    ``callbacks()``, the two compiled as :data:`rled.sim.entries.FACTOR` and
+    :data:`rled.sim.entries.SOLVE` callbacks (the last two of the shared entries'
+    ``kern``).  Where the structure is unknown (``nonzeros`` None: the generic kernels
+    difference the Jacobian) or its factorisation would exceed :data:`MAX_UPDATES`
+    multiply-adds, a ``factor`` that declines, so the dense LU serves.  One module per
+    structure, shared by every loop that has it (numba compiles it once per machine).
+
+    Parameters
+    ----------
+    nonzeros : list of (int, int) or None
+        The Jacobian's entries that may be nonzero.
+    width : int
+        w.
+    """
+    plan = None if nonzeros is None else elimination.elimination_plan(nonzeros, width)
+    if plan is None or elimination.updates(plan) > MAX_UPDATES:
+        body = ["def factor(a, rec):", "    return False", "", "",
+                "def solve(a, rec, b):", "    pass  # never called: factor declines"]  # fmt: skip
+    else:
+        assert nonzeros is not None
+        body = [*elimination.factor_source(plan, nonzeros), "", "",
+                *elimination.solve_source(plan)]  # fmt: skip
+    what = f"RODAS's iteration-matrix LU, w = {width}"
+    return "\n".join([
+        f'"""{what}, made by rled.sim.generated; do not edit."""',
+        f"# built on {_fingerprint(None)}",
+        "import math", "import numba",
+        "from rled.sim.entries import FACTOR, SOLVE, Callback", "", "", *body, "", "",
+        "_CALLBACKS = []", "", "",
+        "def callbacks():",
+        '    """factor and solve as C callbacks (compiled once, cached, typed once)."""',
+        "    if not _CALLBACKS:",
+        '        lu = numba.cfunc(FACTOR, cache=True, error_model="numpy")(factor)',
+        '        lu_solve = numba.cfunc(SOLVE, cache=True, error_model="numpy")(solve)',
+        "        _CALLBACKS.append((Callback(lu), Callback(lu_solve)))",
+        "    return _CALLBACKS[0]", "",
+    ])  # fmt: skip
+
+
+#: The largest structured LU written out (multiply-adds of a factorisation); the
+#: paper's arm needs 30.
+MAX_UPDATES = 4_000
 
 
 def _generic_kernels() -> list[str]:
@@ -142,8 +198,8 @@ def shared_source() -> str:
     sampled = ("sampled", ", ".join(sampled_kernel.ARGUMENTS[:-1]), "sampled_loop")
     for name, arguments, target in (*((n, a, f"entries.{n}") for n, a in _SHARED), sampled):
         lines += ["", "", '@numba.njit(cache=True, error_model="numpy")',
-                  f"def {name}({arguments}, rhs, jac, voltage, exact):",
-                  f"    return {target}({arguments}, (rhs, jac, voltage, exact))"]  # fmt: skip
+                  f"def {name}({arguments}, {_KERN}):",
+                  f"    return {target}({arguments}, ({_KERN}))"]  # fmt: skip
     return "\n".join(_head(None, "RODAS entry points") + lines + [""])
 
 
@@ -157,6 +213,9 @@ _SHARED = (
                   "q_desired, band, results, records, status, stats"),
     ("voltages", "Y, P, ints, U"),
 )  # fmt: skip
+
+#: The callbacks of ``kern``, one argument each.
+_KERN = "rhs, jac, voltage, exact, factor, solve"
 
 #: The names of the shared entry points.
 SHARED = (*(name for name, _ in _SHARED), "sampled")
@@ -229,7 +288,8 @@ def _fingerprint(law: LawKernel | None) -> str:
     (numba's cache checks only the file that holds the function, not what it calls)."""
     key = id(law)
     if key not in _FINGERPRINTS:
-        shared = (entries, rosenbrock, metrics_kernel, sampled_kernel, control_sampled)
+        shared = (entries, rosenbrock, elimination, metrics_kernel, sampled_kernel,
+                  control_sampled)  # fmt: skip
         model = (kernels, entries, rigid_body, plant, friction, linalg)
         sources = shared if law is None else (*model, *law_modules(law))
         text = b"".join(Path(m.__file__ or "").read_bytes() for m in sources)

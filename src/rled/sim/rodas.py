@@ -45,7 +45,8 @@ RODAS_FAILURES = {
 @dataclass(frozen=True, eq=False)
 class KernelSet:
     """The compiled kernels one run calls: a law's generic kernels or those generated
-    for its loop structure (:mod:`rled.sim.generated`).
+    for its loop structure (:mod:`rled.sim.generated`), and the LU of RODAS's iteration
+    matrix for its Jacobian's structure (:mod:`rled.sim.elimination`).
 
     Parameters
     ----------
@@ -53,18 +54,24 @@ class KernelSet:
         Which.
     module : module
         Its kernels: ``callbacks()``, the ``kern`` the shared entry points
-        (:func:`rled.sim.generated.shared_module`) take; the generic module also
-        ``lsoda_rhs`` and ``lsoda_jacobian``, a generated one ``jacobian``.
+        (:func:`rled.sim.generated.shared_module`) take but the LU's; the generic module
+        also ``lsoda_rhs`` and ``lsoda_jacobian``, a generated one ``jacobian``.
+    linear : module
+        The LU's ``callbacks()`` (:func:`rled.sim.generated.linear_module`): the
+        structured one of a generated module's Jacobian, or, for the generic kernels,
+        one that declines (the dense LU serves).
     """
 
     kind: str
     module: ModuleType
+    linear: ModuleType
 
     @property
     def callbacks(self) -> tuple[Any, ...]:
-        """The ``kern`` tuple (rhs, jac, voltage, exact) of :mod:`rled.sim.entries`,
-        compiled on first use, the kernels as :class:`rled.sim.entries.Callback`."""
-        return tuple(self.module.callbacks())
+        """The ``kern`` tuple (rhs, jac, voltage, exact, factor, solve) of
+        :mod:`rled.sim.entries`, compiled on first use, the kernels as
+        :class:`rled.sim.entries.Callback`."""
+        return (*self.module.callbacks(), *self.linear.callbacks())
 
     @property
     def entries(self) -> Any:
@@ -103,7 +110,7 @@ def run_rodas(
     Y = np.empty((S, t_eval.size, w))
     records = np.zeros((S, RECORD_ROWS * n))
     status = np.zeros((S, 2))
-    counts = np.zeros((S, 5), dtype=np.int64)
+    counts = np.zeros((S, rosenbrock.COUNTS), dtype=np.int64)
     kernels.entries.loops(
         params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit, Y, records, status, counts,
@@ -146,7 +153,7 @@ def run_summaries(
     rows = np.empty((S, len(FIELDS), n))
     records = np.zeros((S, RECORD_ROWS * n))
     status = np.zeros((S, 2))
-    counts = np.zeros((S, 5), dtype=np.int64)
+    counts = np.zeros((S, rosenbrock.COUNTS), dtype=np.int64)
     kernels.entries.summaries(
         params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit,
@@ -168,7 +175,7 @@ def _outcomes(
            SolverStats]:  # fmt: skip
     """Each loop's failure, peaks and energy (S, n; NaN where it failed), and the batch's
     work, from RODAS's status (S, 2), records (S, 6n, :data:`rled.sim.entries.
-    RECORD_FIELDS`) and counts (S, 5)."""
+    RECORD_FIELDS`) and counts (S, :data:`rled.sim.rosenbrock.COUNTS`)."""
     errors: list[SimulationError | None] = []
     for code, t_stop in status:
         if code == 0:
@@ -192,7 +199,7 @@ def _outcomes(
         method=f"{METHOD}, {kernel} kernel",
         rtol=options.rtol, atol=options.atol,
         nfev=int(total[rosenbrock.NFEV]), njev=int(total[rosenbrock.NJEV]),
-        nlu=int(total[rosenbrock.NLU]),
+        nlu=int(total[rosenbrock.NLU]), nlu_structured=int(total[rosenbrock.NSTRUCTURED]),
     )  # fmt: skip
     failed = np.array([e is not None for e in errors], dtype=bool)
     energy = np.where(failed[:, None], np.nan, rec[:, ENERGY])
@@ -245,8 +252,9 @@ def resolved_method(options: SolverOptions, model: CompiledModel) -> tuple[str, 
                 "'generic'"
             )
     found = (
-        KernelSet("generated", module) if module is not None
-        else KernelSet("generic", generated.generic_module(law))
+        KernelSet("generated", module, generated.linear_module(law, params, ints, width))
+        if module is not None
+        else KernelSet("generic", generated.generic_module(law), generated.linear_module())
     )  # fmt: skip
     if options.method is not None:
         return str(options.method), found

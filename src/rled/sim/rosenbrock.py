@@ -22,6 +22,9 @@ on [t₀, t₀ + h], θ = (t − t₀)/h:
 The Jacobian is the caller's ``jacobian`` where it gives one (derived from the same
 definition as ``fun``: :mod:`rled.sim.generated`), else forward differences of ``fun``
 itself (RODAS's increment √(10⁻¹⁶ max(10⁻⁵, |y_k|))).
+W is factored by the caller's structured LU where it gives one and accepts the
+factorisation (:mod:`rled.sim.elimination`: a generated loop's, on its Jacobian's
+structure), else by dense LU with partial pivoting.
 
 Everything here is ``register_jitable``: :func:`make_integrator` binds a right-hand
 side ``fun(y, args, out)`` and a step observer ``observe(t0, h, cont, args, record)``
@@ -37,6 +40,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from rled.core.validation import FloatArray
+from rled.sim.elimination import dense_factor, dense_solve
 
 # Hairer & Wanner (1996), RODAS, ROCOE with METH = 1.
 GAMMA = 0.25
@@ -69,8 +73,10 @@ UROUND = 1e-16
 
 #: Status codes of :func:`integrate` (0: reached the end).
 DIVERGED, BUDGET, STEP_UNDERFLOW, SINGULAR = 1, 2, 3, 4
-#: ``stats`` entries: right-hand sides, Jacobians, LU decompositions, accepted, rejected.
-NFEV, NJEV, NLU, NACCEPT, NREJECT = range(5)
+#: ``stats`` entries: right-hand sides, Jacobians, LU decompositions, accepted, rejected,
+#: LU decompositions by the caller's structured factorisation; and their number.
+NFEV, NJEV, NLU, NACCEPT, NREJECT, NSTRUCTURED = range(6)
+COUNTS = 6
 
 
 @register_jitable(error_model="numpy")
@@ -92,53 +98,19 @@ def dense_value(cont: FloatArray, theta: float, out: FloatArray) -> None:
 
 
 @register_jitable(error_model="numpy")
-def _lu(a: FloatArray, piv: np.ndarray) -> bool:
-    """LU with partial pivoting in place (Doolittle, unit lower factor below the
-    diagonal); False if a pivot vanishes."""
-    w = a.shape[0]
-    for k in range(w):
-        p = k
-        big = abs(a[k, k])
-        for i in range(k + 1, w):
-            if abs(a[i, k]) > big:
-                big, p = abs(a[i, k]), i
-        piv[k] = p
-        if big == 0.0:
-            return False
-        if p != k:
-            for j in range(w):
-                a[k, j], a[p, j] = a[p, j], a[k, j]
-        inv = 1.0 / a[k, k]
-        for i in range(k + 1, w):
-            a[i, k] *= inv
-            f = a[i, k]
-            if f != 0.0:
-                for j in range(k + 1, w):
-                    a[i, j] -= f * a[k, j]
-    return True
-
-
-@register_jitable(error_model="numpy")
-def _solve(a: FloatArray, piv: np.ndarray, b: FloatArray) -> None:
-    """b ← A⁻¹ b with the factors of :func:`_lu`."""
-    w = a.shape[0]
-    for k in range(w):
-        p = piv[k]
-        if p != k:
-            b[k], b[p] = b[p], b[k]
+def _iteration_matrix(jac: FloatArray, h: float, out: FloatArray) -> None:
+    """W = I/(hγ) − J into ``out``."""
+    inv = 1.0 / (h * GAMMA)
+    w = jac.shape[0]
     for i in range(w):
-        s = b[i]
-        for j in range(i):
-            s -= a[i, j] * b[j]
-        b[i] = s
-    for i in range(w - 1, -1, -1):
-        s = b[i]
-        for j in range(i + 1, w):
-            s -= a[i, j] * b[j]
-        b[i] = s / a[i, i]
+        for j in range(w):
+            out[i, j] = -jac[i, j]
+        out[i, i] += inv
 
 
-def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = None) -> Any:
+def make_integrator(
+    fun: Any, observe: Any, jacobian: Any = None, exact: Any = None, linear: Any = None
+) -> Any:
     """RODAS specialised for a right-hand side and a step observer (module docstring).
 
     The functions are bound here, so the integrator is plain compiled code with no call
@@ -162,6 +134,12 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = N
     exact : compiled function, optional
         ``exact(args) -> bool``: whether to call ``jacobian`` for these ``args`` (else
         forward differences), decided at run time; without it, always.
+    linear : tuple of compiled functions, optional
+        ``(factor, solve)`` for W = I/(hγ) − J: ``factor(args, mat, rec) -> bool``
+        factors ``mat`` (w, w) in place, or returns False (``mat`` spoilt), and
+        ``solve(args, mat, rec, b)`` solves with its factors, ``rec`` (w,) its scratch
+        (:mod:`rled.sim.elimination`'s structured LU).  Where it declines, and without
+        it, dense LU with partial pivoting.
 
     Returns
     -------
@@ -204,43 +182,64 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = N
     _jacobian = _differences if jacobian is None else (_exact if exact is None else _either)
 
     @register_jitable(error_model="numpy")
+    def _declined(args: Any, mat: FloatArray, rec: FloatArray) -> bool:
+        """No structured factorisation: the dense one serves."""
+        return False
+
+    @register_jitable(error_model="numpy")
+    def _unused(args: Any, mat: FloatArray, rec: FloatArray, b: FloatArray) -> None:
+        """Never called: :func:`_declined` declines every factorisation."""
+
+    _factor, _structured_solve = (_declined, _unused) if linear is None else linear
+
+    @register_jitable(error_model="numpy")
+    def _solve(args: Any, mat: FloatArray, piv: np.ndarray, rec: FloatArray,
+               structured: bool, b: FloatArray) -> None:  # fmt: skip
+        """b ← W⁻¹ b with this step's factors, structured or dense."""
+        if structured:
+            _structured_solve(args, mat, rec, b)
+        else:
+            dense_solve(mat, piv, b)
+
+    @register_jitable(error_model="numpy")
     def _stages(
         args: Any, y: FloatArray, ynew: FloatArray, dy0: FloatArray, dy: FloatArray,
-        k: FloatArray, mat: FloatArray, piv: np.ndarray, h: float,
+        k: FloatArray, mat: FloatArray, piv: np.ndarray, rec: FloatArray, structured: bool,
+        h: float,
     ) -> None:  # fmt: skip
         """The six stages of one step (module docstring): k (6, w), and y₁ into ``ynew``."""
         w = y.shape[0]
         # stage 1
         k[0] = dy0
-        _solve(mat, piv, k[0])
+        _solve(args, mat, piv, rec, structured, k[0])
         # stage 2
         for i in range(w):
             ynew[i] = y[i] + A21 * k[0, i]
         fun(ynew, args, dy)
         for i in range(w):
             k[1, i] = dy[i] + C21 / h * k[0, i]
-        _solve(mat, piv, k[1])
+        _solve(args, mat, piv, rec, structured, k[1])
         # stage 3
         for i in range(w):
             ynew[i] = y[i] + A31 * k[0, i] + A32 * k[1, i]
         fun(ynew, args, dy)
         for i in range(w):
             k[2, i] = dy[i] + (C31 * k[0, i] + C32 * k[1, i]) / h
-        _solve(mat, piv, k[2])
+        _solve(args, mat, piv, rec, structured, k[2])
         # stage 4
         for i in range(w):
             ynew[i] = y[i] + A41 * k[0, i] + A42 * k[1, i] + A43 * k[2, i]
         fun(ynew, args, dy)
         for i in range(w):
             k[3, i] = dy[i] + (C41 * k[0, i] + C42 * k[1, i] + C43 * k[2, i]) / h
-        _solve(mat, piv, k[3])
+        _solve(args, mat, piv, rec, structured, k[3])
         # stage 5 (its argument is the last of the a-rows; then the embedded solution)
         for i in range(w):
             ynew[i] = y[i] + A51 * k[0, i] + A52 * k[1, i] + A53 * k[2, i] + A54 * k[3, i]
         fun(ynew, args, dy)
         for i in range(w):
             k[4, i] = dy[i] + (C51 * k[0, i] + C52 * k[1, i] + C53 * k[2, i] + C54 * k[3, i]) / h
-        _solve(mat, piv, k[4])
+        _solve(args, mat, piv, rec, structured, k[4])
         for i in range(w):
             ynew[i] += k[4, i]
         # stage 6: the solution, and k₆ the error estimate
@@ -248,7 +247,7 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = N
         for i in range(w):
             k1, k2, k3, k4, k5 = k[0, i], k[1, i], k[2, i], k[3, i], k[4, i]
             k[5, i] = dy[i] + (C61 * k1 + C62 * k2 + C63 * k3 + C64 * k4 + C65 * k5) / h
-        _solve(mat, piv, k[5])
+        _solve(args, mat, piv, rec, structured, k[5])
         for i in range(w):
             ynew[i] += k[5, i]
 
@@ -284,7 +283,7 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = N
             reached hold the last state (for :data:`DIVERGED`, the one beyond the limit).
         record : ndarray
             The observer's accumulator.
-        stats : ndarray, int64, shape (5,)
+        stats : ndarray, int64, shape (:data:`COUNTS`,)
             Receives the counts (:data:`NFEV`, …).
 
         Returns
@@ -301,7 +300,7 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = N
         k = np.empty((6, w))
         cont = np.zeros((4, w))  # the start is observed through cont[1] alone
         jac, mat = np.empty((w, w)), np.empty((w, w))
-        piv = np.empty(w, dtype=np.int64)
+        piv, rec = np.empty(w, dtype=np.int64), np.empty(w)
         stats[:] = 0
         t, t_end = times[0], times[-1]
         out[0] = y
@@ -326,13 +325,13 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = N
             stats[NJEV] += 1
             singular = 0
             while True:  # stages, repeated with a smaller h after a rejection
-                inv = 1.0 / (h * GAMMA)
-                for i in range(w):
-                    for j in range(w):
-                        mat[i, j] = -jac[i, j]
-                    mat[i, i] += inv
+                _iteration_matrix(jac, h, mat)
                 stats[NLU] += 1
-                if not _lu(mat, piv):
+                structured = _factor(args, mat, rec)
+                stats[NSTRUCTURED] += structured
+                if not structured:
+                    _iteration_matrix(jac, h, mat)
+                if not (structured or dense_factor(mat, piv)):
                     singular += 1
                     if singular >= 5:
                         out[nxt:] = y
@@ -340,7 +339,7 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = N
                     h *= 0.5
                     reject, last = True, False
                     continue
-                _stages(args, y, ynew, dy0, dy, k, mat, piv, h)
+                _stages(args, y, ynew, dy0, dy, k, mat, piv, rec, structured, h)
                 stats[NFEV] += 5
                 err = 0.0
                 for i in range(w):
@@ -398,7 +397,7 @@ def make_integrator(fun: Any, observe: Any, jacobian: Any = None, exact: Any = N
         out[nxt:] = y
         return 0, t
 
-    for f in (_differences, _exact, _either, _stages):
+    for f in (_differences, _exact, _either, _declined, _unused, _solve, _stages):
         specialised(f, fun)
     return specialised(integrate, fun)
 

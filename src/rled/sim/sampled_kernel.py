@@ -25,6 +25,7 @@ from numba.extending import register_jitable
 from rled.control import sampled
 from rled.core.validation import FloatArray, IntArray
 from rled.sim.entries import ENERGY, RECORD_ROWS, applied_voltage, loop, loop_args
+from rled.sim.rosenbrock import COUNTS
 
 sampled.compiled_step()  # registers the Tustin recursion for the compiled loop below
 
@@ -64,7 +65,7 @@ def sampled_loop(
     Y = np.empty((2, 4 * n))  # the held loop: (i, q, q̇), then the held u
     qm, dqm, u, theta = np.empty(n), np.empty(n), np.empty(n), np.empty(m)
     work = np.zeros((3, n))
-    record, counts = np.zeros(RECORD_ROWS * n), np.zeros(5, dtype=np.int64)
+    record, counts = np.zeros(RECORD_ROWS * n), np.zeros(COUNTS, dtype=np.int64)
     times = np.array([0.0, T])
     args = loop_args(p, ints, kern)
     for k in range(k_start, k_stop):

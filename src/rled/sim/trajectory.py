@@ -68,6 +68,9 @@ class SolverStats:
         Its tolerances.
     nfev, njev, nlu : int
         Right-hand-side and Jacobian evaluations, LU decompositions (0 where not counted).
+    nlu_structured : int
+        Of those, RODAS's made by the structured LU of the loop's generated kernels
+        (:mod:`rled.sim.elimination`); the rest by dense LU with partial pivoting.
     """
 
     solver: str
@@ -80,6 +83,7 @@ class SolverStats:
     nfev: int
     njev: int = 0
     nlu: int = 0
+    nlu_structured: int = 0
 
 
 @dataclass(frozen=True, kw_only=True)
