@@ -327,17 +327,21 @@ def linear_module(
     width : int
         State size w.
     """
+    key: tuple[Any, ...] | None = None
     nonzeros = None
     if law is not None and params is not None and ints is not None:
-        found = _trace(law, params, ints, width)[1]
+        key, found = _trace(law, params, ints, width)
         assert found is not None  # loop_module gave this structure's kernels
+        if key in _linear:  # the structure's plan is made once, not per batch
+            return _linear[key]
         jac = found[0][1]
         nonzeros = [(i, k) for i, row in enumerate(jac) for k, v in enumerate(row)
                     if isinstance(v, trace.Node) or float(v) != 0.0]  # fmt: skip
-    text = linear_source(nonzeros, width)
-    if text not in _linear:
-        _linear[text] = _cached(text)
-    return _linear[text]
+    elif key in _linear:
+        return _linear[key]
+    _linear[key] = _cached(linear_source(nonzeros, width))
+    return _linear[key]
 
 
-_linear: dict[str, ModuleType] = {}
+#: The LU modules by loop structure (``None``: the one that declines).
+_linear: dict[tuple[Any, ...] | None, ModuleType] = {}
