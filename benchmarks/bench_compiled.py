@@ -27,7 +27,12 @@ path:
    cfuncs, which numba types again at every call;
 6. a voltage table played (8 s at 10 kHz, the identification experiment's length),
    best of 3: compiled whole (the default) against the Python loop over the same held
-   plant on the same kernels, and whether the states agree to the bit.
+   plant on the same kernels, and whether the states agree to the bit;
+7. RODAS's iteration matrix W = I/(hγ) − J of the paper's loop (J its exact Jacobian
+   along the Section 4 run), factored and solved six times as a step does: the
+   structured LU written for its Jacobian's structure (:mod:`rled.sim.elimination`)
+   against the dense LU with partial pivoting it replaced, and the largest difference
+   of the solutions.
 """
 
 from __future__ import annotations
@@ -38,7 +43,9 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
+import numba
 import numpy as np
 
 import rled
@@ -48,8 +55,10 @@ from rled.analysis.montecarlo.runner import BATCH
 from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_parameters
 from rled.control.playback import Playback
 from rled.io.montecarlo import montecarlo
-from rled.sim.plan import SampledPath, plan
-from rled.sim.rodas import KernelSet
+from rled.sim import elimination
+from rled.sim.compiled import initial_states
+from rled.sim.plan import CompiledPath, SampledPath, plan
+from rled.sim.rodas import KernelSet, run_rodas
 from rled.sim.zoh import simulate_sampled
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)
@@ -273,12 +282,62 @@ def played() -> None:
     )
 
 
+@numba.njit
+def _lu_steps(W: np.ndarray, factor: Any, solve: Any, structured: bool, N: int) -> np.ndarray:
+    """N factorisations of W, six solves each, by the structured callbacks or densely."""
+    w = W.shape[0]
+    a, rec, piv, b = np.empty((w, w)), np.empty(w), np.empty(w, dtype=np.int64), np.ones(w)
+    for r in range(N):
+        a[:] = W
+        if structured:
+            factor(a.ctypes, rec.ctypes)  # W's factors in place
+        else:
+            elimination.dense_factor(a, piv)
+        for _ in range(6):
+            b[r % w] += 1.0
+            if structured:
+                solve(a.ctypes, rec.ctypes, b.ctypes)
+            else:
+                elimination.dense_solve(a, piv, b)
+    return b
+
+
+def linear_algebra() -> None:
+    print("\n7. W = I/(h gamma) - J of the paper's loop: one LU and six solves")
+    sc = rled.load_scenario("paper")
+    path = plan([sc.plant], [sc.controller], sc.solver)
+    assert isinstance(path, CompiledPath)
+    model, kernels = path.model, path.kernels
+    t_eval = np.linspace(0.0, sc.duration, 5001)
+    y0 = initial_states(model, np.asarray(sc.initial_state, dtype=float))
+    run = run_rodas(model.params, model.ints, y0, t_eval, sc.solver, kernels)
+    states = np.concatenate([run.current[0], run.q[0], run.dq[0],
+                             run.controller_states["states"][0]], axis=1)  # fmt: skip
+    factor, solve = kernels.linear.callbacks()
+    for t, h in ((0.01, 1e-3), (20.0, 1.0)):
+        y = states[int(np.searchsorted(t_eval, t))]
+        J = np.empty((model.width, model.width))
+        kernels.module.jacobian(y, model.params[0].copy(), J)
+        W = np.eye(model.width) / (h * 0.25) - J
+        x, took = {}, {}
+        for structured in (False, True):
+            _lu_steps(W, factor, solve, structured, 10)
+            start = time.perf_counter()
+            _lu_steps(W, factor, solve, structured, 100_000)
+            took[structured] = (time.perf_counter() - start) / 1e5
+            x[structured] = _lu_steps(W, factor, solve, structured, 1)
+        diff = float(np.abs(x[True] - x[False]).max() / np.abs(x[False]).max())
+        print(f"t = {t:>5} s, h = {h:g} s: dense {1e9 * took[False]:>6.0f} ns, structured "
+              f"{1e9 * took[True]:>6.0f} ns, {took[False] / took[True]:.1f}x, "
+              f"solutions differ by {diff:.1e} (relative)")  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--samples", type=int, default=1000)
     parser.add_argument(
         "--only",
-        choices=("single", "montecarlo", "joints", "sampled", "python_loop", "played"),
+        choices=("single", "montecarlo", "joints", "sampled", "python_loop", "played", "lu"),
     )
     args = parser.parse_args()
     print(machine())
@@ -286,7 +345,8 @@ def main() -> None:
         sections = {"single": lambda: single_runs(rled.load_scenario("paper")),
                     "montecarlo": lambda: monte_carlo(rled.load_scenario("paper"), args.samples),
                     "joints": joints, "sampled": sampled,
-                    "python_loop": python_loop, "played": played}  # fmt: skip
+                    "python_loop": python_loop, "played": played,
+                    "lu": linear_algebra}  # fmt: skip
         sections[args.only]()
         return
     sc = rled.load_scenario("paper")
@@ -300,6 +360,7 @@ def main() -> None:
     sampled()
     python_loop()
     played()
+    linear_algebra()
 
 
 if __name__ == "__main__":

@@ -8,8 +8,8 @@ paper's arm: 38 of 121 entries; q' = q̇, the adaptive estimates enter only the
 voltages), its structure is known from the trace (:mod:`rled.sim.generated`), and on
 the pivot order chosen here from that structure alone the factors fill in little,
 so the factorisation and the solve are written out for the structure as code with
-no loops and no index arrays: 4x faster than the dense ones on the paper's loop
-(``benchmarks/bench_compiled.py``).
+no loops and no index arrays: 3.9x faster than the dense ones on the paper's loop
+(``benchmarks/bench_compiled.py --only lu``).
 
 The order is Markowitz's (H. M. Markowitz, "The elimination form of the inverse and its
 application to linear programming", Management Science 3 (1957) 255-269), on the
