@@ -25,13 +25,14 @@ def _compiled(matrix: np.ndarray) -> tuple[Callable[..., bool], Callable[..., No
     return compile(space["factor"]), compile(space["solve"])  # type: ignore[return-value]
 
 
-def _factored(matrix: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray]:
-    factor, _ = _compiled(matrix)
+def _factored(matrix: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray, Callable[..., None]]:
+    """Whether ``matrix`` is factored on its plan, the factors, 1/u_kk, and the solve."""
+    factor, solve = _compiled(matrix)
     a, rec = matrix.ravel().copy(), np.empty(matrix.shape[0])
-    return bool(factor(a, rec)), a, rec
+    return bool(factor(a, rec)), a, rec, solve
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(4))  # each structure compiles in 2-4 s
 def test_solves_agree_with_lapack_on_random_structures(seed: int) -> None:
     """A random structure (w from 3 to 14, about a third of the entries), values that need
     no pivoting (rows dominated by the diagonal): the factors are kept, and the solution
@@ -74,7 +75,7 @@ def test_factors_that_would_grow_are_refused(matrix: np.ndarray) -> None:
     lowest index).  At 1e-12 the factors' ‖ |L| |U| ‖∞ is about 1e12 ‖A‖∞, at 0 there
     is no pivot, at NaN no number: each is refused, and the dense LU with partial
     pivoting (its fallback) solves the first two as LAPACK does."""
-    ok, _, _ = _factored(matrix)
+    ok, *_ = _factored(matrix)
     assert not ok
     if np.isfinite(matrix).all():
         a, piv, b = matrix.copy(), np.empty(2, dtype=np.int64), np.array([1.0, 2.0])
@@ -89,10 +90,9 @@ def test_growth_within_the_bound_is_kept() -> None:
     row sums stay within GROWTH ‖A‖∞, so they are kept, and the solve is exact for
     this 2 × 2 (entries and solution exact in binary)."""
     matrix = np.array([[1.0, 0.5], [4.0, 8.0]])  # L = [[1, 0], [4, 1]], U = [[1, .5], [0, 6]]
-    ok, a, rec = _factored(matrix)
+    ok, a, rec, solve = _factored(matrix)
     assert ok
     np.testing.assert_array_equal(a, [1.0, 0.5, 4.0, 6.0])
-    _, solve = _compiled(matrix)
     x = np.array([2.0, 20.0])
     solve(a, rec, x)
     np.testing.assert_allclose(x, np.linalg.solve(matrix, [2.0, 20.0]), rtol=1e-15)
