@@ -60,8 +60,8 @@ def test_an_arrow_is_ordered_leaves_first_with_no_fill() -> None:
     w = 7
     pattern = [(0, j) for j in range(1, w)] + [(i, 0) for i in range(1, w)]
     plan = elimination.elimination_plan(pattern, w)
-    assert list(plan[1 : 1 + w]) == [*range(1, w - 1), 0, w - 1]
-    assert elimination.updates(plan) == 2 * (w - 1)
+    assert list(plan.order) == [*range(1, w - 1), 0, w - 1]
+    assert plan.updates == 2 * (w - 1)
 
 
 @pytest.mark.parametrize(

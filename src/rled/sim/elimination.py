@@ -23,26 +23,49 @@ partial pivoting instead.  The test bounds the backward error of the solves:
 Numerical Algorithms*, 2nd ed., SIAM (2002), Theorem 9.4), so ‖ΔW‖∞ ≤ γ_{3w}
 GROWTH ‖W‖∞, the bound partial pivoting gives with growth GROWTH.
 
-A plan is one int64 array: w, the order (w), the offsets (w + 1 each) of each pivot's
-rows below it (its multipliers' rows) and of its columns right of it (U's row), then
-those rows and columns, in the state's indices.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 from numba.extending import register_jitable
 
-from rled.core.validation import FloatArray, IntArray
+from rled.core.validation import FloatArray
 
 #: The growth test's bound: factors with ‖ |L| |U| ‖∞ ≤ GROWTH ‖W‖∞ are kept, others
 #: refused (module docstring).
 GROWTH = 10.0
 
 
-def elimination_plan(nonzeros: Iterable[tuple[int, int]], width: int) -> IntArray:
+@dataclass(frozen=True)
+class Plan:
+    """The elimination plan of a w × w matrix (module docstring), in the matrix's own
+    indices.
+
+    Parameters
+    ----------
+    order : tuple of int
+        The pivots, in the order they are eliminated (w).
+    below : tuple of tuple of int
+        Per pivot, the rows below it that it updates (its multipliers' rows).
+    right : tuple of tuple of int
+        Per pivot, the columns right of it (its row of U).
+    """
+
+    order: tuple[int, ...]
+    below: tuple[tuple[int, ...], ...]
+    right: tuple[tuple[int, ...], ...]
+
+    @property
+    def updates(self) -> int:
+        """The multiply-adds of a factorisation on the plan (the length of its code)."""
+        return sum(len(b) * (len(r) + 1) for b, r in zip(self.below, self.right, strict=True))
+
+
+def elimination_plan(nonzeros: Iterable[tuple[int, int]], width: int) -> Plan:
     """The elimination plan of a w × w matrix whose entries outside ``nonzeros`` and the
     diagonal are zero for every value (module docstring).
 
@@ -52,11 +75,6 @@ def elimination_plan(nonzeros: Iterable[tuple[int, int]], width: int) -> IntArra
         (row, column) of the entries that may be nonzero.
     width : int
         w.
-
-    Returns
-    -------
-    ndarray, int64
-        The plan (module docstring).
     """
     full = np.eye(width, dtype=bool)
     for i, j in nonzeros:
@@ -68,41 +86,16 @@ def elimination_plan(nonzeros: Iterable[tuple[int, int]], width: int) -> IntArra
         rows, cols = sub.sum(axis=1), sub.sum(axis=0)
         k = remaining[int(np.argmin((rows - 1) * (cols - 1)))]  # first of the least
         remaining.remove(k)
-        lower = [i for i in remaining if full[i, k]]
-        upper = [j for j in remaining if full[k, j]]
+        lower = tuple(i for i in remaining if full[i, k])
+        upper = tuple(j for j in remaining if full[k, j])
         full[np.ix_(lower, upper)] = True  # the fill
         order.append(k)
         below.append(lower)
         right.append(upper)
-    starts = [np.cumsum([0] + [len(x) for x in lists]) for lists in (below, right)]
-    flat = [j for lists in (below, right) for x in lists for j in x]
-    return np.array([width, *order, *starts[0], *starts[1], *flat], dtype=np.int64)
+    return Plan(order=tuple(order), below=tuple(below), right=tuple(right))
 
 
-def _decode(plan: IntArray) -> tuple[int, list[int], list[list[int]], list[list[int]]]:
-    """w, the pivot order, and each pivot's rows below and columns right of it."""
-    w = int(plan[0])
-    order = [int(k) for k in plan[1 : 1 + w]]
-    lo, up = plan[1 + w : 2 + 2 * w], plan[2 + 2 * w : 3 + 3 * w]
-    first, second = 3 + 3 * w, 3 + 3 * w + int(lo[-1])
-    below = [[int(i) for i in plan[first + lo[m] : first + lo[m + 1]]] for m in range(w)]
-    right = [[int(j) for j in plan[second + up[m] : second + up[m + 1]]] for m in range(w)]
-    return w, order, below, right
-
-
-def updates(plan: IntArray) -> int:
-    """The multiply-adds of a factorisation on the plan (the length of its code).
-
-    Parameters
-    ----------
-    plan : ndarray, int64
-        The plan (:func:`elimination_plan`).
-    """
-    _, _, below, right = _decode(plan)
-    return sum(len(b) * (len(r) + 1) for b, r in zip(below, right, strict=True))
-
-
-def factor_source(plan: IntArray, nonzeros: Iterable[tuple[int, int]]) -> list[str]:
+def factor_source(plan: Plan, nonzeros: Iterable[tuple[int, int]]) -> list[str]:
     """``factor(a, rec)``: the LU of the w × w matrix at the pointer ``a`` (row-major) in
     place on the plan's pivots, straight-line code, 1/u_kk into ``rec``; returns False,
     ``a`` partly factored, where a pivot is zero or not finite or the growth test fails
@@ -110,12 +103,13 @@ def factor_source(plan: IntArray, nonzeros: Iterable[tuple[int, int]]) -> list[s
 
     Parameters
     ----------
-    plan : ndarray, int64
+    plan : Plan
         The plan (:func:`elimination_plan`).
     nonzeros : iterable of (int, int)
         The entries of the matrix that may be nonzero (the plan's, without the fill).
     """
-    w, order, below, right = _decode(plan)
+    order, below, right = plan.order, plan.below, plan.right
+    w = len(order)
     rows: dict[int, list[int]] = {i: [i * w + i] for i in range(w)}
     for i, j in sorted(set(nonzeros)):
         if i != j:
@@ -142,16 +136,17 @@ def factor_source(plan: IntArray, nonzeros: Iterable[tuple[int, int]]) -> list[s
     ]
 
 
-def solve_source(plan: IntArray) -> list[str]:
+def solve_source(plan: Plan) -> list[str]:
     """``solve(a, rec, b)``: b ← A⁻¹ b at the pointers, with the factors of
     :func:`factor_source`'s ``factor`` on the same plan, straight-line code.
 
     Parameters
     ----------
-    plan : ndarray, int64
+    plan : Plan
         The plan (:func:`elimination_plan`).
     """
-    w, order, below, right = _decode(plan)
+    order, below, right = plan.order, plan.below, plan.right
+    w = len(order)
     lines = ["def solve(a, rec, b):"]
     for m, k in enumerate(order):  # L, in pivot order
         lines += [f"    b[{i}] -= a[{i * w + k}] * b[{k}]" for i in below[m]]

@@ -328,18 +328,15 @@ def linear_module(
         State size w.
     """
     key: tuple[Any, ...] | None = None
-    nonzeros = None
+    found: tuple[Any, int] | None = None
     if law is not None and params is not None and ints is not None:
         key, found = _trace(law, params, ints, width)
         assert found is not None  # loop_module gave this structure's kernels
-        if key in _linear:  # the structure's plan is made once, not per batch
-            return _linear[key]
-        jac = found[0][1]
-        nonzeros = [(i, k) for i, row in enumerate(jac) for k, v in enumerate(row)
-                    if isinstance(v, trace.Node) or float(v) != 0.0]  # fmt: skip
-    elif key in _linear:
-        return _linear[key]
-    _linear[key] = _cached(linear_source(nonzeros, width))
+    if key not in _linear:  # the structure's plan is made once, not per batch
+        nonzeros = None
+        if found is not None:
+            nonzeros = [(i, k) for i, k, _ in trace.nonzero_entries(found[0][1])]
+        _linear[key] = _cached(linear_source(nonzeros, width))
     return _linear[key]
 
 

@@ -127,7 +127,7 @@ def linear_source(nonzeros: list[tuple[int, int]] | None, width: int) -> str:
         w.
     """
     plan = None if nonzeros is None else elimination.elimination_plan(nonzeros, width)
-    if plan is None or elimination.updates(plan) > MAX_UPDATES:
+    if plan is None or plan.updates > MAX_UPDATES:
         body = ["def factor(a, rec):", "    return False", "", "",
                 "def solve(a, rec, b):", "    pass  # never called: factor declines"]  # fmt: skip
     else:
@@ -238,8 +238,7 @@ def source(law: LawKernel, outputs: list[Any], jac: list[list[Any]], voltage: li
         Traced applied voltage, length n.
     """
     w = len(outputs)
-    entries = [(i, k, v) for i, row in enumerate(jac) for k, v in enumerate(row)
-               if not (not isinstance(v, trace.Node) and float(v) == 0.0)]  # fmt: skip
+    entries = trace.nonzero_entries(jac)
     rhs = _function("rhs", outputs, [str(i) for i in range(w)])
     jacobian = _function("jac", [v for _, _, v in entries], [str(i * w + k) for i, k, _ in entries],
                          (f"    for k in range({w * w}):", "        out[k] = 0.0"))  # fmt: skip

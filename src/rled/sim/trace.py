@@ -257,6 +257,19 @@ def jacobian(outputs: Sequence[Any], width: int) -> list[list[Any]]:
     ]
 
 
+def nonzero_entries(jac: list[list[Any]]) -> list[tuple[int, int, Any]]:
+    """The entries of a traced Jacobian (:func:`jacobian`) that are not exact zeros, as
+    (row, column, value): where it may be nonzero for some y.
+
+    Parameters
+    ----------
+    jac : list of list of Node or float
+        ∂outputs/∂y.
+    """
+    return [(i, k, v) for i, row in enumerate(jac) for k, v in enumerate(row)
+            if isinstance(v, Node) or float(v) != 0.0]  # fmt: skip
+
+
 def live(outputs: Sequence[Any]) -> list[Node]:
     """The nodes the outputs depend on, in a topological order (by creation).
 
