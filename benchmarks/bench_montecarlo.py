@@ -29,7 +29,6 @@ from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
-import numba
 import numpy as np
 
 import rled
@@ -38,7 +37,7 @@ from rled.analysis.montecarlo import runner
 from rled.analysis.montecarlo.sampling import draw, uncertain_parameters
 from rled.io.montecarlo import montecarlo
 from rled.sim import rodas
-from rled.sim.entries import FACTOR, SOLVE, Callback
+from rled.sim.generated import linear_module
 
 TOLERANCES = (1e-5, 1e-6)
 #: The baselines, then the default (RODAS on generated kernels, structured LU).
@@ -47,22 +46,13 @@ PATHS = ("LSODA", "RODAS+gen, dense LU", "RODAS+gen (default)")
 REPEAT = 3
 
 
-@numba.cfunc(FACTOR)
-def _declines(a, rec):  # type: ignore[no-untyped-def]
-    return False
-
-
-@numba.cfunc(SOLVE)
-def _never(a, rec, b):  # type: ignore[no-untyped-def]
-    pass
-
-
 @contextlib.contextmanager
 def dense_lu() -> Iterator[None]:
-    """Every kernel set's ``factor`` declines while inside: RODAS factors W densely."""
+    """Every kernel set gets the LU module that declines while inside
+    (:func:`rled.sim.generated.linear_module` of no loop): RODAS factors W densely."""
     saved = rodas.KernelSet.callbacks
     rodas.KernelSet.callbacks = property(  # type: ignore[method-assign]
-        lambda self: (*self.module.callbacks(), Callback(_declines), Callback(_never))
+        lambda self: (*self.module.callbacks(), *linear_module().callbacks())
     )
     try:
         yield

@@ -20,7 +20,7 @@ from scipy.linalg import expm
 
 from rled.sim import rosenbrock as ros
 from rled.sim.entries import FACTOR, KERNEL, RECORD_ROWS, SOLVE
-from rled.sim.generated import shared_module
+from rled.sim.generated import linear_module, shared_module
 
 
 @numba.njit
@@ -90,26 +90,16 @@ def _nothing(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-
     out[0] = 0.0
 
 
-@numba.cfunc(FACTOR)
-def _declines(a, rec):  # type: ignore[no-untyped-def]
-    """A ``factor`` that declines: RODAS's dense LU serves."""
-    return False
-
-
-@numba.cfunc(SOLVE)
-def _no_solve(a, rec, b):  # type: ignore[no-untyped-def]
-    """The ``solve`` of a problem whose ``factor`` declines (never called)."""
-
-
 #: A structure row with n = 1 and nothing else, for the entry's scratch.
 _INTS = np.array([1, 0, 0, 0, 0, 0, 0, 0], dtype=np.int64)
 
 
 def _solve(rhs, jac, exact, p, y0, times, rtol, atol, budget=1e9, limit=1e300,  # type: ignore[no-untyped-def]
-           linear=(_declines, _no_solve)):  # fmt: skip
-    """``rhs`` (and ``jac`` where ``exact``; ``linear`` the factor and solve of W) from
-    y0 over ``times`` on the shared loop entry: its states, status, counts and the time
-    reached."""
+           linear=None):  # fmt: skip
+    """``rhs`` (and ``jac`` where ``exact``; ``linear`` the factor and solve of W, else
+    the LU module that declines, so the dense LU serves) from y0 over ``times`` on the
+    shared loop entry: its states, status, counts and the time reached."""
+    linear = linear_module().callbacks() if linear is None else linear
     out = np.empty((times.size, y0.size))
     record, stats = np.zeros(RECORD_ROWS), np.zeros(ros.COUNTS, dtype=np.int64)
     status, t = shared_module().loop(
@@ -316,7 +306,7 @@ def test_a_structured_lu_gives_the_dense_run() -> None:
     y0 = np.linspace(1.0, -1.0, a.shape[0])
     times = np.linspace(0.0, 3.0, 31)
     runs = {}
-    for name, pair in (("structured", linear), ("dense", (_declines, _no_solve))):
+    for name, pair in (("structured", linear), ("dense", None)):
         out, status, stats, _ = _solve(_matrix, _matrix_jacobian, True, a.ravel(), y0, times,
                                        1e-8, 1e-10, linear=pair)  # fmt: skip
         assert status == 0
