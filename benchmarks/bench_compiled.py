@@ -2,9 +2,9 @@
 
 Run by hand: ``python benchmarks/bench_compiled.py [--samples 1000]``.  Everything is
 timed in this one process (and its worker pool), on the paper's Section 4 scenario, for
-the compiled path under LSODA, under RODAS on the generic kernels (forward-difference
-Jacobian) and under RODAS on the generated kernels (issue 16), against the reference
-path:
+the compiled path under LSODA, under RODAS5P on the generic kernels (forward-difference
+Jacobian), under Hairer-Wanner's RODAS on the generated kernels (issue 16; the default
+before RODAS5P) and under RODAS5P on them (the default), against the reference path:
 
 1. one 50 s run: the reference path (``solve_ivp`` LSODA, Python right-hand side) is the
    baseline; accuracy is max |q − q_ref| against a reference run at rtol 1e-11, on the
@@ -16,10 +16,10 @@ path:
    and 6 (the UR5 scenario), compiled and reference, at rtol 1e-8 and at 1e-6 (the
    tolerance that keeps the Section 4 run within 1e-6 rad), best of 3 (the reference
    path one run);
-4. the sampled-data loop (T = 1 ms, 10 s, best of 3 after compiling): under RODAS
-   (generic or generated kernels) the loop compiled whole (regulator and plant); under
-   LSODA the compiled plant in the Python loop (the path of issue 16's baseline); on
-   the reference path the Python plant;
+4. the sampled-data loop (T = 1 ms, 10 s, best of 3 after compiling): under a
+   Rosenbrock method (generic or generated kernels) the loop compiled whole (regulator
+   and plant); under LSODA the compiled plant in the Python loop (the path of issue
+   16's baseline); on the reference path the Python plant;
 5. a law in Python on the held plant's RODAS kernels (a 1 s voltage table played at
    10 kHz in the Python loop, as any law without a compiled whole form runs: one call
    of the shared ``loop`` entry a hold), best of 3: the kernels handed over as
@@ -28,7 +28,7 @@ path:
 6. a voltage table played (8 s at 10 kHz, the identification experiment's length),
    best of 3: compiled whole (the default) against the Python loop over the same held
    plant on the same kernels, and whether the states agree to the bit;
-7. RODAS's iteration matrix W = I/(hγ) − J of the paper's loop (J its exact Jacobian
+7. RODAS5P's iteration matrix W = I/(hγ) − J of the paper's loop (J its exact Jacobian
    along the Section 4 run), factored and solved six times as a step does: the
    structured LU written for its Jacobian's structure (:mod:`rled.sim.elimination`)
    against the dense LU with partial pivoting it replaced, and the largest difference
@@ -59,6 +59,7 @@ from rled.sim import elimination
 from rled.sim.compiled import initial_states
 from rled.sim.plan import CompiledPath, SampledPath, plan
 from rled.sim.rodas import KernelSet, run_rodas
+from rled.sim.tableaus import RODAS5P
 from rled.sim.zoh import simulate_sampled
 
 TIGHT = rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13)
@@ -67,11 +68,12 @@ DATA = Path(__file__).parent.parent / "tests" / "data"
 
 
 #: The paths timed, as (path, method, kernel): the reference path (the baseline), then
-#: the compiled path under LSODA, RODAS on the generic kernels and RODAS on the generated
-#: ones.
+#: the compiled path under LSODA, RODAS5P on the generic kernels, RODAS and RODAS5P on the
+#: generated ones.
 PATHS = (
     ("reference", None, "generic"), ("compiled", "LSODA", "generic"),
-    ("compiled", "RODAS", "generic"), ("compiled", "RODAS", "generated"),
+    ("compiled", "RODAS5P", "generic"), ("compiled", "RODAS", "generated"),
+    ("compiled", "RODAS5P", "generated"),
 )  # fmt: skip
 
 
@@ -99,7 +101,7 @@ def single_runs(sc: rled.Scenario) -> None:
     ]
     print("\n1. one 50 s run (best of 3); error = max |q - q_ref| over nominal + 5 perturbed")
     print(
-        f"{'rtol':>6} {'atol':>6} {'path':<15} {'time [ms]':>10} {'speed-up':>9} "
+        f"{'rtol':>6} {'atol':>6} {'path':<19} {'time [ms]':>10} {'speed-up':>9} "
         f"{'error [rad]':>12}"
     )
     for rtol, atol in TOLERANCES:
@@ -114,14 +116,14 @@ def single_runs(sc: rled.Scenario) -> None:
             name = label(path, method, kernel)
             ratio = times["reference"] / times[name]
             print(
-                f"{rtol:>6.0e} {atol:>6.0e} {name:<15} {1e3 * times[name]:>10.2f} "
+                f"{rtol:>6.0e} {atol:>6.0e} {name:<19} {1e3 * times[name]:>10.2f} "
                 f"{ratio:>8.1f}x {err:>12.2e}"
             )
 
 
 def monte_carlo(sc: rled.Scenario, samples: int) -> None:
     print(f"\n2. montecarlo on 2 workers (batches of {BATCH} on the compiled path)")
-    print(f"{'rtol':>6} {'atol':>6} {'path':<15} {'samples':>8} {'runs/s':>8} {'speed-up':>9}")
+    print(f"{'rtol':>6} {'atol':>6} {'path':<19} {'samples':>8} {'runs/s':>8} {'speed-up':>9}")
     params = uncertain_parameters(sc)
     for rtol, atol in TOLERANCES:
         rate = {}
@@ -134,13 +136,13 @@ def monte_carlo(sc: rled.Scenario, samples: int) -> None:
                 montecarlo(s, samples=n, seed=1, out=Path(tmp) / "mc", workers=2)
                 rate[name] = n / (time.perf_counter() - start)
             print(
-                f"{rtol:>6.0e} {atol:>6.0e} {name:<15} {n:>8} {rate[name]:>8.1f} "
+                f"{rtol:>6.0e} {atol:>6.0e} {name:<19} {n:>8} {rate[name]:>8.1f} "
                 f"{rate[name] / rate['reference']:>8.1f}x"
             )
         # accuracy of a compiled batch on perturbed plants, against tight references
         values = draw(params, BATCH, seed=1)
         plants = [sample_scenario(sc, params, v).plant for v in values]
-        opts = rled.SolverOptions(method="RODAS", rtol=rtol, atol=atol)
+        opts = rled.SolverOptions(method="RODAS5P", rtol=rtol, atol=atol)
         runs = rled.simulate_many(
             plants, [sc.controller] * BATCH, sc.initial_state, duration=sc.duration, solver=opts
         ).outcomes()
@@ -152,7 +154,7 @@ def monte_carlo(sc: rled.Scenario, samples: int) -> None:
             assert isinstance(r, rled.Trajectory)
             err = max(err, float(np.abs(r.q - ref.q).max()))
         print(
-            f"{'':>6} {'':>6} RODAS+gen batch: max |q - q_ref| on 10 perturbed samples "
+            f"{'':>6} {'':>6} RODAS5P+gen batch: max |q - q_ref| on 10 perturbed samples "
             f"{err:.2e} rad"
         )
 
@@ -195,15 +197,16 @@ def joints() -> None:
     ]
     for rtol, atol in reversed(TOLERANCES):
         print(f"\n3. cost per simulated second, rtol {rtol:g} (10 s runs, best of 3)")
-        print(f"{'n':>2} {'robot':<28} {'RODAS+gen':>10} {'RODAS':>8} {'LSODA':>8} "
-              f"{'reference':>10} [ms per simulated s]")  # fmt: skip
+        print(f"{'n':>2} {'robot':<28} {'RODAS5P+gen':>11} {'RODAS+gen':>10} "
+              f"{'RODAS5P':>8} {'LSODA':>8} {'reference':>10} [ms per simulated s]")  # fmt: skip
         for n, name, sc in cases:
             sc = replace(sc, duration=10.0)
             t = [best_time(with_solver(sc, path, rtol, atol, method, kernel).simulate,
                            repeat=1 if path == "reference" else 3)
                  for path, method, kernel in PATHS]  # fmt: skip
-            t_r, t_l, t_c, t_g = (1e3 * x / 10.0 for x in t)
-            print(f"{n:>2} {name:<28} {t_g:>10.2f} {t_c:>8.2f} {t_l:>8.2f} {t_r:>10.1f}")
+            t_r, t_l, t_c, t_4, t_g = (1e3 * x / 10.0 for x in t)
+            print(f"{n:>2} {name:<28} {t_g:>11.2f} {t_4:>10.2f} {t_c:>8.2f} {t_l:>8.2f} "
+                  f"{t_r:>10.1f}")  # fmt: skip
 
 
 def sampled() -> None:
@@ -310,7 +313,7 @@ def linear_algebra() -> None:
     model, kernels = path.model, path.kernels
     t_eval = np.linspace(0.0, sc.duration, 5001)
     y0 = initial_states(model, np.asarray(sc.initial_state, dtype=float))
-    run = run_rodas(model.params, model.ints, y0, t_eval, sc.solver, kernels)
+    run = run_rodas(model.params, model.ints, y0, t_eval, sc.solver, kernels, RODAS5P)
     states = np.concatenate([run.current[0], run.q[0], run.dq[0],
                              run.controller_states["states"][0]], axis=1)  # fmt: skip
     factor, solve = kernels.linear.callbacks()
@@ -318,7 +321,7 @@ def linear_algebra() -> None:
         y = states[int(np.searchsorted(t_eval, t))]
         J = np.empty((model.width, model.width))
         kernels.module.jacobian(y, model.params[0].copy(), J)
-        W = np.eye(model.width) / (h * 0.25) - J
+        W = np.eye(model.width) / (h * RODAS5P.gamma) - J
         x, took = {}, {}
         for structured in (False, True):
             _lu_steps(W, factor, solve, structured, 10)

@@ -4,28 +4,25 @@ Run by hand: ``python benchmarks/bench_montecarlo.py [--small 1000 --large 3000]
 paper's Section 4 scenario with its ±10 % motor box, on 2 worker processes (the CLI's
 default), CSV, metrics, histograms and all, for each tolerance and each path: LSODA
 (``simulation.method = "LSODA"``, the compiled path before issue 16) is the first
-baseline; RODAS on the generated kernels with the dense LU of its iteration matrix (the
-default path before the structured LU, :mod:`rled.sim.elimination`; here its kernels'
-``factor`` declines, so RODAS factors densely) the second; RODAS on the generated
-kernels with their structured LU (the default) the path measured.  Each count runs in
-this process through :func:`rled.io.montecarlo.montecarlo`, as the CLI calls it (its
-worker processes fork from this one, so they run the path set here); the marginal rate
-is (large − small) / (t_large − t_small), each time the best of :data:`REPEAT` runs,
-which removes what both counts share (the worker pool's start, the kernels' load, the
-summary and figures).  The error column is max |q − q_ref| of one Section 4 run at that
-tolerance on the default path, against rtol 1e-11.  Then where a run's time goes: the
-same blocks in this one process, the kernels' share (integration, true peaks and
-metrics, which run together in :func:`rled.sim.entries.summaries`) timed apart from the
-rest (sampling the plants, packing them, the CSV rows).
+baseline; Hairer-Wanner's RODAS (``method = "RODAS"``, the default before RODAS5P) on the
+same generated kernels and structured LU the second; RODAS5P (Steinebach's order 5(4),
+the default) the path measured.  Each count runs in this process through
+:func:`rled.io.montecarlo.montecarlo`, as the CLI calls it (its worker processes fork
+from this one); the marginal rate is (large − small) / (t_large − t_small), each time
+the best of :data:`REPEAT` runs, which removes what both counts share (the worker
+pool's start, the kernels' load, the summary and figures).  The error column is
+max |q − q_ref| of one Section 4 run at that tolerance on that path, against the
+reference path at rtol 1e-11.  Then where a run's time goes: the same blocks in this one
+process, the kernels' share (integration, true peaks and metrics, which run together in
+:func:`rled.sim.entries.summaries`) timed apart from the rest (sampling the plants,
+packing them, the CSV rows).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import tempfile
 import time
-from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
@@ -37,60 +34,38 @@ from rled.analysis.montecarlo import runner
 from rled.analysis.montecarlo.sampling import draw, uncertain_parameters
 from rled.io.montecarlo import montecarlo
 from rled.sim import rodas
-from rled.sim.generated import linear_module
 
 TOLERANCES = (1e-5, 1e-6)
-#: The baselines, then the default (RODAS on generated kernels, structured LU).
-PATHS = ("LSODA", "RODAS+gen, dense LU", "RODAS+gen (default)")
+#: The baselines, then the default (RODAS5P on generated kernels, structured LU): each
+#: the ``simulation.method`` it names.
+PATHS = ("LSODA", "RODAS", "RODAS5P")
 #: Each count is run this many times and its shortest time kept (the machine is shared).
 REPEAT = 3
 
 
-@contextlib.contextmanager
-def dense_lu() -> Iterator[None]:
-    """Every kernel set gets the LU module that declines while inside
-    (:func:`rled.sim.generated.linear_module` of no loop): RODAS factors W densely."""
-    saved = rodas.KernelSet.callbacks
-    rodas.KernelSet.callbacks = property(  # type: ignore[method-assign]
-        lambda self: (*self.module.callbacks(), *linear_module().callbacks())
-    )
-    try:
-        yield
-    finally:
-        rodas.KernelSet.callbacks = saved  # type: ignore[method-assign]
-
-
 def scenario(rtol: float, path: str) -> rled.Scenario:
     sc = rled.load_scenario("paper")
-    method = "LSODA" if path == "LSODA" else None
-    return replace(sc, solver=replace(sc.solver, rtol=rtol, atol=rtol, method=method))
+    return replace(sc, solver=replace(sc.solver, rtol=rtol, atol=rtol, method=path))
 
 
-def run_seconds(sc: rled.Scenario, samples: int, path: str) -> float:
-    with tempfile.TemporaryDirectory() as tmp, (
-        dense_lu() if "dense" in path else contextlib.nullcontext()
-    ):  # fmt: skip
+def run_seconds(sc: rled.Scenario, samples: int) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         montecarlo(sc, samples=samples, seed=1, out=Path(tmp) / "mc", workers=2)
         return time.perf_counter() - start
 
 
-def section4_error(rtol: float) -> float:
-    sc = rled.load_scenario("paper")
+def section4_error(sc: rled.Scenario) -> float:
     ref = rled.simulate(
         sc.plant, sc.controller, sc.initial_state, duration=sc.duration,
         solver=rled.SolverOptions(solver="reference", rtol=1e-11, atol=1e-13),
     )  # fmt: skip
-    run = rled.simulate(
-        sc.plant, sc.controller, sc.initial_state, duration=sc.duration,
-        solver=replace(sc.solver, rtol=rtol, atol=rtol),
-    )  # fmt: skip
-    return float(np.abs(run.q - ref.q).max())
+    return float(np.abs(sc.simulate().q - ref.q).max())
 
 
 def shares(rtol: float, samples: int) -> None:
     """Per run, in this process: the kernels (integration, peaks, metrics) and the rest."""
-    sc = scenario(rtol, "RODAS+gen (default)")
+    sc = scenario(rtol, PATHS[-1])
     params = uncertain_parameters(sc)
     blocks = runner.blocks_of(sc, list(enumerate(draw(params, samples, 1))))
     runner.run_chunk(sc, params, blocks[0])  # loaded, not timed
@@ -125,24 +100,23 @@ def main() -> None:
     args = parser.parse_args()
     print(machine())
     print(f"marginal runs/s of rled montecarlo, {args.small} and {args.large} samples, 2 workers")
-    print(f"{'rtol':>6} {'path':<22} {'t_small [s]':>11} {'t_large [s]':>11} {'runs/s':>8} "
-          f"{'vs LSODA':>8} {'vs dense':>8} {'error [rad]':>11}")  # fmt: skip
+    print(f"{'rtol':>6} {'path':<8} {'t_small [s]':>11} {'t_large [s]':>11} {'runs/s':>8} "
+          f"{'vs LSODA':>8} {'vs RODAS':>8} {'error [rad]':>11}")  # fmt: skip
     for rtol in TOLERANCES:
         rates = {}
         for path in PATHS:
             sc = scenario(rtol, path)
-            run_seconds(sc, 50, path)  # compiles, or loads the cache
+            run_seconds(sc, 50)  # compiles, or loads the cache
             t_small, t_large = (
-                min(run_seconds(sc, count, path) for _ in range(REPEAT))
+                min(run_seconds(sc, count) for _ in range(REPEAT))
                 for count in (args.small, args.large)
             )  # fmt: skip
             rates[path] = (args.large - args.small) / (t_large - t_small)
-            error = f"{section4_error(rtol):.1e}" if path == PATHS[-1] else ""
-            dense = rates.get(PATHS[1])
-            versus = f"{rates[path] / dense:>7.2f}x" if dense else f"{'':>8}"
-            print(f"{rtol:>6.0e} {path:<22} {t_small:>11.2f} {t_large:>11.2f} "
+            rodas = rates.get(PATHS[1])
+            versus = f"{rates[path] / rodas:>7.2f}x" if rodas else f"{'':>8}"
+            print(f"{rtol:>6.0e} {path:<8} {t_small:>11.2f} {t_large:>11.2f} "
                   f"{rates[path]:>8.0f} {rates[path] / rates['LSODA']:>7.1f}x {versus} "
-                  f"{error:>11}")  # fmt: skip
+                  f"{section4_error(sc):>11.1e}")  # fmt: skip
     print("\nwhere a run's time goes (the default path)")
     for rtol in TOLERANCES:
         shares(rtol, args.small)

@@ -8,7 +8,7 @@ peak |u| ≤ 160 V that settle at least 3× faster, found in under 60 s.
 Each seed's search runs twice in this process: as it did before issue 16 (candidates on
 LSODA, the linearisation by central differences of the Python right-hand side, each
 population's certificate in numpy's vectorised interval arithmetic) and as it does now
-(RODAS on the generated kernels, their exact Jacobian, the certificate's compiled
+(RODAS5P on the generated kernels, their exact Jacobian, the certificate's compiled
 kernel); the winners must be the same.
 """
 

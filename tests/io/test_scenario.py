@@ -116,7 +116,7 @@ BAD = [
     (
         "duration = 50.0",
         'duration = 50.0\nmethod = "RK45"',
-        r"simulation\.method must be one of RODAS, LSODA, Radau, BDF; got 'RK45'",
+        r"simulation\.method must be one of RODAS5P, RODAS, LSODA, Radau, BDF; got 'RK45'",
     ),
     (
         "motors = 0.10",

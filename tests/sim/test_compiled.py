@@ -48,7 +48,7 @@ def test_generated_rigid_body_terms_equal_the_robot(
             np.testing.assert_allclose(ours, ref, atol=digits * max(1.0, np.abs(ref).max()))
 
 
-@pytest.mark.parametrize("method", ["RODAS", "LSODA"])
+@pytest.mark.parametrize("method", ["RODAS5P", "RODAS", "LSODA"])
 def test_nominal_paper_run_matches_the_reference(paper: rled.Scenario, method: str) -> None:
     ours = replace(paper, solver=replace(paper.solver, method=method)).simulate()
     theirs = reference(paper).simulate()
@@ -85,7 +85,7 @@ def test_perturbed_batch_matches_each_reference_run(paper: rled.Scenario) -> Non
         assert np.abs(run.q - ref.q).max() < 1e-7
 
 
-@pytest.mark.parametrize("method", ["RODAS", "LSODA"])
+@pytest.mark.parametrize("method", ["RODAS5P", "LSODA"])
 def test_three_joint_robot_matches_the_reference(three: rled.Scenario, method: str) -> None:
     ours = replace(three, solver=replace(three.solver, method=method)).simulate()
     theirs = reference(three).simulate()
@@ -146,7 +146,7 @@ def test_evaluation_budget_and_wrong_controller(paper: rled.Scenario) -> None:
         pack([paper.plant], [source])
     # a compiled integrator or kernel set named for it cannot be honoured: one line
     for opts, named in (
-        (SolverOptions(method="RODAS"), "simulation.method = 'RODAS'"),
+        (SolverOptions(method="RODAS5P"), "simulation.method = 'RODAS5P'"),
         (SolverOptions(kernel="generic"), "simulation.kernel = 'generic'"),
     ):
         message = rf"^{named} names the compiled path, and OpenLoop has no compiled form; drop"
@@ -187,7 +187,7 @@ def test_cli_solver_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert main(["run", "--no-figure", "--out", str(tmp_path / "c")]) == 0
     assert "compiled path ready in" in capsys.readouterr().out
     ran = json.loads((tmp_path / "c" / "manifest.json").read_text())
-    assert (ran["solver"], ran["integrator"], ran["kernel"]) == ("compiled", "RODAS", "generated")
+    assert (ran["solver"], ran["integrator"], ran["kernel"]) == ("compiled", "RODAS5P", "generated")
     assert main(["run", "--no-figure", "--solver", "reference", "--out", str(tmp_path / "r")]) == 0
     assert "compiled path ready" not in capsys.readouterr().out
     ran = json.loads((tmp_path / "r" / "manifest.json").read_text())
@@ -210,7 +210,7 @@ def test_bad_solver_name(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 
 
 @pytest.mark.parametrize(
-    ("method", "tol", "volts"), [("RODAS", 1e-9, 1e-5), ("LSODA", 1e-10, 1e-8)]
+    ("method", "tol", "volts"), [("RODAS5P", 1e-9, 1e-5), ("LSODA", 1e-10, 1e-8)]
 )
 def test_sampled_loop_on_the_compiled_plant_matches_the_reference(
     sampled_paper_text: str, method: str, tol: float, volts: float
@@ -224,7 +224,7 @@ def test_sampled_loop_on_the_compiled_plant_matches_the_reference(
     theirs = reference(sc).simulate()
     assert (ours.stats.integrator, ours.stats.held) == (
         method,
-        "whole" if method == "RODAS" else "compiled",
+        "whole" if method == "RODAS5P" else "compiled",
     )
     assert (theirs.stats.integrator, theirs.stats.held) == ("LSODA", "reference")
     assert np.abs(ours.q - theirs.q).max() < tol

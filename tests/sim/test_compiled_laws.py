@@ -40,7 +40,7 @@ def test_a_compiled_law_is_its_reference_run(kind: str, paper: rled.Scenario) ->
     kw = dict(KW, duration=0.25) if kind == "pi2d" else KW
     ran = rled.simulate(paper.plant, law, paper.initial_state, solver=CLOSE, **kw)  # type: ignore[arg-type]
     ref = rled.simulate(paper.plant, law, paper.initial_state, solver=TIGHT, **kw)  # type: ignore[arg-type]
-    assert (ran.stats.solver, ran.stats.integrator) == ("compiled", "RODAS")
+    assert (ran.stats.solver, ran.stats.integrator) == ("compiled", "RODAS5P")
     assert ref.stats.solver == "reference"
     assert np.abs(ran.q - ref.q).max() < 1e-8
     scale = np.abs(ref.current).max()
@@ -66,7 +66,7 @@ def test_a_law_with_a_model_on_the_generic_kernels(paper: rled.Scenario) -> None
     law = paper.regulator("adaptive_pd")
     ref = rled.simulate(paper.plant, law, paper.initial_state, solver=TIGHT, **KW)
     ran = rled.simulate(paper.plant, law, paper.initial_state, solver=opts, **KW)
-    assert (ran.stats.integrator, ran.stats.kernel) == ("RODAS", "generic")
+    assert (ran.stats.integrator, ran.stats.kernel) == ("RODAS5P", "generic")
     assert np.abs(ran.q - ref.q).max() < 1e-8
 
 

@@ -105,9 +105,9 @@ def test_rodas_on_generated_kernels_is_the_path_that_ran(paper: rled.Scenario) -
     kw = {"duration": 20.0, "output_interval": 0.01}
     ref = rled.simulate(paper.plant, paper.controller, paper.initial_state, solver=TIGHT, **kw)
     for kernel in ("generated", "generic"):
-        opts = rled.SolverOptions(method="RODAS", kernel=kernel)
+        opts = rled.SolverOptions(method="RODAS5P", kernel=kernel)
         traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, solver=opts, **kw)
-        assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", kernel)
+        assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS5P", kernel)
         assert np.abs(traj.q - ref.q).max() < 1e-8
         # the generated kernels' structured LU factored W (elimination), the generic
         # ones' the dense LU
@@ -123,7 +123,7 @@ def test_every_loop_runs_on_one_compiled_integrator(paper: rled.Scenario) -> Non
     pd = controller("pd_gravity", paper.plant, paper.controller)
     runs = [(paper.controller, "generated"), (paper.controller, "generic"), (pd, "generated")]
     for law, kernel in runs:
-        opts = rled.SolverOptions(method="RODAS", kernel=kernel)
+        opts = rled.SolverOptions(method="RODAS5P", kernel=kernel)
         traj = rled.simulate(paper.plant, law, paper.initial_state, duration=0.2, solver=opts)
         assert traj.stats.kernel == kernel
     frozen = paper.controller.q_desired.copy()
@@ -166,9 +166,9 @@ def test_a_loop_that_does_not_trace_keeps_the_generic_kernels(paper: rled.Scenar
     plant = replace(paper.plant, voltage_limit=np.array([120.0, 60.0]))
     model = CompiledModel.pack([plant], laws_of([paper.controller]))
     assert generated.loop_module(model.kernel, model.params, model.ints, model.width) is None
-    opts = rled.SolverOptions(method="RODAS")
+    opts = rled.SolverOptions(method="RODAS5P")
     traj = rled.simulate(plant, paper.controller, paper.initial_state, duration=1.0, solver=opts)
-    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generic")
+    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS5P", "generic")
 
 
 def test_one_kernel_serves_a_box_of_plants(
@@ -178,7 +178,7 @@ def test_one_kernel_serves_a_box_of_plants(
     are read from their rows) and each gets its own run's result."""
     params = uncertain_parameters(paper)
     plants = [sample_scenario(paper, params, v).plant for v in draw(params, 4, seed=3)]
-    opts = rled.SolverOptions(method="RODAS")
+    opts = rled.SolverOptions(method="RODAS5P")
     kw = {"duration": 5.0, "output_interval": 0.01, "solver": opts}
     batch = rled.simulate_many(plants, [paper.controller] * 4, paper.initial_state, **kw)
     for plant, run in zip(plants, batch.outcomes(), strict=True):
@@ -203,12 +203,12 @@ def test_the_sampled_loop_holds_the_plant_on_generated_kernels(paper: rled.Scena
     kernels' result."""
     runs = {}
     for kernel in ("generated", "generic"):
-        opts = rled.SolverOptions(method="RODAS", kernel=kernel)
+        opts = rled.SolverOptions(method="RODAS5P", kernel=kernel)
         law = SampledProposition1(paper.controller, 1e-3)
         runs[kernel] = rled.simulate(paper.plant, law, paper.initial_state, duration=0.5,
                                      output_interval=0.01, solver=opts)  # fmt: skip
         ran = runs[kernel].stats
-        assert (ran.solver, ran.integrator, ran.kernel) == ("sampled", "RODAS", kernel)
+        assert (ran.solver, ran.integrator, ran.kernel) == ("sampled", "RODAS5P", kernel)
     assert np.abs(runs["generated"].q - runs["generic"].q).max() < 1e-9
 
 
@@ -217,14 +217,14 @@ def test_by_default_a_loop_too_large_to_generate_runs_lsoda(paper: rled.Scenario
     LSODA where the trace is too large to compile quickly (the UR5: its Jacobian alone
     is over 20,000 nodes); a named method is honoured either way."""
     ur5 = rled.load_scenario("ur5")
-    for sc, expected in ((paper, "RODAS"), (ur5, "LSODA")):
+    for sc, expected in ((paper, "RODAS5P"), (ur5, "LSODA")):
         traj = rled.simulate(sc.plant, sc.controller, sc.initial_state, duration=0.05,
                              solver=rled.SolverOptions())  # fmt: skip
         assert traj.stats.integrator == expected
-    named = rled.SolverOptions(method="RODAS")
+    named = rled.SolverOptions(method="RODAS5P")
     traj = rled.simulate(ur5.plant, ur5.controller, ur5.initial_state, duration=0.05,
                          solver=named)  # fmt: skip
-    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generic")
+    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS5P", "generic")
 
 
 def test_generated_asked_for_generates_a_loop_of_any_size(
@@ -243,10 +243,11 @@ def test_generated_asked_for_generates_a_loop_of_any_size(
     }  # fmt: skip
     assert runs["auto"].stats.integrator == "LSODA"
     assert (runs["generated"].stats.integrator, runs["generated"].stats.kernel) == (
-        "RODAS",
+        "RODAS5P",
         "generated",
     )
-    assert (runs["generic"].stats.integrator, runs["generic"].stats.kernel) == ("RODAS", "generic")
+    generic = runs["generic"].stats
+    assert (generic.integrator, generic.kernel) == ("RODAS5P", "generic")
     np.testing.assert_array_equal(runs["generated"].q, small.q)
     refused = "kernel must be one of auto, generated, generic; got 'fast'"
     with pytest.raises(rled.ParameterError, match=refused):
@@ -315,7 +316,7 @@ def test_an_unwritable_cache_compiles_into_a_temporary_folder(
     kw = {"duration": 0.1, "output_interval": 0.01}
     with pytest.warns(rled.RLEDWarning, match="cannot write the compiled kernels.*RLED_CACHE_DIR"):
         traj = rled.simulate(paper.plant, paper.controller, paper.initial_state, **kw)
-    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS", "generated")
+    assert (traj.stats.integrator, traj.stats.kernel) == ("RODAS5P", "generated")
     (folder,) = generated._FALLBACK
     assert list(folder.glob("loop_*.py")) and not blocker.with_name("rled").exists()
 

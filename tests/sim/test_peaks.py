@@ -46,7 +46,7 @@ def test_the_fine_solve_sees_what_the_samples_miss(
 
 @pytest.mark.parametrize("interval", [0.01, 0.05])
 @pytest.mark.parametrize(
-    ("solver", "method"), [("compiled", "RODAS"), ("compiled", "LSODA"), ("reference", None)]
+    ("solver", "method"), [("compiled", "RODAS5P"), ("compiled", "LSODA"), ("reference", None)]
 )
 def test_reported_peaks_are_the_signal_s(
     paper: rled.Scenario,
@@ -75,9 +75,9 @@ def test_rodas_peaks_come_from_its_own_steps_to_the_tolerance(
     default rtol 1e-8 they equal the fine Radau solve to 1e-6 relative, with a 0.1 s
     output grid as with a 10 ms one."""
     for interval in (0.01, 0.1):
-        options = replace(paper.solver, method="RODAS")
+        options = replace(paper.solver, method="RODAS5P")
         traj = replace(paper, output_interval=interval, solver=options).simulate()
-        assert traj.stats.integrator == "RODAS" and traj.peaks is not None
+        assert traj.stats.integrator == "RODAS5P" and traj.peaks is not None
         np.testing.assert_allclose(traj.peaks.voltage, fine[0], rtol=1e-6)
         np.testing.assert_allclose(traj.peaks.current, fine[1], rtol=1e-6)
 

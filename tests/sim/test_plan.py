@@ -18,8 +18,9 @@ KW = {"duration": 0.2, "output_interval": 0.01}
 @pytest.mark.parametrize(
     ("options", "kind", "integrator", "kernel"),
     [
-        (rled.SolverOptions(), CompiledPath, "RODAS", "generated"),
-        (rled.SolverOptions(kernel="generic"), CompiledPath, "RODAS", "generic"),
+        (rled.SolverOptions(), CompiledPath, "RODAS5P", "generated"),
+        (rled.SolverOptions(kernel="generic"), CompiledPath, "RODAS5P", "generic"),
+        (rled.SolverOptions(method="RODAS"), CompiledPath, "RODAS", "generated"),
         (rled.SolverOptions(method="LSODA"), CompiledPath, "LSODA", ""),
         (rled.SolverOptions(solver="reference"), ReferencePath, "LSODA", ""),
         (rled.SolverOptions(method="Radau"), ReferencePath, "Radau", ""),
@@ -42,7 +43,7 @@ def test_a_continuous_law_runs_on_the_path_planned(
 @pytest.mark.parametrize(
     ("options", "held", "integrator"),
     [
-        (rled.SolverOptions(), "whole", "RODAS"),
+        (rled.SolverOptions(), "whole", "RODAS5P"),
         (rled.SolverOptions(method="LSODA"), "compiled", "LSODA"),
         (rled.SolverOptions(solver="reference"), "reference", "LSODA"),
     ],

@@ -1,11 +1,12 @@
-"""The RODAS integrator on standard problems, independently of rled's model.
+"""The Rosenbrock integrator on standard problems, with each of its methods (RODAS5P and
+RODAS, :mod:`rled.sim.tableaus`), independently of rled's model.
 
-References: scipy's Radau at tight tolerance, and closed-form solutions.  The problems
-run on the integrator every loop runs on, the shared ``loop`` entry (:mod:`rled.sim.
-entries`), as C callbacks of its one signature, as a loop's kernels reach it; the
-fixed-step order test, which no entry offers, on one integrator bound to its problem
-(:func:`rled.sim.rosenbrock.make_integrator`).  Each bound integrator is a cold compile
-of RODAS, about 30 s, so the suite binds one.
+References: scipy's Radau (and DOP853) at tight tolerance, and closed-form solutions.
+The problems run on the integrator every loop runs on, the shared ``loop`` entry
+(:mod:`rled.sim.entries`), as C callbacks of its one signature, as a loop's kernels
+reach it; the fixed-step order tests, which no entry offers, on one integrator bound to
+its problem (:func:`rled.sim.rosenbrock.make_integrator`).  Each bound integrator is a
+cold compile, about 30 s, so the suite binds one, for y' = A y + B y∘y.
 """
 
 from __future__ import annotations
@@ -21,6 +22,10 @@ from scipy.linalg import expm
 from rled.sim import rosenbrock as ros
 from rled.sim.entries import FACTOR, KERNEL, RECORD_ROWS, SOLVE
 from rled.sim.generated import linear_module, shared_module
+from rled.sim.tableaus import RODAS5P, TABLEAUS, Tableau
+
+#: Every method, each test run with each.
+METHODS = pytest.mark.parametrize("method", list(TABLEAUS.values()), ids=list(TABLEAUS))
 
 
 @numba.njit
@@ -29,25 +34,42 @@ def _no_observer(t0, h, cont, args, record):  # type: ignore[no-untyped-def]
 
 
 @numba.njit
-def _linear(y, args, out):  # type: ignore[no-untyped-def]
-    a = args
+def _quadratic(y, args, out):  # type: ignore[no-untyped-def]
+    """f(y) = A y + B (y∘y), args = (A, B)."""
+    a, b = args
     for i in range(y.shape[0]):
         s = 0.0
         for j in range(y.shape[0]):
-            s += a[i, j] * y[j]
+            s += a[i, j] * y[j] + b[i, j] * y[j] * y[j]
         out[i] = s
 
 
 @numba.njit
-def _solve_linear(a, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyped-def]
+def _quadratic_jacobian(y, args, out):  # type: ignore[no-untyped-def]
+    """∂f/∂y = A + 2 B diag(y): Rosenbrock methods keep their order only on the exact
+    Jacobian (forward differences, 1e-8 off, floor the error near 1e-10)."""
+    a, b = args
+    for i in range(y.shape[0]):
+        for j in range(y.shape[0]):
+            out[i, j] = a[i, j] + 2.0 * b[i, j] * y[j]
+
+
+@numba.njit
+def _solve_quadratic(a, b, tab, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyped-def]
     out = np.empty((times.size, y0.size))
     record, stats = np.zeros(1), np.zeros(ros.COUNTS, dtype=np.int64)
-    status, _ = _LINEAR(a, y0, times, rtol, atol, h0, fixed,
-                              1e9, 1e300, out, record, stats)  # fmt: skip
+    status, _ = _QUADRATIC((a, b), tab, y0, times, rtol, atol, h0, fixed,
+                           1e9, 1e300, out, record, stats)  # fmt: skip
     return out, status, stats, record
 
 
-_LINEAR = ros.make_integrator(_linear, _no_observer)
+def _solve_linear(a, method, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyped-def]
+    """y' = A y by ``method``: states, status, counts and the observer's record."""
+    return _solve_quadratic(a, np.zeros_like(a), method.coefficients, y0, times, rtol, atol,
+                            h0, fixed)  # fmt: skip
+
+
+_QUADRATIC = ros.make_integrator(_quadratic, _no_observer, _quadratic_jacobian)
 
 
 @numba.njit
@@ -94,39 +116,41 @@ def _nothing(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-
 _INTS = np.array([1, 0, 0, 0, 0, 0, 0, 0], dtype=np.int64)
 
 
-def _solve(rhs, jac, exact, p, y0, times, rtol, atol, budget=1e9, limit=1e300,  # type: ignore[no-untyped-def]
-           linear=None):  # fmt: skip
+def _solve(rhs, jac, exact, p, y0, times, rtol, atol, method=RODAS5P, budget=1e9,  # type: ignore[no-untyped-def]
+           limit=1e300, linear=None):  # fmt: skip
     """``rhs`` (and ``jac`` where ``exact``; ``linear`` the factor and solve of W, else
-    the LU module that declines, so the dense LU serves) from y0 over ``times`` on the
-    shared loop entry: its states, status, counts and the time reached."""
+    the LU module that declines, so the dense LU serves) from y0 over ``times`` by
+    ``method`` on the shared loop entry: its states, status, counts and the time
+    reached."""
     linear = linear_module().callbacks() if linear is None else linear
     out = np.empty((times.size, y0.size))
     record, stats = np.zeros(RECORD_ROWS), np.zeros(ros.COUNTS, dtype=np.int64)
     status, t = shared_module().loop(
-        np.asarray(p, dtype=float), _INTS, y0.copy(), times, rtol, atol, 1e-6, budget, limit,
-        out, record, stats, rhs, jac, _nothing, exact, *linear,
+        np.asarray(p, dtype=float), _INTS, y0.copy(), times, method.coefficients, rtol, atol,
+        1e-6, budget, limit, out, record, stats, rhs, jac, _nothing, exact, *linear,
     )  # fmt: skip
     return out, status, stats, t
 
 
-def _solve_robertson(y0, times, rtol, atol):  # type: ignore[no-untyped-def]
-    out, status, stats, _ = _solve(_robertson, _nothing, False, [0.0], y0, times, rtol, atol)
+def _solve_robertson(method, y0, times, rtol, atol):  # type: ignore[no-untyped-def]
+    out, status, stats, _ = _solve(_robertson, _nothing, False, [0.0], y0, times, rtol, atol,
+                                   method)  # fmt: skip
     return out, status, stats
 
 
-def _solve_vdp(mu, y0, times, rtol, atol, budget):  # type: ignore[no-untyped-def]
-    return _solve(_van_der_pol, _nothing, False, [mu], y0, times, rtol, atol, budget)
+def _solve_vdp(method, mu, y0, times, rtol, atol, budget):  # type: ignore[no-untyped-def]
+    return _solve(_van_der_pol, _nothing, False, [mu], y0, times, rtol, atol, method, budget)
 
 
-def _solve_vdp_exact(mu, y0, times, rtol, atol):  # type: ignore[no-untyped-def]
+def _solve_vdp_exact(method, mu, y0, times, rtol, atol):  # type: ignore[no-untyped-def]
     out, status, stats, _ = _solve(_van_der_pol, _van_der_pol_jacobian, True, [mu], y0, times,
-                                   rtol, atol)  # fmt: skip
+                                   rtol, atol, method)  # fmt: skip
     return out, status, stats
 
 
-def _solve_blow_up(times, limit):  # type: ignore[no-untyped-def]
+def _solve_blow_up(method, times, limit):  # type: ignore[no-untyped-def]
     out, status, _, t = _solve(_square, _nothing, False, [0.0], np.ones(1), times, 1e-8, 1e-8,
-                               limit=limit)  # fmt: skip
+                               method, limit=limit)  # fmt: skip
     return out, status, t
 
 
@@ -137,28 +161,56 @@ def _stiff_linear() -> np.ndarray:
     return np.asarray(v @ np.diag([-1.0, -10.0, -1e3, -1e5]) @ np.linalg.inv(v))
 
 
-def test_order_four_on_a_linear_problem() -> None:
-    """Fixed steps h, h/2, h/4: the global error falls as h⁴ (log2 ratio ≈ 4)."""
-    a = np.array([[0.0, 1.0], [-4.0, -0.4]])
-    y0 = np.array([1.0, 0.0])
-    exact = expm(a * 2.0) @ y0
+def _observed_orders(
+    method: Tableau, a: np.ndarray, b: np.ndarray, y0: np.ndarray, exact: np.ndarray,
+    end: float, counts: tuple[int, ...],
+) -> np.ndarray:  # fmt: skip
+    """log2 of the ratios of the global errors at ``end`` with fixed steps end/count."""
     errors = []
-    for steps in (20, 40, 80, 160):
-        out, status, _, _ = _solve_linear(a, y0, np.array([0.0, 2.0]), 1.0, 1.0, 2.0 / steps,
-                                          True)  # fmt: skip
+    for steps in counts:
+        out, status, _, _ = _solve_quadratic(a, b, method.coefficients, y0, np.array([0.0, end]),
+                                             1.0, 1.0, end / steps, True)  # fmt: skip
         assert status == 0
         errors.append(np.abs(out[-1] - exact).max())
-    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    assert np.all(orders > 3.7) and np.all(orders < 4.5), orders
+    return np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
 
 
-def test_stiff_linear_system_against_its_exponential() -> None:
+@METHODS
+def test_order_on_a_linear_problem(method: Tableau) -> None:
+    """Fixed steps h, h/2, h/4: the global error on y' = A y falls at least as h^p, p
+    the method's order (log2 ratio ≥ p; RODAS 4; RODAS5P, whose stability function
+    matches e^z to one order more than the method, about 6)."""
+    a = np.array([[0.0, 1.0], [-4.0, -0.4]])
+    y0 = np.array([1.0, 0.0])
+    orders = _observed_orders(method, a, np.zeros_like(a), y0, expm(a * 2.0) @ y0, 2.0,
+                              (8, 16, 32, 64))  # fmt: skip
+    assert np.all(orders > method.order - 0.3) and np.all(orders < method.order + 1.5), orders
+
+
+@METHODS
+def test_order_on_a_nonlinear_problem(method: Tableau) -> None:
+    """The global error on y' = B y∘y falls as h^p (log2 ratio ≈ p): a linear problem
+    tests only the stability function's order conditions, this one the method's
+    coupling conditions too.  Against DOP853 at rtol 1e-13."""
+    b = np.array([[0.0, 0.6], [-0.4, 0.3]])
+    y0 = np.array([0.8, -0.5])
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        return np.asarray(b @ (y * y))
+
+    exact = solve_ivp(f, (0.0, 2.0), y0, method="DOP853", rtol=1e-13, atol=1e-15).y[:, -1]
+    orders = _observed_orders(method, np.zeros_like(b), b, y0, exact, 2.0, (32, 64, 128))
+    assert np.all(np.abs(orders - method.order) < 0.3), orders
+
+
+@METHODS
+def test_stiff_linear_system_against_its_exponential(method: Tableau) -> None:
     """y' = A y with eigenvalues down to −1e5: every output within 10 tolerances of
     expm(A t) y₀, in a few hundred steps (an explicit method would need ~1e5)."""
     a = _stiff_linear()
     y0 = np.array([1.0, -2.0, 0.5, 3.0])
     times = np.linspace(0.0, 5.0, 51)
-    out, status, stats, record = _solve_linear(a, y0, times, 1e-8, 1e-10, 1e-6, False)
+    out, status, stats, record = _solve_linear(a, method, y0, times, 1e-8, 1e-10, 1e-6, False)
     assert status == 0
     exact = np.array([expm(a * t) @ y0 for t in times])
     assert np.abs(out - exact).max() < 1e-6
@@ -166,11 +218,12 @@ def test_stiff_linear_system_against_its_exponential() -> None:
     assert record[0] == stats[ros.NACCEPT] + 1  # the observer saw the start and every step
 
 
-def test_robertson_against_radau() -> None:
+@METHODS
+def test_robertson_against_radau(method: Tableau) -> None:
     """Robertson's chemical kinetics to t = 1e5 (Hairer-Wanner II, Section IV.1)."""
     y0 = np.array([1.0, 0.0, 0.0])
     times = np.array([0.0, 0.4, 4.0, 40.0, 400.0, 4e3, 4e4, 1e5])
-    out, status, _ = _solve_robertson(y0, times, 1e-8, 1e-14)
+    out, status, _ = _solve_robertson(method, y0, times, 1e-8, 1e-14)
     assert status == 0
     ref = solve_ivp(
         lambda t, y: [-0.04 * y[0] + 1e4 * y[1] * y[2],
@@ -195,29 +248,31 @@ def _van_der_pol_radau() -> np.ndarray:
     return np.asarray(ref.y[0])
 
 
-def test_van_der_pol_stiff_against_radau() -> None:
+@METHODS
+def test_van_der_pol_stiff_against_radau(method: Tableau) -> None:
     """Van der Pol, y'' − μ(1 − y²)y' + y = 0, μ = 1000, over about two relaxation
     periods ((3 − 2 ln 2) μ ≈ 1614 each)."""
-    out, status, _, _ = _solve_vdp(1000.0, VDP_START, VDP_TIMES, 1e-8, 1e-8, 1e9)
+    out, status, _, _ = _solve_vdp(method, 1000.0, VDP_START, VDP_TIMES, 1e-8, 1e-8, 1e9)
     assert status == 0
     assert np.abs(out[:, 0] - _van_der_pol_radau()).max() < 1e-5
 
 
-def test_an_exact_jacobian_replaces_the_differences() -> None:
+@METHODS
+def test_an_exact_jacobian_replaces_the_differences(method: Tableau) -> None:
     """With the Jacobian given (derived by hand here), the same Van der Pol run agrees with
-    Radau, and f is evaluated once per Jacobian (at y₀) and five times per set of stages:
-    no differences."""
-    out, status, stats = _solve_vdp_exact(1000.0, VDP_START, VDP_TIMES, 1e-8, 1e-8)
+    Radau, and f is evaluated once per Jacobian (at y₀) and s − 1 times per set of s
+    stages: no differences."""
+    out, status, stats = _solve_vdp_exact(method, 1000.0, VDP_START, VDP_TIMES, 1e-8, 1e-8)
     assert status == 0
     assert np.abs(out[:, 0] - _van_der_pol_radau()).max() < 1e-5
-    assert stats[ros.NFEV] == stats[ros.NJEV] + 5 * stats[ros.NLU]
+    assert stats[ros.NFEV] == stats[ros.NJEV] + (method.stages - 1) * stats[ros.NLU]
 
 
 def test_the_jacobian_is_chosen_at_run_time_where_asked() -> None:
-    """The same callbacks, the exact Jacobian among them: with ``exact`` true RODAS
-    calls it (f once per Jacobian and five times per set of stages), with it false
-    RODAS differences f (w more evaluations per Jacobian) and never calls it; both agree
-    with Radau."""
+    """The same callbacks, the exact Jacobian among them: with ``exact`` true RODAS5P
+    calls it (f once per Jacobian and seven times per set of stages), with it false it
+    differences f (w more evaluations per Jacobian) and never calls it; both agree with
+    Radau."""
     runs = {}
     for exact in (True, False):
         out, status, stats, _ = _solve(_van_der_pol, _van_der_pol_jacobian, exact, [1000.0],
@@ -226,24 +281,27 @@ def test_the_jacobian_is_chosen_at_run_time_where_asked() -> None:
         assert np.abs(out[:, 0] - _van_der_pol_radau()).max() < 1e-5
         runs[exact] = stats
     w = VDP_START.size
-    assert runs[True][ros.NFEV] == runs[True][ros.NJEV] + 5 * runs[True][ros.NLU]
-    assert runs[False][ros.NFEV] == (1 + w) * runs[False][ros.NJEV] + 5 * runs[False][ros.NLU]
+    assert runs[True][ros.NFEV] == runs[True][ros.NJEV] + 7 * runs[True][ros.NLU]
+    assert runs[False][ros.NFEV] == (1 + w) * runs[False][ros.NJEV] + 7 * runs[False][ros.NLU]
 
 
-def test_dense_output_between_steps() -> None:
-    """Outputs far denser than the steps are the interpolant's, accurate to order 3."""
+@METHODS
+def test_dense_output_between_steps(method: Tableau) -> None:
+    """Outputs far denser than the steps are the interpolant's (of order 3 for RODAS, 4
+    for RODAS5P), within 10 tolerances."""
     a = np.array([[-1.0, 0.0], [0.0, -0.1]])
     y0 = np.array([1.0, 1.0])
     times = np.linspace(0.0, 10.0, 1001)
-    out, status, stats, _ = _solve_linear(a, y0, times, 1e-7, 1e-10, 1e-6, False)
+    out, status, stats, _ = _solve_linear(a, method, y0, times, 1e-7, 1e-10, 1e-6, False)
     assert status == 0 and stats[ros.NACCEPT] < 200  # 5 outputs per step or more
     exact = np.exp(np.outer(times, [-1.0, -0.1]))
     assert np.abs(out - exact).max() < 1e-6  # within 10 tolerances
 
 
-def test_budget_is_reported() -> None:
-    out, status, _, t = _solve_vdp(1000.0, np.array([2.0, 0.0]), np.array([0.0, 3000.0]),
-                                       1e-8, 1e-8, 500.0)  # fmt: skip
+@METHODS
+def test_budget_is_reported(method: Tableau) -> None:
+    out, status, _, t = _solve_vdp(method, 1000.0, np.array([2.0, 0.0]),
+                                   np.array([0.0, 3000.0]), 1e-8, 1e-8, 500.0)  # fmt: skip
     assert status == ros.BUDGET and 0.0 < t < 3000.0
     # the last row holds the state reached at t, the stop time (scipy's Radau to t)
     ref = solve_ivp(
@@ -253,15 +311,18 @@ def test_budget_is_reported() -> None:
     np.testing.assert_allclose(out[-1], ref.y[:, -1], rtol=1e-5, atol=1e-7)
 
 
+@METHODS
 @pytest.mark.parametrize(("limit", "expected"), [(1e300, ros.STEP_UNDERFLOW), (1e6, ros.DIVERGED)])
-def test_finite_time_blow_up_is_reported(limit: float, expected: int) -> None:
+def test_finite_time_blow_up_is_reported(method: Tableau, limit: float, expected: int) -> None:
     """y' = y², y(0) = 1 blows up at t = 1: the steps shrink to nothing there, or the
     state passes the divergence limit first; either way the run stops at t ≈ 1."""
-    out, status, t = _solve_blow_up(np.array([0.0, 2.0]), limit)
+    out, status, t = _solve_blow_up(method, np.array([0.0, 2.0]), limit)
     assert status == expected
     assert t == pytest.approx(1.0, abs=1e-5)
     if expected == ros.DIVERGED:  # the state reported is the one beyond the limit
-        assert limit < out[-1, 0] == pytest.approx(1.0 / (1.0 - t), rel=1e-3)
+        # a shift δ of the blow-up time changes y = 1/(1 − t) by y δ relative: 1e-2 at
+        # y = 1e6 is a shift of 1e-8, the tolerance
+        assert limit < out[-1, 0] == pytest.approx(1.0 / (1.0 - t), rel=1e-2)
 
 
 @numba.cfunc(KERNEL)
@@ -291,7 +352,7 @@ def _chain() -> np.ndarray:
 
 
 def test_a_structured_lu_gives_the_dense_run() -> None:
-    """RODAS with the structured LU written for the Jacobian's structure
+    """RODAS5P with the structured LU written for the Jacobian's structure
     (rled.sim.elimination) on y' = A y: every W factored by it, and the run the dense
     LU's to rounding and within 10 tolerances of expm(A t) y₀."""
     from rled.sim import elimination

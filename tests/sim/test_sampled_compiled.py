@@ -38,7 +38,7 @@ def test_the_compiled_loop_is_the_python_loop(paper: rled.Scenario, velocity: st
                            noise=1e-4, velocity_noise=0.01, seed=5)  # fmt: skip
     law = SampledProposition1(paper.controller, 2e-4, velocity=velocity)
     whole, python = _both(paper.plant, law, paper.initial_state, 0.4, sensors)
-    assert (whole.stats.integrator, whole.stats.held) == ("RODAS", "whole")
+    assert (whole.stats.integrator, whole.stats.held) == ("RODAS5P", "whole")
     assert (python.stats.integrator, python.stats.held) == ("LSODA", "compiled")
     np.testing.assert_allclose(whole.q, python.q, atol=1e-8)
     np.testing.assert_allclose(whole.current, python.current, atol=1e-6)
@@ -61,7 +61,7 @@ def test_anti_windup_under_a_voltage_limit(paper: rled.Scenario) -> None:
     plant = rled.Plant(robot=paper.plant.robot, drives=paper.plant.drives, voltage_limit=limit)
     law = SampledProposition1(replace(paper.controller, voltage_limit=limit, anti_windup=True),
                               1e-3)  # fmt: skip
-    whole, python = _both(plant, law, paper.initial_state, 1.0, method="RODAS")
+    whole, python = _both(plant, law, paper.initial_state, 1.0, method="RODAS5P")
     assert (whole.stats.kernel, whole.stats.held) == ("generic", "whole")
     assert np.abs(whole.voltage).max() <= 24.0 + 1e-9
     np.testing.assert_allclose(whole.q, python.q, atol=1e-8)
@@ -109,19 +109,19 @@ def test_a_played_table_runs_whole_as_in_python(paper: rled.Scenario) -> None:
     T, rng = 1e-3, np.random.default_rng(3)
     table = rng.normal(0.0, 20.0, (300, 2))
     law = Playback(voltages=table, sample_time=T)
-    x0, rodas = paper.initial_state, rled.SolverOptions(method="RODAS", **TIGHT)  # type: ignore[arg-type]
+    x0, rodas = paper.initial_state, rled.SolverOptions(method="RODAS5P", **TIGHT)  # type: ignore[arg-type]
     whole = rled.simulate(limited, law, x0, duration=0.4, output_interval=T, solver=rodas)
     path = plan([limited], [law], rodas)
     assert isinstance(path, SampledPath) and whole.stats.held == "whole"
     python = simulate_sampled(limited, law, x0, duration=0.4, output_interval=T,
                               options=path.options, sensors=None,
                               held=replace(path.holds[0], whole=False))  # fmt: skip
-    assert (python.stats.held, python.stats.integrator) == ("compiled", "RODAS")
+    assert (python.stats.held, python.stats.integrator) == ("compiled", "RODAS5P")
     np.testing.assert_array_equal(whole.q, python.q)
     np.testing.assert_array_equal(whole.current, python.current)
     np.testing.assert_allclose(whole.voltage, python.voltage, rtol=1e-13, atol=1e-13)
     assert np.abs(whole.current).max() >= 6.0 * (1 - 1e-3)  # the limit acts
-    for a, b in ((whole, python), _both(clipped, law, x0, 0.4, method="RODAS")):  # type: ignore[arg-type]
+    for a, b in ((whole, python), _both(clipped, law, x0, 0.4, method="RODAS5P")):  # type: ignore[arg-type]
         assert a.peaks is not None and b.peaks is not None
         assert a.energy is not None and b.energy is not None
         np.testing.assert_allclose(a.q, b.q, atol=1e-8)

@@ -31,7 +31,7 @@ def reference(paper: rled.Scenario) -> rled.Trajectory:
     """A solution none of SciPy's three methods produced: the compiled RODAS at 1e-12 (a
     Rosenbrock method on numba kernels, about 1 s; SciPy's Radau at 1e-12 takes 45 s for
     the first second alone)."""
-    return _run(paper, 1e-12, "RODAS", solver="compiled")
+    return _run(paper, 1e-12, "RODAS5P", solver="compiled")
 
 
 @pytest.mark.parametrize("method", ["LSODA", "Radau", "BDF"])
@@ -103,7 +103,7 @@ def test_trajectory_is_immutable(paper_run: rled.Trajectory) -> None:
     [
         (
             {"method": "RK45"},
-            r"method must be one of RODAS, LSODA, Radau, BDF; got 'RK45'",
+            r"method must be one of RODAS5P, RODAS, LSODA, Radau, BDF; got 'RK45'",
         ),
         ({"rtol": 0.0}, r"simulation\.rtol must be a positive number; got 0\.0"),
         ({"rtol": 2.0}, r"simulation\.rtol must be at most 0\.01 .*; got 2\.0"),

@@ -18,7 +18,7 @@ from rled.sim.api import summarise_many
 
 @pytest.mark.parametrize(
     ("method", "kernel", "ran"),
-    [(None, "generated", ("RODAS", "generated")), ("RODAS", "generic", ("RODAS", "generic")),
+    [(None, "generated", ("RODAS5P", "generated")), ("RODAS5P", "generic", ("RODAS5P", "generic")),
      ("LSODA", "auto", ("LSODA", ""))],
 )  # fmt: skip
 def test_summaries_are_the_metrics_of_the_batch(

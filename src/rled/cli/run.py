@@ -112,7 +112,7 @@ def command(args: argparse.Namespace) -> int:
             f"the peaks rest on the output samples in {m.peaks_unresolved_at.size} output "
             f"interval(s) starting at t = {at} s: re-integrating them failed, so a peak "
             "there may be higher than printed (a lower bound); shorten "
-            "simulation.output_interval or set simulation.method = 'RODAS'",
+            "simulation.output_interval or set simulation.method = 'RODAS5P'",
             RLEDWarning,
             stacklevel=1,
         )

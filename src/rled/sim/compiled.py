@@ -1,9 +1,10 @@
-"""Compiled closed-loop simulation: the kernels of :mod:`rled.sim.kernels` under RODAS or
-LSODA.
+"""Compiled closed-loop simulation: the kernels of :mod:`rled.sim.kernels` under a
+Rosenbrock method or LSODA.
 
-**RODAS** (``method = "RODAS"``, the default): :mod:`rled.sim.rodas`, every plant of a
-batch on its own steps, entirely in numba, on kernels generated for the loop
-(:mod:`rled.sim.generated`), peaks tracked on those steps.
+**RODAS5P** (``method = "RODAS5P"``, the default) or **RODAS** (``method = "RODAS"``):
+:mod:`rled.sim.rodas`, every plant of a batch on its own steps, entirely in numba, on
+kernels generated for the loop (:mod:`rled.sim.generated`), peaks tracked on those
+steps.
 
 **LSODA** (``method = "LSODA"``): ODEPACK's
 LSODA, the same method as the reference path's default, through
@@ -48,6 +49,7 @@ from rled.sim.options import SolverOptions
 from rled.sim.packing import CompiledModel, laws_of
 from rled.sim.peaks import POINTS, Peaks, intervals_to_refine, true_peaks, unresolved
 from rled.sim.rodas import KernelSet, run_rodas, voltages
+from rled.sim.tableaus import TABLEAUS
 from rled.sim.trajectory import Batch, SolverStats
 
 #: Solver name recorded in :class:`rled.sim.trajectory.SolverStats` (LSODA).
@@ -79,7 +81,7 @@ def run_batch(
         Output times [s].
     options : SolverOptions
         rtol, atol, max_evaluations, divergence_limit.
-    integrator : {"RODAS", "LSODA"}
+    integrator : {"RODAS5P", "RODAS", "LSODA"}
         The integrator resolved for these loops (:func:`rled.sim.rodas.resolved_method`).
     kernels : KernelSet
         The kernels it calls (LSODA: the law's generic set).
@@ -87,8 +89,9 @@ def run_batch(
         The law's ``named_states``, to name its states in the result.
     """
     S, n, w = y0.shape[0], model.n, model.width
-    if integrator == "RODAS":
-        batch = run_rodas(model.params, model.ints, y0, t_eval, options, kernels)
+    if integrator in TABLEAUS:
+        batch = run_rodas(model.params, model.ints, y0, t_eval, options, kernels,
+                          TABLEAUS[integrator])  # fmt: skip
         raw = batch.controller_states["states"]
         return replace(batch, controller_states=dict(names(raw)))
     status = np.zeros((S, 2))

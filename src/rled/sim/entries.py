@@ -1,16 +1,16 @@
 """The compiled entry points' factories: the stacked loops and their banded Jacobian
 for LSODA, over a law's ``rhs`` (:func:`rled.sim.kernels.loop_kernels`), and, over the
-RODAS integrator (:func:`rled.sim.rosenbrock.make_integrator`), the true-peak observer,
-one loop, a batch, and a batch reduced to its metrics.
+Rosenbrock integrator (:func:`rled.sim.rosenbrock.make_integrator`), the true-peak
+observer, one loop, a batch, and a batch reduced to its metrics.
 
-The RODAS entries are compiled **once for every loop**, not once per loop structure:
+The Rosenbrock entries are compiled **once for every loop**, not once per loop structure:
 a loop's kernels reach them as values, the tuple ``kern`` = (rhs, jac, voltage, exact,
 factor, solve) of compiled C callbacks, the first three of one signature,
 :data:`KERNEL` (numba's first-class functions; ``exact`` says whether ``jac`` is the
-exact Jacobian or RODAS differences ``rhs``; ``factor`` and ``solve``, of
-:data:`FACTOR` and :data:`SOLVE`, are the structured LU of RODAS's iteration matrix,
+exact Jacobian or the integrator differences ``rhs``; ``factor`` and ``solve``, of
+:data:`FACTOR` and :data:`SOLVE`, are the structured LU of its iteration matrix,
 :mod:`rled.sim.elimination`, or a ``factor`` that declines).  Bound into the integrator
-instead, the kernels made numba type and lower RODAS, its observer and the metrics
+instead, the kernels made numba type and lower the integrator, its observer and the metrics
 again for every structure, 25-50 s each (measured, issue 27).  An entry that takes
 ``kern`` is typed by the callbacks' signatures alone, so its compiled (and cached) code
 serves every law and robot.  Each factory names its closures after what it binds
@@ -221,7 +221,7 @@ def batch_of(rhs: Any, voltage: Any) -> tuple[Any, Any]:
     return specialised(batch_rhs, rhs), specialised(batch_jacobian, rhs)
 
 
-# --- The closed loop under RODAS (rled.sim.rosenbrock), one loop per thread -----------
+# --- The closed loop under a Rosenbrock method (rled.sim.rosenbrock), one loop a thread
 
 #: Layout of a loop's record, each row (n,): max |u_j| [V], its time, max |i_j| [A], its
 #: time, the electrical energy ∫ u_j i_j dt so far [J], and u_j i_j at the last step's
@@ -341,7 +341,7 @@ def applied_voltages(states: FloatArray, args: Any, out: FloatArray) -> None:
 
 @register_jitable(error_model="numpy")
 def _exact(args: Any) -> bool:
-    """Whether the loop's ``jac`` is its exact Jacobian (else RODAS differences ``rhs``)."""
+    """Whether the loop's ``jac`` is exact (else the integrator differences ``rhs``)."""
     return args[4][3]  # type: ignore[no-any-return]
 
 
@@ -359,7 +359,7 @@ def _solve(args: Any, mat: FloatArray, rec: FloatArray, b: FloatArray) -> None:
     args[4][5](at(mat, 0), at(rec, 0), at(b, 0))
 
 
-#: RODAS over any loop's callbacks, its peaks tracked (:func:`peaks_of`); jitable.
+#: The Rosenbrock integrator over any loop's callbacks, peaks tracked (:func:`peaks_of`).
 integrate = make_integrator(_rhs, peaks_of(applied_voltage), _jacobian, _exact, (_factor, _solve))
 
 
@@ -372,50 +372,50 @@ def loop_args(p: FloatArray, ints: IntArray, kern: Any) -> tuple[Any, ...]:
 
 @register_jitable(error_model="numpy")
 def loop(
-    p: FloatArray, ints: IntArray, y0: FloatArray, times: FloatArray, rtol: float,
-    atol: float, h0: float, max_evaluations: float, divergence_limit: float,
+    p: FloatArray, ints: IntArray, y0: FloatArray, times: FloatArray, tab: FloatArray,
+    rtol: float, atol: float, h0: float, max_evaluations: float, divergence_limit: float,
     out: FloatArray, record: FloatArray, stats: IntArray, kern: Any,
 ) -> tuple[int, float]:  # fmt: skip
-    """One closed loop (parameter row ``p``, callbacks ``kern``) on RODAS from y0 over
-    ``times``, first step h0 [s]: states into ``out`` (T, w), peaks and energy into
-    ``record`` (6n, :data:`RECORD_FIELDS`), counts into ``stats`` (5,); returns the
-    integrator's status code and the time reached."""
+    """One closed loop (parameter row ``p``, callbacks ``kern``) on the Rosenbrock method
+    ``tab`` (:attr:`rled.sim.tableaus.Tableau.coefficients`) from y0 over ``times``,
+    first step h0 [s]: states into ``out`` (T, w), peaks and energy into ``record`` (6n,
+    :data:`RECORD_FIELDS`), counts into ``stats``; returns the status and time reached."""
     return integrate(  # type: ignore[no-any-return]
-        loop_args(p, ints, kern), y0, times, rtol, atol, h0, False, max_evaluations,
+        loop_args(p, ints, kern), tab, y0, times, rtol, atol, h0, False, max_evaluations,
         divergence_limit, out, record, stats,
     )  # fmt: skip
 
 
 @register_jitable(error_model="numpy")
 def loops(
-    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
-    atol: float, max_evaluations: float, divergence_limit: float, out: FloatArray,
-    records: FloatArray, status: FloatArray, stats: IntArray, kern: Any,
+    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, tab: FloatArray,
+    rtol: float, atol: float, max_evaluations: float, divergence_limit: float,
+    out: FloatArray, records: FloatArray, status: FloatArray, stats: IntArray, kern: Any,
 ) -> None:  # fmt: skip
     """S closed loops, each on its own steps (:func:`loop`), one after the other.
 
     Not ``prange``: numba's thread pools do not survive the fork of the Monte Carlo's
     worker processes (measured: the pool's workers die), and those processes already
     use the cores.  Arguments: parameter rows P (S, p), ints, initial states Y0 (S, w),
-    output times, rtol, atol, max_evaluations, divergence_limit, then ``out`` (S, T, w)
-    receiving the states, ``records`` (S, 6n) the peaks and energies
+    output times, the method ``tab``, rtol, atol, max_evaluations, divergence_limit, then
+    ``out`` (S, T, w) receiving the states, ``records`` (S, 6n) the peaks and energies
     (:data:`RECORD_FIELDS`), ``status`` (S, 2) each loop's integrator code and time
     reached, ``stats`` (S, :data:`rled.sim.rosenbrock.COUNTS`) its counts; ``kern`` the callbacks.
     """
     for s in range(P.shape[0]):
         code, t = loop(
-            P[s], ints, Y0[s], times, rtol, atol, 1e-6, max_evaluations, divergence_limit,
-            out[s], records[s], stats[s], kern,
+            P[s], ints, Y0[s], times, tab, rtol, atol, 1e-6, max_evaluations,
+            divergence_limit, out[s], records[s], stats[s], kern,
         )  # fmt: skip
         status[s, 0], status[s, 1] = code, t
 
 
 @register_jitable(error_model="numpy")
 def summaries(
-    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, rtol: float,
-    atol: float, max_evaluations: float, divergence_limit: float, q_desired: FloatArray,
-    band: float, results: FloatArray, records: FloatArray, status: FloatArray,
-    stats: IntArray, kern: Any,
+    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, tab: FloatArray,
+    rtol: float, atol: float, max_evaluations: float, divergence_limit: float,
+    q_desired: FloatArray, band: float, results: FloatArray, records: FloatArray,
+    status: FloatArray, stats: IntArray, kern: Any,
 ) -> None:  # fmt: skip
     """S closed loops, each on its own steps (:func:`loop`), each reduced to its
     set-point metrics (:func:`rled.sim.metrics_kernel.run_metrics`) on its samples as
@@ -430,8 +430,8 @@ def summaries(
     states, u = np.empty((times.shape[0], Y0.shape[1])), np.empty((times.shape[0], n))
     for s in range(P.shape[0]):
         code, t = loop(
-            P[s], ints, Y0[s], times, rtol, atol, 1e-6, max_evaluations, divergence_limit,
-            states, records[s], stats[s], kern,
+            P[s], ints, Y0[s], times, tab, rtol, atol, 1e-6, max_evaluations,
+            divergence_limit, states, records[s], stats[s], kern,
         )  # fmt: skip
         status[s, 0], status[s, 1] = code, t
         applied_voltages(states, loop_args(P[s], ints, kern), u)

@@ -28,6 +28,7 @@ from rled.sim.entries import ENERGY, RECORD_ROWS
 from rled.sim.options import SolverOptions
 from rled.sim.packing import CompiledModel
 from rled.sim.rodas import RODAS_FAILURES, KernelSet, resolved_method
+from rled.sim.tableaus import TABLEAUS
 from rled.sim.trajectory import HeldMethod
 
 #: LSODA's step budget per output point of one hold (``odeint``'s ``mxstep``), on the
@@ -50,13 +51,13 @@ class HeldPlan:
     ----------
     model : CompiledModel
         The plant under the held voltage (:meth:`CompiledModel.held`).
-    integrator : {"RODAS", "LSODA"}
+    integrator : {"RODAS5P", "RODAS", "LSODA"}
         Its integrator.
     kernels : KernelSet
         Its kernels.
     whole : bool
         The regulator's loop runs compiled whole with it (:func:`held_regulator_run`;
-        RODAS only, for a regulator :func:`runs_whole`).
+        a Rosenbrock method only, for a regulator :func:`runs_whole`).
     """
 
     model: CompiledModel
@@ -83,12 +84,12 @@ def held_plan(plant: Plant, options: SolverOptions, *, whole: bool) -> HeldPlan:
         The run's options.
     whole : bool
         The regulator can run compiled whole (:func:`runs_whole`); it does where the
-        integrator is RODAS.
+        integrator is a Rosenbrock method.
     """
     model = CompiledModel.held(plant)
     integrator, kernels = resolved_method(options, model)
     return HeldPlan(model=model, integrator=integrator, kernels=kernels,
-                    whole=whole and integrator == "RODAS")  # fmt: skip
+                    whole=whole and integrator in TABLEAUS)  # fmt: skip
 
 
 def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMethod]:
@@ -125,15 +126,16 @@ def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMet
     record, counts = np.zeros(RECORD_ROWS * n), np.zeros(rosenbrock.COUNTS, dtype=np.int64)
     method, found = plan.integrator, plan.kernels
     rodas_loop, callbacks = found.entries.loop, found.callbacks
+    tableau = TABLEAUS[method].coefficients if method in TABLEAUS else None
 
     def advance(
         x: FloatArray, u: FloatArray, times: FloatArray
     ) -> tuple[FloatArray, int, str, FloatArray]:
         y[: 3 * n], y[3 * n :] = x, u
-        if method == "RODAS":
+        if tableau is not None:
             Y = np.empty((times.size, w))
             code, _ = rodas_loop(
-                model.params[0], model.ints, y, times, options.rtol, options.atol,
+                model.params[0], model.ints, y, times, tableau, options.rtol, options.atol,
                 times[-1] - times[0], 1e9, math.inf, Y, record, counts, *callbacks,
             )  # fmt: skip
             check_interrupt()
@@ -151,14 +153,14 @@ def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMet
         check_interrupt()
         return Y[:, : 3 * n], int(limits[2]), message, E[-1, 0]
 
-    if method != "RODAS":
+    if tableau is None:
         return advance, HeldMethod(integrator=method, kernel="", held="compiled", text=METHOD)
     kernel = found.kind
     return advance, HeldMethod(
-        integrator="RODAS",
+        integrator=method,
         kernel=kernel,
         held="compiled",
-        text=f"RODAS (numba, compiled), {kernel} kernel",
+        text=f"{TABLEAUS[method].describe()}, {kernel} kernel",
     )
 
 
@@ -168,7 +170,7 @@ def held_regulator_run(
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[dict[str, FloatArray], tuple[int, int, float], HeldMethod]:  # fmt: skip
     """The sampled loop of Proposition 1 or of a voltage table compiled whole
-    (:mod:`rled.sim.sampled_kernel`), the held plant on RODAS.
+    (:mod:`rled.sim.sampled_kernel`), the held plant on its Rosenbrock method.
 
     Parameters
     ----------
@@ -185,7 +187,7 @@ def held_regulator_run(
     sensors : Sensors, optional
         The sensor model (no current sensor is read).
     plan : HeldPlan
-        The held plant and its RODAS kernels (:func:`held_plan`).
+        The held plant, its Rosenbrock method and kernels (:func:`held_plan`).
     progress : callable, optional
         ``progress(done, total)`` in sample intervals, about 200 times a run.
 
@@ -197,7 +199,7 @@ def held_regulator_run(
         energy); the kernel's status (:mod:`rled.sim.sampled_kernel`), the sample it
         stopped at and its evaluations; what integrated the plant.
     """
-    model, found = plan.model, plan.kernels
+    model, found, tableau = plan.model, plan.kernels, TABLEAUS[plan.integrator]
     played = isinstance(regulator, Playback)
     n, rows = plant.n, steps // stride + 1
     if isinstance(regulator, Playback):
@@ -229,7 +231,8 @@ def held_regulator_run(
             progress(k, steps)
         status, k = run(
             model.params[0], model.ints, y, state, T, k, min(k + chunk, steps + 1), steps,
-            stride, options.rtol, options.atol, float(options.max_evaluations),
+            stride, tableau.coefficients, options.rtol, options.atol,
+            float(options.max_evaluations),
             options.divergence_limit, int(played), table, rows_k, gphi_t, phi, half_eps_t,
             velocity, resolution, q_noise, dq_noise, out["x"], out["u"], theta_hat,
             out["peaks"], nfev, *found.callbacks,
@@ -241,6 +244,6 @@ def held_regulator_run(
     return (
         out,
         (status, k, nfev[0]),
-        HeldMethod(integrator="RODAS", kernel=kernel, held="whole",
-                   text=f"RODAS (numba, compiled), {kernel} kernel, loop compiled whole"),
+        HeldMethod(integrator=tableau.name, kernel=kernel, held="whole",
+                   text=f"{tableau.describe()}, {kernel} kernel, loop compiled whole"),
     )  # fmt: skip

@@ -29,6 +29,7 @@ from rled.sim import (
     metrics_kernel,
     rosenbrock,
     sampled_kernel,
+    tableaus,
     trace,
 )
 
@@ -188,7 +189,7 @@ def _head(law: LawKernel | None, what: str) -> list[str]:
 
 
 def shared_source() -> str:
-    """The RODAS entry points every loop shares (:mod:`rled.sim.entries`): ``loop``,
+    """The Rosenbrock entry points every loop shares (:mod:`rled.sim.entries`): ``loop``,
     ``loops``, ``summaries``, ``voltages`` and ``sampled`` (the held plant's sampled
     loop, :func:`rled.sim.sampled_kernel.sampled_loop`), each taking the loop's
     callbacks last, one by one (``*callbacks()``: numba types a tuple of first-class
@@ -205,11 +206,11 @@ def shared_source() -> str:
 
 #: The shared entry points of :mod:`rled.sim.entries` and their arguments.
 _SHARED = (
-    ("loop", "p, ints, y0, times, rtol, atol, h0, max_evaluations, divergence_limit, out, "
-             "record, stats"),
-    ("loops", "P, ints, Y0, times, rtol, atol, max_evaluations, divergence_limit, out, "
+    ("loop", "p, ints, y0, times, tab, rtol, atol, h0, max_evaluations, divergence_limit, "
+             "out, record, stats"),
+    ("loops", "P, ints, Y0, times, tab, rtol, atol, max_evaluations, divergence_limit, out, "
               "records, status, stats"),
-    ("summaries", "P, ints, Y0, times, rtol, atol, max_evaluations, divergence_limit, "
+    ("summaries", "P, ints, Y0, times, tab, rtol, atol, max_evaluations, divergence_limit, "
                   "q_desired, band, results, records, status, stats"),
     ("voltages", "Y, P, ints, U"),
 )  # fmt: skip
@@ -282,12 +283,13 @@ def generic_source(law: LawKernel) -> str:
 
 def _fingerprint(law: LawKernel | None) -> str:
     """SHA-256 of the sources a kernel module of ``law`` compiles in (the model's and
-    the law's kernels; for the shared entries, ``None``, the integrator and the
-    observers): part of its text, so an upgraded rled never loads a stale compiled copy
-    (numba's cache checks only the file that holds the function, not what it calls)."""
+    the law's kernels; for the shared entries, ``None``, the integrator, the methods'
+    coefficients written into it, and the observers): part of its text, so an upgraded
+    rled never loads a stale compiled copy (numba's cache checks only the file that
+    holds the function, not what it calls)."""
     key = id(law)
     if key not in _FINGERPRINTS:
-        shared = (entries, rosenbrock, elimination, metrics_kernel, sampled_kernel,
+        shared = (entries, rosenbrock, tableaus, elimination, metrics_kernel, sampled_kernel,
                   control_sampled)  # fmt: skip
         model = (kernels, entries, rigid_body, plant, friction, linalg)
         sources = shared if law is None else (*model, *law_modules(law))

@@ -11,12 +11,17 @@ from rled.core.validation import FloatArray, positive_integer, scalar
 
 #: ``scipy.integrate.solve_ivp`` methods of the reference path: all handle stiff problems.
 METHODS = ("Radau", "BDF", "LSODA")
-#: Integrators of the compiled path: RODAS in numba (:mod:`rled.sim.rosenbrock`, the
-#: default) and ODEPACK's LSODA through ``odeint``.
-COMPILED_METHODS = ("RODAS", "LSODA")
+#: The compiled path's Rosenbrock methods in numba (:mod:`rled.sim.rosenbrock`, their
+#: coefficients :mod:`rled.sim.tableaus`): RODAS5P (Steinebach 2023, order 5(4), the
+#: default) and RODAS (Hairer-Wanner 1996, order 4(3)).
+ROSENBROCK = ("RODAS5P", "RODAS")
+#: Integrators of the compiled path: the Rosenbrock methods and ODEPACK's LSODA through
+#: ``odeint``.
+COMPILED_METHODS = (*ROSENBROCK, "LSODA")
 
-#: RODAS's model kernels: generated per loop structure (:mod:`rled.sim.generated`) or the
-#: generic ones (:mod:`rled.sim.kernels`, with a forward-difference Jacobian).
+#: The Rosenbrock methods' model kernels: generated per loop structure
+#: (:mod:`rled.sim.generated`) or the generic ones (:mod:`rled.sim.kernels`, with a
+#: forward-difference Jacobian).
 KERNELS = ("auto", "generated", "generic")
 #: Simulation paths (``simulation.solver``, ``--solver``).
 SOLVERS = ("compiled", "reference")
@@ -33,14 +38,15 @@ class SolverOptions:
     Parameters
     ----------
     solver : {"compiled", "reference"}, optional
-        The compiled path (:mod:`rled.sim.compiled`: numba kernels under RODAS or
-        LSODA) or the plain SciPy one (:mod:`rled.sim.reference`, the cross-check).  A
+        The compiled path (:mod:`rled.sim.compiled`: numba kernels under a Rosenbrock
+        method or LSODA) or the plain SciPy one (:mod:`rled.sim.reference`, the cross-check).  A
         controller without a compiled form (no ``compiled_law()``: Tarn's law,
         backstepping, the Lyapunov wrapper) runs on the reference path
         either way, and the trajectory's ``stats.solver`` says which path ran.
         Default: "compiled", or "reference" when ``method`` is one of the reference path's only.
-    method : {"RODAS", "LSODA", "Radau", "BDF"}, optional
-        The integrator.  Compiled path: "RODAS" or "LSODA" (default: RODAS where the
+    method : {"RODAS5P", "RODAS", "LSODA", "Radau", "BDF"}, optional
+        The integrator.  Compiled path: "RODAS5P" (Steinebach's Rodas5P, order 5(4)),
+        "RODAS" (Hairer-Wanner's, order 4(3)) or "LSODA" (default: RODAS5P where the
         loop's generated kernels apply, else LSODA, :attr:`compiled_method`); reference path
         (``scipy.integrate.solve_ivp``): "LSODA" (default), "Radau" or "BDF".  A method
         the chosen path does not have is refused; ``None`` (default) is each path's
@@ -54,9 +60,9 @@ class SolverOptions:
         A state component larger than this in magnitude stops the run with
         :class:`~rled.core.errors.SimulationError` (the closed loop diverged).
     kernel : {"auto", "generated", "generic"}
-        RODAS's model kernels.  "generated": straight-line code with its exact Jacobian,
-        generated for the loop's structure and compiled once (a loop the trace cannot
-        specialise keeps the generic ones); a large loop such as the UR5's compiles for
+        The Rosenbrock methods' model kernels.  "generated": straight-line code with its
+        exact Jacobian, generated for the loop's structure and compiled once (a loop the
+        trace cannot specialise keeps the generic ones); a large loop such as the UR5's compiles for
         about a minute, once.  "auto" (default): the generated kernels where the trace
         is at most :data:`rled.sim.generated.MAX_NODES` nodes (compiled in seconds),
         else the generic ones.  "generic": the generic kernels with a forward-difference
@@ -104,8 +110,8 @@ class SolverOptions:
         if self.kernel == "generated" and (self.solver == "reference" or self.method == "LSODA"):
             ran = "the reference path" if self.solver == "reference" else "LSODA"
             raise ParameterError(
-                f"{p}kernel = 'generated' names RODAS's generated kernels, which {ran} does "
-                f"not run; drop {p}kernel or set {p}method = 'RODAS'"
+                f"{p}kernel = 'generated' names the Rosenbrock methods' generated kernels, "
+                f"which {ran} does not run; drop {p}kernel or set {p}method = 'RODAS5P'"
             )
         object.__setattr__(self, "rtol", scalar(p + "rtol", self.rtol))
         if self.rtol > MAX_RTOL:
@@ -122,7 +128,7 @@ class SolverOptions:
     @property
     def compiled_method(self) -> str | None:
         """The method the compiled path runs, or ``None`` when none was named: then each
-        loop runs RODAS where its generated kernels apply (faster than LSODA at every
+        loop runs RODAS5P where its generated kernels apply (faster than LSODA at every
         tolerance measured, and more accurate per tolerance: docs/reference/benchmarks.md),
         else LSODA (:func:`rled.sim.rodas.resolved_method`)."""
         return None if self.method is None else str(self.method)

@@ -40,6 +40,7 @@ from rled.model.sensors import Sensors
 from rled.sim.options import SolverOptions, output_times
 from rled.sim.packing import CompiledModel
 from rled.sim.rodas import KernelSet, resolved_method
+from rled.sim.tableaus import TABLEAUS
 from rled.sim.trajectory import Batch, Summaries, Trajectory
 
 if TYPE_CHECKING:
@@ -70,12 +71,13 @@ class Path:
 
     @property
     def integrator(self) -> str:
-        """The integrator ("RODAS", "LSODA", "Radau", "BDF")."""
+        """The integrator ("RODAS5P", "RODAS", "LSODA", "Radau", "BDF")."""
         raise NotImplementedError
 
     @property
     def kernel(self) -> str:
-        """RODAS's kernel set, "generated" or "generic"; "" where none runs."""
+        """The Rosenbrock method's kernel set, "generated" or "generic"; "" where none
+        runs."""
         return ""
 
     def describe(self) -> str:
@@ -185,7 +187,7 @@ class CompiledPath(Path):
     ----------
     model : CompiledModel
         The loops, packed.
-    method : {"RODAS", "LSODA"}
+    method : {"RODAS5P", "RODAS", "LSODA"}
         The integrator resolved for these loops.
     kernels : KernelSet
         The kernels it calls.
@@ -202,12 +204,12 @@ class CompiledPath(Path):
 
     @property
     def kernel(self) -> str:
-        return self.kernels.kind if self.method == "RODAS" else ""
+        return self.kernels.kind if self.method in TABLEAUS else ""
 
     def describe(self) -> str:
         if self.method == "LSODA":
             return "compiled path: LSODA (odeint), the law's compiled kernels"
-        return f"compiled path: RODAS in numba, {self.kernels.kind} kernels"
+        return f"compiled path: {self.method} in numba, {self.kernels.kind} kernels"
 
     def run(self, x0: FloatArray, *, duration: float, output_interval: float) -> Batch:
         from rled.sim.compiled import initial_states, run_batch
@@ -245,7 +247,7 @@ class CompiledPath(Path):
         self, x0: FloatArray, *, q_desired: FloatArray, band: float, duration: float,
         output_interval: float,
     ) -> Summaries:  # fmt: skip
-        if self.method != "RODAS":
+        if self.method not in TABLEAUS:
             return super().summarise(x0, q_desired=q_desired, band=band, duration=duration,
                                      output_interval=output_interval)  # fmt: skip
         from rled.sim.compiled import initial_states
@@ -254,7 +256,7 @@ class CompiledPath(Path):
         model, y0 = self.model, initial_states(self.model, x0)
         t_eval = output_times(duration, output_interval)
         return run_summaries(model.params, model.ints, y0, t_eval, self.options, self.kernels,
-                             q_desired, band)  # fmt: skip
+                             TABLEAUS[self.method], q_desired, band)  # fmt: skip
 
     def warm(self, *, summaries: bool = False) -> float:
         start = time.perf_counter()
@@ -300,7 +302,7 @@ class SampledPath(Path):
     @property
     def kernel(self) -> str:
         first = self.holds[0] if self.holds else None
-        return first.kernels.kind if first is not None and first.integrator == "RODAS" else ""
+        return first.kernels.kind if first is not None and first.integrator in TABLEAUS else ""
 
     def describe(self) -> str:
         where = {

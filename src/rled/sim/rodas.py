@@ -1,8 +1,9 @@
-"""The compiled path's RODAS: every loop in numba.
+"""The compiled path's Rosenbrock methods: every loop in numba.
 
-RODAS (:mod:`rled.sim.rosenbrock`, Hairer & Wanner's stiffly accurate Rosenbrock method
-of order 4(3)) integrates each closed loop of a batch on its own steps, entirely in
-numba, on the loop's generated kernels and their exact Jacobian
+A stiffly accurate Rosenbrock method of the RODAS family (:mod:`rled.sim.rosenbrock`;
+RODAS5P, Steinebach's order 5(4), or RODAS, Hairer & Wanner's order 4(3):
+:mod:`rled.sim.tableaus`) integrates each closed loop of a batch on its own steps,
+entirely in numba, on the loop's generated kernels and their exact Jacobian
 (:mod:`rled.sim.generated`) or on the law's generic ones with a forward-difference
 Jacobian (:func:`rled.sim.generated.generic_module`), as ``options.kernel`` asks: a
 :class:`KernelSet`.  The peaks of |u|
@@ -25,28 +26,26 @@ from rled.sim import generated, rosenbrock
 from rled.sim.entries import ENERGY, RECORD_ROWS
 from rled.sim.failures import Failure, failure
 from rled.sim.metrics_kernel import FIELDS
-from rled.sim.options import SolverOptions
+from rled.sim.options import ROSENBROCK, SolverOptions
 from rled.sim.packing import CompiledModel
 from rled.sim.peaks import Peaks
+from rled.sim.tableaus import Tableau
 from rled.sim.trajectory import Batch, SolverStats, Summaries, peak_arrays
 
-#: Solver name recorded in :class:`rled.sim.trajectory.SolverStats`.
-METHOD = "RODAS (Hairer-Wanner order 4(3), numba, compiled)"
-
-#: RODAS's status codes (:mod:`rled.sim.rosenbrock`) as failure kinds and details.
+#: The integrator's status codes (:mod:`rled.sim.rosenbrock`) as failure kinds and details.
 RODAS_FAILURES = {
     rosenbrock.DIVERGED: (Failure.DIVERGED, ""),
     rosenbrock.BUDGET: (Failure.BUDGET, ""),
-    rosenbrock.STEP_UNDERFLOW: (Failure.INTEGRATOR, "RODAS: step size underflow"),
-    rosenbrock.SINGULAR: (Failure.INTEGRATOR, "RODAS: singular iteration matrix"),
+    rosenbrock.STEP_UNDERFLOW: (Failure.INTEGRATOR, "Rosenbrock method: step size underflow"),
+    rosenbrock.SINGULAR: (Failure.INTEGRATOR, "Rosenbrock method: singular iteration matrix"),
 }
 
 
 @dataclass(frozen=True, eq=False)
 class KernelSet:
     """The compiled kernels one run calls: a law's generic kernels or those generated
-    for its loop structure (:mod:`rled.sim.generated`), and the LU of RODAS's iteration
-    matrix for its Jacobian's structure (:mod:`rled.sim.elimination`).
+    for its loop structure (:mod:`rled.sim.generated`), and the LU of the Rosenbrock
+    methods' iteration matrix for its Jacobian's structure (:mod:`rled.sim.elimination`).
 
     Parameters
     ----------
@@ -82,9 +81,10 @@ class KernelSet:
 
 def run_rodas(
     params: FloatArray, ints: IntArray, y0: FloatArray, t_eval: FloatArray,
-    options: SolverOptions, kernels: KernelSet,
+    options: SolverOptions, kernels: KernelSet, tableau: Tableau,
 ) -> Batch:  # fmt: skip
-    """S packed closed loops on RODAS (:func:`rled.sim.entries.loops` on ``kernels``).
+    """S packed closed loops on a Rosenbrock method (:func:`rled.sim.entries.loops` on
+    ``kernels``).
 
     Parameters
     ----------
@@ -98,6 +98,8 @@ def run_rodas(
         rtol, atol, max_evaluations, divergence_limit.
     kernels : KernelSet
         The entry points.
+    tableau : Tableau
+        The method (:data:`rled.sim.tableaus.TABLEAUS`).
 
     Returns
     -------
@@ -112,12 +114,13 @@ def run_rodas(
     status = np.zeros((S, 2))
     counts = np.zeros((S, rosenbrock.COUNTS), dtype=np.int64)
     kernels.entries.loops(
-        params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
+        params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, tableau.coefficients,
+        options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit, Y, records, status, counts,
         *kernels.callbacks,
     )  # fmt: skip
     check_interrupt()
-    errors, peaks, energy, stats = _outcomes(status, records, counts, options, kernels)
+    errors, peaks, energy, stats = _outcomes(status, records, counts, options, kernels, tableau)
     return Batch(
         t=t_eval,
         q=Y[:, :, n : 2 * n],
@@ -134,7 +137,8 @@ def run_rodas(
 
 def run_summaries(
     params: FloatArray, ints: IntArray, y0: FloatArray, t_eval: FloatArray,
-    options: SolverOptions, kernels: KernelSet, q_desired: FloatArray, band: float,
+    options: SolverOptions, kernels: KernelSet, tableau: Tableau, q_desired: FloatArray,
+    band: float,
 ) -> Summaries:  # fmt: skip
     """:func:`run_rodas`, each loop reduced to its set-point metrics on its samples as
     soon as it is integrated (:func:`rled.sim.entries.summaries`), keeping no
@@ -142,7 +146,7 @@ def run_summaries(
 
     Parameters
     ----------
-    params, ints, y0, t_eval, options, kernels
+    params, ints, y0, t_eval, options, kernels, tableau
         As in :func:`run_rodas`.
     q_desired : ndarray, shape (n,)
         Desired positions [rad].
@@ -155,13 +159,14 @@ def run_summaries(
     status = np.zeros((S, 2))
     counts = np.zeros((S, rosenbrock.COUNTS), dtype=np.int64)
     kernels.entries.summaries(
-        params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, options.rtol, options.atol,
+        params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, tableau.coefficients,
+        options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit,
         np.array(q_desired, dtype=float), float(band), rows, records, status,
         counts, *kernels.callbacks,
     )  # fmt: skip
     check_interrupt()
-    errors, peaks, _, stats = _outcomes(status, records, counts, options, kernels)
+    errors, peaks, _, stats = _outcomes(status, records, counts, options, kernels, tableau)
     peak_u, peak_i = peak_arrays(peaks, n)
     return Summaries(
         rows=rows, peak_voltage=peak_u, peak_current=peak_i, errors=errors, stats=stats
@@ -170,11 +175,11 @@ def run_summaries(
 
 def _outcomes(
     status: FloatArray, records: FloatArray, counts: IntArray, options: SolverOptions,
-    kernels: KernelSet,
+    kernels: KernelSet, tableau: Tableau,
 ) -> tuple[tuple[SimulationError | None, ...], tuple[Peaks | None, ...], FloatArray,
            SolverStats]:  # fmt: skip
     """Each loop's failure, peaks and energy (S, n; NaN where it failed), and the batch's
-    work, from RODAS's status (S, 2), records (S, 6n, :data:`rled.sim.entries.
+    work, from the integrator's status (S, 2), records (S, 6n, :data:`rled.sim.entries.
     RECORD_FIELDS`) and counts (S, :data:`rled.sim.rosenbrock.COUNTS`)."""
     errors: list[SimulationError | None] = []
     for code, t_stop in status:
@@ -195,8 +200,8 @@ def _outcomes(
     total = counts.sum(axis=0)
     kernel = kernels.kind
     stats = SolverStats(
-        solver="compiled", integrator="RODAS", kernel=kernel, held="",
-        method=f"{METHOD}, {kernel} kernel",
+        solver="compiled", integrator=tableau.name, kernel=kernel, held="",
+        method=f"{tableau.describe()}, {kernel} kernel",
         rtol=options.rtol, atol=options.atol,
         nfev=int(total[rosenbrock.NFEV]), njev=int(total[rosenbrock.NJEV]),
         nlu=int(total[rosenbrock.NLU]), nlu_structured=int(total[rosenbrock.NSTRUCTURED]),
@@ -229,7 +234,7 @@ def voltages(
 
 def resolved_method(options: SolverOptions, model: CompiledModel) -> tuple[str, KernelSet]:
     """The integrator these loops run and the kernel set it calls: ``options.method``
-    when named; otherwise RODAS where the generated kernels apply (or ``options.kernel``
+    when named; otherwise RODAS5P where the generated kernels apply (or ``options.kernel``
     is "generic"), else LSODA; the generated kernels where ``options.kernel`` allows and
     the loop traces, else the law's generic ones.
 
@@ -242,7 +247,7 @@ def resolved_method(options: SolverOptions, model: CompiledModel) -> tuple[str, 
     """
     module = None
     params, ints, width, law = model.params, model.ints, model.width, model.kernel
-    if options.kernel != "generic" and options.method in (None, "RODAS"):
+    if options.kernel != "generic" and options.method in (None, *ROSENBROCK):
         any_size = options.kernel == "generated"
         module = generated.loop_module(law, params, ints, width, any_size=any_size)
         if module is None and any_size and not generated.traceable(law, params, ints, width):
@@ -258,4 +263,4 @@ def resolved_method(options: SolverOptions, model: CompiledModel) -> tuple[str, 
     )  # fmt: skip
     if options.method is not None:
         return str(options.method), found
-    return ("RODAS" if module is not None or options.kernel == "generic" else "LSODA"), found
+    return (ROSENBROCK[0] if module is not None or options.kernel == "generic" else "LSODA"), found

@@ -1,23 +1,25 @@
-"""RODAS: a stiffly accurate Rosenbrock method of order 4(3), for numba-compiled callers.
+"""Stiffly accurate Rosenbrock methods of the RODAS family, for numba-compiled callers.
 
-The method and its coefficients are those of E. Hairer and G. Wanner, *Solving
-Ordinary Differential Equations II: Stiff and Differential-Algebraic Problems*, 2nd ed.,
-Springer (1996), Section VI.4 (the RODAS code, version of 28 October 1996, coefficient
-set METH = 1 of its subroutine ROCOE: γ = 1/4, six stages, L-stable, the embedded
-order-3 solution for the error estimate, a third-order dense output).  For an
-autonomous system y' = f(y) one step of size h from y₀ solves, with W = I/(hγ) − J and
-J = ∂f/∂y(y₀),
+The methods are :class:`rled.sim.tableaus.Tableau` records (RODAS5P, Steinebach 2023, the
+default; RODAS, Hairer-Wanner 1996), whose coefficients the one integrator here reads at
+run time, so one compiled integrator serves both.
 
-    W k_i = f(y₀ + Σ_{j<i} a_ij k_j) + Σ_{j<i} (c_ij / h) k_j,      i = 1, …, 6,
+For an autonomous system y' = f(y), one step of size h from y₀ of an s-stage method
+solves, with W = I/(hγ) − J and J = ∂f/∂y(y₀),
 
-the embedded solution is ŷ = y₀ + Σ_j a_6j k_j + k₅ (stage 6's argument), the solution
-y₁ = ŷ + k₆, and k₆ is the local error estimate.  The error norm is the root mean
-square of k₆ / (atol + rtol max(|y₀|, |y₁|)); the step size follows Hairer-Wanner's
-controller with Gustafsson's predictive refinement (eq. IV.8.21; 1/5 ≤ h_new/h ≤ 6,
-safety 0.9), and after a rejection the step is not allowed to grow.  Dense output
-on [t₀, t₀ + h], θ = (t − t₀)/h:
+    W k_i = f(y₀ + Σ_{j<i} a_ij k_j) + Σ_{j<i} (c_ij / h) k_j,      i = 1, …, s,
 
-    y(θ) = (1 − θ) y₀ + θ (y₁ + (1 − θ)(Σ_j d_2j k_j + θ Σ_j d_3j k_j)).
+the solution is y₁ = y₀ + Σ_{j<s} a_sj k_j + k_s (both methods are stiffly accurate: the
+last stage's argument is the embedded solution), and k_s is the local error estimate.
+The error norm is the root mean square of k_s / (atol + rtol max(|y₀|, |y₁|)); the step
+size follows Hairer-Wanner's controller with Gustafsson's predictive refinement (eq.
+IV.8.21; 1/5 ≤ h_new/h ≤ 6, safety 0.9), with the exponent 1/(q + 1) of the embedded
+order q, and after a rejection the step is not allowed to grow.  Dense output on
+[t₀, t₀ + h], θ = (t − t₀)/h, with K_r = Σ_j h_rj k_j:
+
+    y(θ) = (1 − θ) y₀ + θ (y₁ + (1 − θ)(K₁ + θ (K₂ + θ K₃)))
+
+(RODAS has no K₃: its third row of h_rj is zero).
 
 The Jacobian is the caller's ``jacobian`` where it gives one (derived from the same
 definition as ``fun``: :mod:`rled.sim.generated`), else forward differences of ``fun``
@@ -28,7 +30,8 @@ structure), else by dense LU with partial pivoting.
 
 Everything here is ``register_jitable``: :func:`make_integrator` binds a right-hand
 side ``fun(y, args, out)`` and a step observer ``observe(t0, h, cont, args, record)``
-into an integrator that a caller's compiled (and cached) entry point calls.
+into an integrator that a caller's compiled (and cached) entry point calls, with the
+method's :attr:`rled.sim.tableaus.Tableau.coefficients` as an argument.
 """
 
 from __future__ import annotations
@@ -41,29 +44,11 @@ from numba.extending import register_jitable
 
 from rled.core.validation import FloatArray
 from rled.sim.elimination import dense_factor, dense_solve
+from rled.sim.tableaus import TABLEAUS
 
-# Hairer & Wanner (1996), RODAS, ROCOE with METH = 1.
-GAMMA = 0.25
-A21 = 1.544
-A31, A32 = 0.9466785280815826, 0.2557011698983284
-A41, A42, A43 = 3.314825187068521, 2.896124015972201, 0.9986419139977817
-A51, A52, A53, A54 = 1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895
-C21 = -5.6688
-C31, C32 = -2.430093356833875, -0.2063599157091915
-C41, C42, C43 = -0.1073529058151375, -9.594562251023355, -20.47028614809616
-C51, C52, C53, C54 = 7.496443313967647, -10.24680431464352, -33.99990352819905, 11.7089089320616
-C61, C62, C63, C64, C65 = (
-    8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136,
-    -6.058818238834054,
-)  # fmt: skip
-D21, D22, D23, D24, D25 = (
-    10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823,
-    1.025137723295662,
-)  # fmt: skip
-D31, D32, D33, D34, D35 = (
-    -0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386,
-    -6.594389125716872,
-)  # fmt: skip
+#: Rows of the dense output's coefficients ``cont``: y₀, y₁, K₁, K₂, K₃.
+DENSE_ROWS = 5
+
 
 #: Step-size control (RODAS's defaults): h/h_new within [1/6, 5], so the step grows at
 #: most 6-fold and shrinks at most 5-fold; safety factor.
@@ -85,8 +70,8 @@ def dense_value(cont: FloatArray, theta: float, out: FloatArray) -> None:
 
     Parameters
     ----------
-    cont : ndarray, shape (4, w)
-        y₀, y₁, Σ d_2j k_j, Σ d_3j k_j of the step.
+    cont : ndarray, shape (5, w)
+        y₀, y₁, K₁, K₂, K₃ of the step.
     theta : float
         (t − t₀)/h.
     out : ndarray, shape (w,)
@@ -94,13 +79,14 @@ def dense_value(cont: FloatArray, theta: float, out: FloatArray) -> None:
     """
     s1 = 1.0 - theta
     for k in range(out.shape[0]):
-        out[k] = cont[0, k] * s1 + theta * (cont[1, k] + s1 * (cont[2, k] + theta * cont[3, k]))
+        inner = cont[2, k] + theta * (cont[3, k] + theta * cont[4, k])
+        out[k] = cont[0, k] * s1 + theta * (cont[1, k] + s1 * inner)
 
 
 @register_jitable(error_model="numpy")
-def _iteration_matrix(jac: FloatArray, h: float, out: FloatArray) -> None:
+def _iteration_matrix(jac: FloatArray, h: float, gamma: float, out: FloatArray) -> None:
     """W = I/(hγ) − J into ``out``."""
-    inv = 1.0 / (h * GAMMA)
+    inv = 1.0 / (h * gamma)
     w = jac.shape[0]
     for i in range(w):
         for j in range(w):
@@ -111,7 +97,8 @@ def _iteration_matrix(jac: FloatArray, h: float, out: FloatArray) -> None:
 def make_integrator(
     fun: Any, observe: Any, jacobian: Any = None, exact: Any = None, linear: Any = None
 ) -> Any:
-    """RODAS specialised for a right-hand side and a step observer (module docstring).
+    """The Rosenbrock integrator specialised for a right-hand side and a step observer
+    (module docstring), for any :class:`rled.sim.tableaus.Tableau`.
 
     The functions are bound here, so the integrator is plain compiled code with no call
     through a pointer of its own; ``fun`` may itself call callbacks that ride in
@@ -127,7 +114,7 @@ def make_integrator(
     observe : compiled function
         ``observe(t0, h, cont, args, record)``: called with h = 0 and ``cont[1]`` = y₀
         before the first step, then after every accepted step with its dense-output
-        coefficients ``cont`` (shape (4, w), :func:`dense_value`).
+        coefficients ``cont`` (shape (5, w), :func:`dense_value`).
     jacobian : compiled function, optional
         ``jacobian(y, args, out)``: writes ∂f/∂y, shape (w, w), into ``out``; without it,
         forward differences of ``fun``.
@@ -144,7 +131,7 @@ def make_integrator(
     Returns
     -------
     callable
-        ``integrate(args, y0, times, rtol, atol, h0, fixed_step, max_evaluations,
+        ``integrate(args, tab, y0, times, rtol, atol, h0, fixed_step, max_evaluations,
         divergence_limit, out, record, stats) -> (status, t)``, jitable.
     """
 
@@ -201,68 +188,25 @@ def make_integrator(
         else:
             dense_solve(mat, piv, b)
 
-    @register_jitable(error_model="numpy")
-    def _stages(
-        args: Any, y: FloatArray, ynew: FloatArray, dy0: FloatArray, dy: FloatArray,
-        k: FloatArray, mat: FloatArray, piv: np.ndarray, rec: FloatArray, structured: bool,
-        h: float,
-    ) -> None:  # fmt: skip
-        """The six stages of one step (module docstring): k (6, w), and y₁ into ``ynew``."""
-        w = y.shape[0]
-        # stage 1
-        k[0] = dy0
-        _solve(args, mat, piv, rec, structured, k[0])
-        # stage 2
-        for i in range(w):
-            ynew[i] = y[i] + A21 * k[0, i]
-        fun(ynew, args, dy)
-        for i in range(w):
-            k[1, i] = dy[i] + C21 / h * k[0, i]
-        _solve(args, mat, piv, rec, structured, k[1])
-        # stage 3
-        for i in range(w):
-            ynew[i] = y[i] + A31 * k[0, i] + A32 * k[1, i]
-        fun(ynew, args, dy)
-        for i in range(w):
-            k[2, i] = dy[i] + (C31 * k[0, i] + C32 * k[1, i]) / h
-        _solve(args, mat, piv, rec, structured, k[2])
-        # stage 4
-        for i in range(w):
-            ynew[i] = y[i] + A41 * k[0, i] + A42 * k[1, i] + A43 * k[2, i]
-        fun(ynew, args, dy)
-        for i in range(w):
-            k[3, i] = dy[i] + (C41 * k[0, i] + C42 * k[1, i] + C43 * k[2, i]) / h
-        _solve(args, mat, piv, rec, structured, k[3])
-        # stage 5 (its argument is the last of the a-rows; then the embedded solution)
-        for i in range(w):
-            ynew[i] = y[i] + A51 * k[0, i] + A52 * k[1, i] + A53 * k[2, i] + A54 * k[3, i]
-        fun(ynew, args, dy)
-        for i in range(w):
-            k[4, i] = dy[i] + (C51 * k[0, i] + C52 * k[1, i] + C53 * k[2, i] + C54 * k[3, i]) / h
-        _solve(args, mat, piv, rec, structured, k[4])
-        for i in range(w):
-            ynew[i] += k[4, i]
-        # stage 6: the solution, and k₆ the error estimate
-        fun(ynew, args, dy)
-        for i in range(w):
-            k1, k2, k3, k4, k5 = k[0, i], k[1, i], k[2, i], k[3, i], k[4, i]
-            k[5, i] = dy[i] + (C61 * k1 + C62 * k2 + C63 * k3 + C64 * k4 + C65 * k5) / h
-        _solve(args, mat, piv, rec, structured, k[5])
-        for i in range(w):
-            ynew[i] += k[5, i]
+    space = {"__name__": __name__, "fun": fun, "_solve": _solve}
+    exec(stage_source(), space)  # the stages of every method, written out
+    _stages, _dense_rows = (register_jitable(error_model="numpy")(space[name])
+                            for name in ("_stages", "_dense_rows"))  # fmt: skip
 
     @register_jitable(error_model="numpy")
     def integrate(
-        args: Any, y0: FloatArray, times: FloatArray, rtol: float,
+        args: Any, tab: FloatArray, y0: FloatArray, times: FloatArray, rtol: float,
         atol: float, h0: float, fixed_step: bool, max_evaluations: float,
         divergence_limit: float, out: FloatArray, record: FloatArray, stats: np.ndarray,
     ) -> tuple[int, float]:  # fmt: skip
-        """Integrate y' = fun(y) from ``times[0]`` over ``times`` by RODAS (module docstring).
+        """Integrate y' = fun(y) from ``times[0]`` over ``times`` (module docstring).
 
         Parameters
         ----------
         args : any
             Passed through to ``fun`` and ``observe``.
+        tab : ndarray, shape (2s + 4, s)
+            The method (:attr:`rled.sim.tableaus.Tableau.coefficients`).
         y0 : ndarray, shape (w,)
             Initial state at ``times[0]``.
         times : ndarray, shape (T,)
@@ -293,12 +237,14 @@ def make_integrator(
         t : float
             Time reached [s].
         """
-        w = y0.shape[0]
+        w, s = y0.shape[0], tab.shape[1]
+        gamma, exponent = tab[2 * s + 3, 0], tab[2 * s + 3, 1]
+        method = int(tab[2 * s + 3, 2])
         T = times.shape[0]
         y, ynew = y0.copy(), np.empty(w)
         dy0, dy = np.empty(w), np.empty(w)
-        k = np.empty((6, w))
-        cont = np.zeros((4, w))  # the start is observed through cont[1] alone
+        k = np.empty((s, w))
+        cont = np.zeros((DENSE_ROWS, w))  # the start is observed through cont[1] alone
         jac, mat = np.empty((w, w)), np.empty((w, w))
         piv, rec = np.empty(w, dtype=np.int64), np.empty(w)
         stats[:] = 0
@@ -325,12 +271,12 @@ def make_integrator(
             stats[NJEV] += 1
             singular = 0
             while True:  # stages, repeated with a smaller h after a rejection
-                _iteration_matrix(jac, h, mat)
+                _iteration_matrix(jac, h, gamma, mat)
                 stats[NLU] += 1
                 structured = _factor(args, mat, rec)
                 stats[NSTRUCTURED] += structured
                 if not structured:
-                    _iteration_matrix(jac, h, mat)
+                    _iteration_matrix(jac, h, gamma, mat)
                 if not (structured or dense_factor(mat, piv)):
                     singular += 1
                     if singular >= 5:
@@ -339,17 +285,17 @@ def make_integrator(
                     h *= 0.5
                     reject, last = True, False
                     continue
-                _stages(args, y, ynew, dy0, dy, k, mat, piv, rec, structured, h)
-                stats[NFEV] += 5
+                _stages(args, method, y, ynew, dy0, dy, k, mat, piv, rec, structured, h)
+                stats[NFEV] += s - 1
                 err = 0.0
                 for i in range(w):
                     sk = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-                    err += (k[5, i] / sk) ** 2
+                    err += (k[s - 1, i] / sk) ** 2
                 err = math.sqrt(err / w)
                 if fixed_step:
                     err, fac, h_new = 0.0, 1.0, h0
                 elif err == err:  # finite
-                    fac = max(FAC_MIN, min(FAC_MAX, err**0.25 / SAFETY))
+                    fac = max(FAC_MIN, min(FAC_MAX, err**exponent / SAFETY))
                     h_new = h / fac
                 else:
                     fac, err = FAC_MAX, math.inf
@@ -368,15 +314,13 @@ def make_integrator(
             stats[NACCEPT] += 1
             if not fixed_step:
                 if accepted > 1:  # Gustafsson's predictive controller
-                    fac_g = (h_acc / h) * (err**2 / err_acc) ** 0.25 / SAFETY
+                    fac_g = (h_acc / h) * (err**2 / err_acc) ** exponent / SAFETY
                     h_new = h / max(fac, max(FAC_MIN, min(FAC_MAX, fac_g)))
                 h_acc, err_acc = h, max(0.01, err)
             for i in range(w):
                 cont[0, i] = y[i]
                 cont[1, i] = ynew[i]
-                k1, k2, k3, k4, k5 = k[0, i], k[1, i], k[2, i], k[3, i], k[4, i]
-                cont[2, i] = D21 * k1 + D22 * k2 + D23 * k3 + D24 * k4 + D25 * k5
-                cont[3, i] = D31 * k1 + D32 * k2 + D33 * k3 + D34 * k4 + D35 * k5
+            _dense_rows(method, k, cont)
             t_new = t_end if last else t + h
             while nxt < T and times[nxt] <= t_new:
                 dense_value(cont, (times[nxt] - t) / h, out[nxt])
@@ -397,9 +341,42 @@ def make_integrator(
         out[nxt:] = y
         return 0, t
 
-    for f in (_differences, _exact, _either, _declined, _unused, _solve, _stages):
+    for f in (_differences, _exact, _either, _declined, _unused, _solve, _stages, _dense_rows):
         specialised(f, fun)
     return specialised(integrate, fun)
+
+
+def stage_source() -> str:
+    """The source of ``_stages(args, method, y, ynew, dy0, dy, k, mat, piv, rec,
+    structured, h)``, the stages of one step (module docstring) for the method of index
+    ``method`` (:attr:`rled.sim.tableaus.Tableau.index`), and of ``_dense_rows(method,
+    k, cont)``, its dense output's K₁, K₂, K₃ into ``cont[2:5]``: straight-line code with
+    each method's coefficients written in (read from ``tab`` in loops instead, a step of
+    RODAS took 0.3 µs longer, measured), over ``fun`` and ``_solve`` (b ← W⁻¹ b)."""
+
+    def terms(row: FloatArray, head: str = "") -> str:
+        parts = [head] if head else []
+        parts += [f"{float(v)!r} * k[{j}, m]" for j, v in enumerate(row) if v != 0.0]
+        return " + ".join(parts) or "0.0"
+
+    stages = ["def _stages(args, method, y, ynew, dy0, dy, k, mat, piv, rec, structured, h):",
+              "    w, ih = y.shape[0], 1.0 / h"]  # fmt: skip
+    dense = ["def _dense_rows(method, k, cont):", "    w = k.shape[1]"]
+    for t in TABLEAUS.values():
+        s = t.stages
+        body = ["for m in range(w):", "    k[0, m] = dy0[m]",
+                "_solve(args, mat, piv, rec, structured, k[0])"]  # fmt: skip
+        for i in range(1, s):
+            body += ["for m in range(w):", f"    ynew[m] = {terms(t.a[i, :i], 'y[m]')}",
+                     "fun(ynew, args, dy)", "for m in range(w):",
+                     f"    k[{i}, m] = dy[m] + ih * ({terms(t.c[i, :i])})",
+                     f"_solve(args, mat, piv, rec, structured, k[{i}])"]  # fmt: skip
+        body += ["for m in range(w):", f"    ynew[m] += k[{s - 1}, m]", "return"]
+        stages += [f"    if method == {t.index}:", *("        " + line for line in body)]
+        rows = [f"        cont[{2 + r}, m] = {terms(t.dense[r])}" for r in range(3)]
+        dense += [f"    if method == {t.index}:", "        for m in range(w):",
+                  *("    " + line for line in rows), "        return"]  # fmt: skip
+    return "\n".join([*stages, "", *dense, ""])
 
 
 def specialised(closure: Any, bound: Any) -> Any:

@@ -52,11 +52,12 @@ class SolverStats:
     solver : {"compiled", "reference", "sampled"}
         The path that actually ran (:func:`rled.simulate` chooses it).
     integrator : str
-        The integrator that ran ("RODAS", "LSODA", "Radau", ...; for the sampled path,
+        The integrator that ran ("RODAS5P", "RODAS", "LSODA", "Radau", ...; for the
+        sampled path,
         the one that integrated the held plant); "" for a batch with no run.
     kernel : {"generated", "generic", ""}
-        RODAS's kernel set: generated for the loop's structure, or the generic loop
-        kernels; "" where no RODAS kernel ran.
+        The Rosenbrock method's kernel set: generated for the loop's structure, or the
+        generic loop kernels; "" where no Rosenbrock method ran.
     held : {"whole", "compiled", "reference", ""}
         How the sampled path ran: the regulator's loop compiled whole with the held
         plant (numba); a Python loop over the compiled held plant; or over the plant's
@@ -69,7 +70,7 @@ class SolverStats:
     nfev, njev, nlu : int
         Right-hand-side and Jacobian evaluations, LU decompositions (0 where not counted).
     nlu_structured : int
-        Of those, RODAS's made by the structured LU of the loop's generated kernels
+        Of those, the ones made by the structured LU of the loop's generated kernels
         (:mod:`rled.sim.elimination`); the rest by dense LU with partial pivoting.
     """
 

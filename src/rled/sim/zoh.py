@@ -8,12 +8,12 @@ At each sample t_k = kT the regulator reads (q, q̇)(t_k) through the sensor mod
 returns u_k, and the plant (1)-(2) is integrated over [t_k, t_{k+1}] with u held
 constant (zero-order hold).  With ``simulation.solver = "compiled"`` (the default) each
 interval runs the compiled plant kernels (:func:`rled.sim.held.held_plant`) under
-``simulation.method`` (RODAS by default, or LSODA); with "reference" the plant's Python
+``simulation.method`` (RODAS5P by default, RODAS, or LSODA); with "reference" the plant's Python
 right-hand side under ODEPACK's LSODA (``scipy.integrate.odeint``, with a lower
 per-call cost for the many short intervals than ``solve_ivp``; another reference
 method is refused here).
 
-Where the held plant runs on RODAS, Proposition 1's sampled regulator runs with it in
+Where the held plant runs on a Rosenbrock method, Proposition 1's sampled regulator runs with it in
 one compiled loop, sensors included (:mod:`rled.sim.sampled_kernel`, on the same
 regulator function and the same noise), with no Python per sample, and so does a
 played voltage table (:class:`~rled.control.playback.Playback`); other discrete laws,
