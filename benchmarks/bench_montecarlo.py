@@ -9,13 +9,15 @@ same generated kernels and structured LU the second; RODAS5P (Steinebach's order
 the default) the path measured.  Each count runs in this process through
 :func:`rled.io.montecarlo.montecarlo`, as the CLI calls it (its worker processes fork
 from this one); the marginal rate is (large − small) / (t_large − t_small), each time
-the best of :data:`REPEAT` runs, which removes what both counts share (the worker
-pool's start, the kernels' load, the summary and figures).  The error column is
+the best of :data:`REPEAT` runs, which removes what both counts share (the worker pool's
+start, the kernels' load, the summary and figures).  The paths are interleaved, so that
+a busy spell of this shared machine slows each alike.  The error column is
 max |q − q_ref| of one Section 4 run at that tolerance on that path, against the
-reference path at rtol 1e-11.  Then where a run's time goes: the same blocks in this one
-process, the kernels' share (integration, true peaks and metrics, which run together in
+reference path at rtol 1e-11.  Then where a run's time goes, for each Rosenbrock method
+(a steadier ratio than the marginal rates'): the same blocks in this one process, the
+kernels' share (integration, true peaks and metrics, which run together in
 :func:`rled.sim.entries.summaries`) timed apart from the rest (sampling the plants,
-packing them, the CSV rows).
+packing them, the CSV rows), and the output grid's share of the kernels.
 """
 
 from __future__ import annotations
@@ -63,9 +65,9 @@ def section4_error(sc: rled.Scenario) -> float:
     return float(np.abs(sc.simulate().q - ref.q).max())
 
 
-def shares(rtol: float, samples: int) -> None:
-    """Per run, in this process: the kernels (integration, peaks, metrics) and the rest."""
-    sc = scenario(rtol, PATHS[-1])
+def per_run(sc: rled.Scenario, samples: int) -> tuple[float, float]:
+    """Seconds per run of the Monte Carlo's blocks in this process: in all, and in the
+    kernels (integration, peaks, metrics: :func:`rled.sim.rodas.run_summaries`)."""
     params = uncertain_parameters(sc)
     blocks = runner.blocks_of(sc, list(enumerate(draw(params, samples, 1))))
     runner.run_chunk(sc, params, blocks[0])  # loaded, not timed
@@ -86,11 +88,21 @@ def shares(rtol: float, samples: int) -> None:
         total = time.perf_counter() - start
     finally:
         rodas.run_summaries = inner
-    kernel = spent[0]
-    print(f"{rtol:>6.0e} one process, per run: {1e3 * total / samples:.3f} ms, of which "
-          f"kernels (integration, peaks, metrics) {1e3 * kernel / samples:.3f} ms "
-          f"({100 * kernel / total:.0f} %), sampling, packing and CSV rows "
-          f"{1e3 * (total - kernel) / samples:.3f} ms")  # fmt: skip
+    return total / samples, spent[0] / samples
+
+
+def shares(rtol: float, samples: int, path: str) -> None:
+    """Per run, in this process: the kernels and the rest, and of the kernels the output
+    grid's share (the same runs with 6 output samples instead of 5,001: no dense output,
+    applied voltages and metrics there; timing only)."""
+    sc = scenario(rtol, path)
+    total, kernel = per_run(sc, samples)
+    _, coarse = per_run(replace(sc, output_interval=sc.duration / 5), samples)
+    print(f"{rtol:>6.0e} {path:<8} one process, per run: {1e3 * total:.3f} ms; the kernels "
+          f"{1e3 * kernel:.3f} ms ({100 * kernel / total:.0f} %: integration and true peaks "
+          f"{1e3 * coarse:.3f}, the 5,001-point grid's dense output, voltages and metrics "
+          f"{1e3 * (kernel - coarse):.3f}); sampling, packing and CSV rows "
+          f"{1e3 * (total - kernel):.3f} ms")  # fmt: skip
 
 
 def main() -> None:
@@ -100,26 +112,31 @@ def main() -> None:
     args = parser.parse_args()
     print(machine())
     print(f"marginal runs/s of rled montecarlo, {args.small} and {args.large} samples, 2 workers")
+    counts = (args.small, args.large)
     print(f"{'rtol':>6} {'path':<8} {'t_small [s]':>11} {'t_large [s]':>11} {'runs/s':>8} "
           f"{'vs LSODA':>8} {'vs RODAS':>8} {'error [rad]':>11}")  # fmt: skip
     for rtol in TOLERANCES:
+        best = {(path, count): float("inf") for path in PATHS for count in counts}
+        for path in PATHS:
+            run_seconds(scenario(rtol, path), 50)  # compiles, or loads the cache
+        for _ in range(REPEAT):  # the paths interleaved, so a busy spell hits each alike
+            for path in PATHS:
+                for count in counts:
+                    took = run_seconds(scenario(rtol, path), count)
+                    best[path, count] = min(best[path, count], took)
         rates = {}
         for path in PATHS:
-            sc = scenario(rtol, path)
-            run_seconds(sc, 50)  # compiles, or loads the cache
-            t_small, t_large = (
-                min(run_seconds(sc, count) for _ in range(REPEAT))
-                for count in (args.small, args.large)
-            )  # fmt: skip
+            t_small, t_large = (best[path, count] for count in counts)
             rates[path] = (args.large - args.small) / (t_large - t_small)
             rodas = rates.get(PATHS[1])
             versus = f"{rates[path] / rodas:>7.2f}x" if rodas else f"{'':>8}"
             print(f"{rtol:>6.0e} {path:<8} {t_small:>11.2f} {t_large:>11.2f} "
                   f"{rates[path]:>8.0f} {rates[path] / rates['LSODA']:>7.1f}x {versus} "
-                  f"{section4_error(sc):>11.1e}")  # fmt: skip
-    print("\nwhere a run's time goes (the default path)")
+                  f"{section4_error(scenario(rtol, path)):>11.1e}")  # fmt: skip
+    print("\nwhere a run's time goes (the two Rosenbrock methods)")
     for rtol in TOLERANCES:
-        shares(rtol, args.small)
+        for path in PATHS[1:]:
+            shares(rtol, args.small, path)
 
 
 if __name__ == "__main__":
