@@ -12,6 +12,7 @@ cold compile, about 30 s, so the suite binds one, for y' = A y + B y∘y.
 from __future__ import annotations
 
 import functools
+from fractions import Fraction
 
 import numba
 import numpy as np
@@ -65,7 +66,7 @@ def _solve_quadratic(a, b, tab, y0, times, rtol, atol, h0, fixed):  # type: igno
 
 def _solve_linear(a, method, y0, times, rtol, atol, h0, fixed):  # type: ignore[no-untyped-def]
     """y' = A y by ``method``: states, status, counts and the observer's record."""
-    return _solve_quadratic(a, np.zeros_like(a), method.coefficients, y0, times, rtol, atol,
+    return _solve_quadratic(a, np.zeros_like(a), method.constants, y0, times, rtol, atol,
                             h0, fixed)  # fmt: skip
 
 
@@ -126,7 +127,7 @@ def _solve(rhs, jac, exact, p, y0, times, rtol, atol, method=RODAS5P, budget=1e9
     out = np.empty((times.size, y0.size))
     record, stats = np.zeros(RECORD_ROWS), np.zeros(ros.COUNTS, dtype=np.int64)
     status, t = shared_module().loop(
-        np.asarray(p, dtype=float), _INTS, y0.copy(), times, method.coefficients, rtol, atol,
+        np.asarray(p, dtype=float), _INTS, y0.copy(), times, method.constants, rtol, atol,
         1e-6, budget, limit, out, record, stats, rhs, jac, _nothing, exact, *linear,
     )  # fmt: skip
     return out, status, stats, t
@@ -168,11 +169,49 @@ def _observed_orders(
     """log2 of the ratios of the global errors at ``end`` with fixed steps end/count."""
     errors = []
     for steps in counts:
-        out, status, _, _ = _solve_quadratic(a, b, method.coefficients, y0, np.array([0.0, end]),
+        out, status, _, _ = _solve_quadratic(a, b, method.constants, y0, np.array([0.0, end]),
                                              1.0, 1.0, end / steps, True)  # fmt: skip
         assert status == 0
         errors.append(np.abs(out[-1] - exact).max())
-    return np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    return np.asarray(np.log2(np.array(errors[:-1]) / np.array(errors[1:])))
+
+
+def _stability(method: Tableau, z: complex | Fraction) -> complex | Fraction:
+    """R(z), one step of the method's stages (module docstring of rled.sim.rosenbrock)
+    on y' = λy, y₀ = 1, z = hλ, h = 1, worked out here from its coefficients alone; in
+    exact rational arithmetic on the coefficients' binary values for a Fraction z."""
+    exact = isinstance(z, Fraction)
+    num = Fraction if exact else float
+    k: list[complex | Fraction] = []
+    arg: complex | Fraction = num(1)
+    for i in range(method.stages):
+        arg = num(1) + sum((num(method.a[i, j]) * k[j] for j in range(i)), num(0))
+        rhs = z * arg + sum((num(method.c[i, j]) * k[j] for j in range(i)), num(0))
+        k.append(rhs / (num(1) / num(method.gamma) - z))
+    return arg + k[-1]
+
+
+def _exp(z: Fraction, terms: int = 40) -> Fraction:
+    """e^z by its Taylor series, exactly to far below the double precision."""
+    total, term = Fraction(0), Fraction(1)
+    for n in range(terms):
+        total, term = total + term, term * z / (n + 1)
+    return total
+
+
+@METHODS
+def test_the_coefficients_give_an_l_stable_method(method: Tableau) -> None:
+    """From the coefficients, independently of the integrator: R(z) matches e^z to
+    O(z^{p+1}) near 0 (halving z divides the error by at least 2^{p+1}: RODAS5P's
+    matches to one order more), |R| ≤ 1 on the imaginary axis (A-stability) and
+    R(z) → 0 as z → −∞ (L-stability)."""
+    zs = [Fraction(1, 5), Fraction(1, 10), Fraction(1, 20)]
+    errors = [abs(float(Fraction(_stability(method, z)) - _exp(z))) for z in zs]  # type: ignore[arg-type]
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(rates > method.order + 0.8), rates
+    axis = [abs(_stability(method, 1j * y)) for y in np.logspace(-3, 6, 200)]
+    assert max(axis) <= 1.0 + 1e-12
+    assert abs(_stability(method, -1e8)) < 1e-6
 
 
 @METHODS

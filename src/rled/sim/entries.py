@@ -230,8 +230,7 @@ RECORD_FIELDS = ("voltage", "voltage_time", "current", "current_time", "energy",
 #: Rows of the record, and the row of the energy.
 RECORD_ROWS, ENERGY = len(RECORD_FIELDS), RECORD_FIELDS.index("energy")
 #: Points of an accepted step where the peaks are sampled (its end included); a sample
-#: inside the step that beats the record is refined by golden-section search on the
-#: dense output.
+#: inside it that beats the record is refined by golden-section search on the dense output.
 PEAK_SAMPLES = 8
 #: Golden-section iterations: the bracket of two samples shrinks to 0.618^40 ≈ 5e-9 of it.
 GOLDEN_ITERATIONS = 40
@@ -372,23 +371,24 @@ def loop_args(p: FloatArray, ints: IntArray, kern: Any) -> tuple[Any, ...]:
 
 @register_jitable(error_model="numpy")
 def loop(
-    p: FloatArray, ints: IntArray, y0: FloatArray, times: FloatArray, tab: FloatArray,
+    p: FloatArray, ints: IntArray, y0: FloatArray, times: FloatArray, method: FloatArray,
     rtol: float, atol: float, h0: float, max_evaluations: float, divergence_limit: float,
     out: FloatArray, record: FloatArray, stats: IntArray, kern: Any,
 ) -> tuple[int, float]:  # fmt: skip
     """One closed loop (parameter row ``p``, callbacks ``kern``) on the Rosenbrock method
-    ``tab`` (:attr:`rled.sim.tableaus.Tableau.coefficients`) from y0 over ``times``,
-    first step h0 [s]: states into ``out`` (T, w), peaks and energy into ``record`` (6n,
-    :data:`RECORD_FIELDS`), counts into ``stats``; returns the status and time reached."""
+    of constants ``method`` (:attr:`rled.sim.tableaus.Tableau.constants`) from y0 over
+    ``times``, first step h0 [s]: states into ``out`` (T, w), peaks and energy into
+    ``record`` (6n, :data:`RECORD_FIELDS`), counts into ``stats``; returns the status
+    and the time reached."""
     return integrate(  # type: ignore[no-any-return]
-        loop_args(p, ints, kern), tab, y0, times, rtol, atol, h0, False, max_evaluations,
+        loop_args(p, ints, kern), method, y0, times, rtol, atol, h0, False, max_evaluations,
         divergence_limit, out, record, stats,
     )  # fmt: skip
 
 
 @register_jitable(error_model="numpy")
 def loops(
-    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, tab: FloatArray,
+    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, method: FloatArray,
     rtol: float, atol: float, max_evaluations: float, divergence_limit: float,
     out: FloatArray, records: FloatArray, status: FloatArray, stats: IntArray, kern: Any,
 ) -> None:  # fmt: skip
@@ -397,14 +397,14 @@ def loops(
     Not ``prange``: numba's thread pools do not survive the fork of the Monte Carlo's
     worker processes (measured: the pool's workers die), and those processes already
     use the cores.  Arguments: parameter rows P (S, p), ints, initial states Y0 (S, w),
-    output times, the method ``tab``, rtol, atol, max_evaluations, divergence_limit, then
-    ``out`` (S, T, w) receiving the states, ``records`` (S, 6n) the peaks and energies
-    (:data:`RECORD_FIELDS`), ``status`` (S, 2) each loop's integrator code and time
-    reached, ``stats`` (S, :data:`rled.sim.rosenbrock.COUNTS`) its counts; ``kern`` the callbacks.
-    """
+    output times, the ``method``'s constants, rtol, atol, max_evaluations,
+    divergence_limit, then ``out`` (S, T, w) receiving the states, ``records`` (S, 6n)
+    the peaks and energies (:data:`RECORD_FIELDS`), ``status`` (S, 2) each loop's status
+    and time reached, ``stats`` (S, :data:`rled.sim.rosenbrock.COUNTS`) its counts;
+    ``kern`` the callbacks."""
     for s in range(P.shape[0]):
         code, t = loop(
-            P[s], ints, Y0[s], times, tab, rtol, atol, 1e-6, max_evaluations,
+            P[s], ints, Y0[s], times, method, rtol, atol, 1e-6, max_evaluations,
             divergence_limit, out[s], records[s], stats[s], kern,
         )  # fmt: skip
         status[s, 0], status[s, 1] = code, t
@@ -412,7 +412,7 @@ def loops(
 
 @register_jitable(error_model="numpy")
 def summaries(
-    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, tab: FloatArray,
+    P: FloatArray, ints: IntArray, Y0: FloatArray, times: FloatArray, method: FloatArray,
     rtol: float, atol: float, max_evaluations: float, divergence_limit: float,
     q_desired: FloatArray, band: float, results: FloatArray, records: FloatArray,
     status: FloatArray, stats: IntArray, kern: Any,
@@ -430,7 +430,7 @@ def summaries(
     states, u = np.empty((times.shape[0], Y0.shape[1])), np.empty((times.shape[0], n))
     for s in range(P.shape[0]):
         code, t = loop(
-            P[s], ints, Y0[s], times, tab, rtol, atol, 1e-6, max_evaluations,
+            P[s], ints, Y0[s], times, method, rtol, atol, 1e-6, max_evaluations,
             divergence_limit, states, records[s], stats[s], kern,
         )  # fmt: skip
         status[s, 0], status[s, 1] = code, t

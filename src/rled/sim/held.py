@@ -126,7 +126,7 @@ def held_plant(plan: HeldPlan, options: SolverOptions) -> tuple[Advance, HeldMet
     record, counts = np.zeros(RECORD_ROWS * n), np.zeros(rosenbrock.COUNTS, dtype=np.int64)
     method, found = plan.integrator, plan.kernels
     rodas_loop, callbacks = found.entries.loop, found.callbacks
-    tableau = TABLEAUS[method].coefficients if method in TABLEAUS else None
+    tableau = TABLEAUS[method].constants if method in TABLEAUS else None
 
     def advance(
         x: FloatArray, u: FloatArray, times: FloatArray
@@ -231,7 +231,7 @@ def held_regulator_run(
             progress(k, steps)
         status, k = run(
             model.params[0], model.ints, y, state, T, k, min(k + chunk, steps + 1), steps,
-            stride, tableau.coefficients, options.rtol, options.atol,
+            stride, tableau.constants, options.rtol, options.atol,
             float(options.max_evaluations),
             options.divergence_limit, int(played), table, rows_k, gphi_t, phi, half_eps_t,
             velocity, resolution, q_noise, dq_noise, out["x"], out["u"], theta_hat,

@@ -206,11 +206,11 @@ def shared_source() -> str:
 
 #: The shared entry points of :mod:`rled.sim.entries` and their arguments.
 _SHARED = (
-    ("loop", "p, ints, y0, times, tab, rtol, atol, h0, max_evaluations, divergence_limit, "
+    ("loop", "p, ints, y0, times, method, rtol, atol, h0, max_evaluations, divergence_limit, "
              "out, record, stats"),
-    ("loops", "P, ints, Y0, times, tab, rtol, atol, max_evaluations, divergence_limit, out, "
+    ("loops", "P, ints, Y0, times, method, rtol, atol, max_evaluations, divergence_limit, out, "
               "records, status, stats"),
-    ("summaries", "P, ints, Y0, times, tab, rtol, atol, max_evaluations, divergence_limit, "
+    ("summaries", "P, ints, Y0, times, method, rtol, atol, max_evaluations, divergence_limit, "
                   "q_desired, band, results, records, status, stats"),
     ("voltages", "Y, P, ints, U"),
 )  # fmt: skip

@@ -114,7 +114,7 @@ def run_rodas(
     status = np.zeros((S, 2))
     counts = np.zeros((S, rosenbrock.COUNTS), dtype=np.int64)
     kernels.entries.loops(
-        params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, tableau.coefficients,
+        params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, tableau.constants,
         options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit, Y, records, status, counts,
         *kernels.callbacks,
@@ -159,7 +159,7 @@ def run_summaries(
     status = np.zeros((S, 2))
     counts = np.zeros((S, rosenbrock.COUNTS), dtype=np.int64)
     kernels.entries.summaries(
-        params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, tableau.coefficients,
+        params, ints, np.ascontiguousarray(y0, dtype=float), t_eval, tableau.constants,
         options.rtol, options.atol,
         float(options.max_evaluations), options.divergence_limit,
         np.array(q_desired, dtype=float), float(band), rows, records, status,

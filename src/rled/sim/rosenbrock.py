@@ -1,8 +1,9 @@
 """Stiffly accurate Rosenbrock methods of the RODAS family, for numba-compiled callers.
 
 The methods are :class:`rled.sim.tableaus.Tableau` records (RODAS5P, Steinebach 2023, the
-default; RODAS, Hairer-Wanner 1996), whose coefficients the one integrator here reads at
-run time, so one compiled integrator serves both.
+default; RODAS, Hairer-Wanner 1996).  One compiled integrator serves both: each method's
+stages are written out with its coefficients in them (:func:`stage_source`), and a run
+picks its method by the constants it passes (:attr:`rled.sim.tableaus.Tableau.constants`).
 
 For an autonomous system y' = f(y), one step of size h from y₀ of an s-stage method
 solves, with W = I/(hγ) − J and J = ∂f/∂y(y₀),
@@ -31,7 +32,7 @@ structure), else by dense LU with partial pivoting.
 Everything here is ``register_jitable``: :func:`make_integrator` binds a right-hand
 side ``fun(y, args, out)`` and a step observer ``observe(t0, h, cont, args, record)``
 into an integrator that a caller's compiled (and cached) entry point calls, with the
-method's :attr:`rled.sim.tableaus.Tableau.coefficients` as an argument.
+method's :attr:`rled.sim.tableaus.Tableau.constants` as an argument.
 """
 
 from __future__ import annotations
@@ -131,7 +132,7 @@ def make_integrator(
     Returns
     -------
     callable
-        ``integrate(args, tab, y0, times, rtol, atol, h0, fixed_step, max_evaluations,
+        ``integrate(args, method, y0, times, rtol, atol, h0, fixed_step, max_evaluations,
         divergence_limit, out, record, stats) -> (status, t)``, jitable.
     """
 
@@ -195,7 +196,7 @@ def make_integrator(
 
     @register_jitable(error_model="numpy")
     def integrate(
-        args: Any, tab: FloatArray, y0: FloatArray, times: FloatArray, rtol: float,
+        args: Any, method: FloatArray, y0: FloatArray, times: FloatArray, rtol: float,
         atol: float, h0: float, fixed_step: bool, max_evaluations: float,
         divergence_limit: float, out: FloatArray, record: FloatArray, stats: np.ndarray,
     ) -> tuple[int, float]:  # fmt: skip
@@ -205,8 +206,8 @@ def make_integrator(
         ----------
         args : any
             Passed through to ``fun`` and ``observe``.
-        tab : ndarray, shape (2s + 4, s)
-            The method (:attr:`rled.sim.tableaus.Tableau.coefficients`).
+        method : ndarray, shape (4,)
+            The method's constants (:attr:`rled.sim.tableaus.Tableau.constants`).
         y0 : ndarray, shape (w,)
             Initial state at ``times[0]``.
         times : ndarray, shape (T,)
@@ -237,9 +238,8 @@ def make_integrator(
         t : float
             Time reached [s].
         """
-        w, s = y0.shape[0], tab.shape[1]
-        gamma, exponent = tab[2 * s + 3, 0], tab[2 * s + 3, 1]
-        method = int(tab[2 * s + 3, 2])
+        w, gamma, exponent = y0.shape[0], method[0], method[1]
+        index, s = int(method[2]), int(method[3])
         T = times.shape[0]
         y, ynew = y0.copy(), np.empty(w)
         dy0, dy = np.empty(w), np.empty(w)
@@ -285,7 +285,7 @@ def make_integrator(
                     h *= 0.5
                     reject, last = True, False
                     continue
-                _stages(args, method, y, ynew, dy0, dy, k, mat, piv, rec, structured, h)
+                _stages(args, index, y, ynew, dy0, dy, k, mat, piv, rec, structured, h)
                 stats[NFEV] += s - 1
                 err = 0.0
                 for i in range(w):
@@ -320,7 +320,7 @@ def make_integrator(
             for i in range(w):
                 cont[0, i] = y[i]
                 cont[1, i] = ynew[i]
-            _dense_rows(method, k, cont)
+            _dense_rows(index, k, cont)
             t_new = t_end if last else t + h
             while nxt < T and times[nxt] <= t_new:
                 dense_value(cont, (times[nxt] - t) / h, out[nxt])
@@ -347,21 +347,21 @@ def make_integrator(
 
 
 def stage_source() -> str:
-    """The source of ``_stages(args, method, y, ynew, dy0, dy, k, mat, piv, rec,
-    structured, h)``, the stages of one step (module docstring) for the method of index
-    ``method`` (:attr:`rled.sim.tableaus.Tableau.index`), and of ``_dense_rows(method,
-    k, cont)``, its dense output's K₁, K₂, K₃ into ``cont[2:5]``: straight-line code with
-    each method's coefficients written in (read from ``tab`` in loops instead, a step of
-    RODAS took 0.3 µs longer, measured), over ``fun`` and ``_solve`` (b ← W⁻¹ b)."""
+    """The source of ``_stages(args, index, y, ynew, dy0, dy, k, mat, piv, rec,
+    structured, h)``, the stages of one step (module docstring) for the method of that
+    index (:attr:`rled.sim.tableaus.Tableau.index`), and of ``_dense_rows(index, k,
+    cont)``, its dense output's K₁, K₂, K₃ into ``cont[2:5]``: straight-line code with
+    each method's coefficients written in (read from an array in loops instead, a step
+    of RODAS took 0.3 µs longer, measured), over ``fun`` and ``_solve`` (b ← W⁻¹ b)."""
 
     def terms(row: FloatArray, head: str = "") -> str:
         parts = [head] if head else []
         parts += [f"{float(v)!r} * k[{j}, m]" for j, v in enumerate(row) if v != 0.0]
         return " + ".join(parts) or "0.0"
 
-    stages = ["def _stages(args, method, y, ynew, dy0, dy, k, mat, piv, rec, structured, h):",
+    stages = ["def _stages(args, index, y, ynew, dy0, dy, k, mat, piv, rec, structured, h):",
               "    w, ih = y.shape[0], 1.0 / h"]  # fmt: skip
-    dense = ["def _dense_rows(method, k, cont):", "    w = k.shape[1]"]
+    dense = ["def _dense_rows(index, k, cont):", "    w = k.shape[1]"]
     for t in TABLEAUS.values():
         s = t.stages
         body = ["for m in range(w):", "    k[0, m] = dy0[m]",
@@ -372,9 +372,9 @@ def stage_source() -> str:
                      f"    k[{i}, m] = dy[m] + ih * ({terms(t.c[i, :i])})",
                      f"_solve(args, mat, piv, rec, structured, k[{i}])"]  # fmt: skip
         body += ["for m in range(w):", f"    ynew[m] += k[{s - 1}, m]", "return"]
-        stages += [f"    if method == {t.index}:", *("        " + line for line in body)]
+        stages += [f"    if index == {t.index}:", *("        " + line for line in body)]
         rows = [f"        cont[{2 + r}, m] = {terms(t.dense[r])}" for r in range(3)]
-        dense += [f"    if method == {t.index}:", "        for m in range(w):",
+        dense += [f"    if index == {t.index}:", "        for m in range(w):",
                   *("    " + line for line in rows), "        return"]  # fmt: skip
     return "\n".join([*stages, "", *dense, ""])
 

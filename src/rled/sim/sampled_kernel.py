@@ -37,7 +37,7 @@ INTEGRATOR_OFFSET, DIVERGED, BUDGET = 10, 1, 2
 @register_jitable(error_model="numpy")
 def sampled_loop(
     p: FloatArray, ints: IntArray, y: FloatArray, state: FloatArray, T: float,
-    k_start: int, k_stop: int, steps: int, stride: int, tab: FloatArray, rtol: float,
+    k_start: int, k_stop: int, steps: int, stride: int, method: FloatArray, rtol: float,
     atol: float, max_evaluations: float, divergence_limit: float, played: int, table: FloatArray,
     rows: FloatArray, gphi_t: FloatArray, phi: FloatArray, half_eps_t: float, velocity: int,
     resolution: FloatArray, q_noise: FloatArray, dq_noise: FloatArray,
@@ -49,8 +49,8 @@ def sampled_loop(
     Runs the samples k_start ≤ k < k_stop of a run of ``steps`` intervals of T [s]
     (the last sample, k = steps, ends the run), so a caller can report progress between
     calls: ``p`` the held plant's row (:meth:`rled.sim.packing.CompiledModel.held`);
-    ``tab`` the Rosenbrock method of each interval
-    (:attr:`rled.sim.tableaus.Tableau.coefficients`);
+    ``method`` the constants of each interval's Rosenbrock method
+    (:attr:`rled.sim.tableaus.Tableau.constants`);
     ``y`` (4n,) the held loop's state, its first 3n the plant's (i, q, q̇), and
     ``state`` (5, n) the regulator's (:func:`rled.control.sampled.tustin_step`), both
     carried from call to call; every ``stride``-th sample goes into out_x (K, 3n),
@@ -90,7 +90,7 @@ def sampled_loop(
             out_theta[row] = theta
         if k == steps:
             break
-        code, _ = loop(p, ints, y, times, tab, rtol, atol, T, math.inf, math.inf, Y, record,
+        code, _ = loop(p, ints, y, times, method, rtol, atol, T, math.inf, math.inf, Y, record,
                        counts, kern)  # fmt: skip
         if code != 0:
             return INTEGRATOR_OFFSET + code, k
@@ -115,8 +115,8 @@ def sampled_loop(
 
 #: The arguments of :func:`sampled_loop`, in order.
 ARGUMENTS = (
-    "p", "ints", "y", "state", "T", "k_start", "k_stop", "steps", "stride", "tab", "rtol", "atol",
-    "max_evaluations", "divergence_limit", "played", "table", "rows", "gphi_t", "phi",
+    "p", "ints", "y", "state", "T", "k_start", "k_stop", "steps", "stride", "method", "rtol",
+    "atol", "max_evaluations", "divergence_limit", "played", "table", "rows", "gphi_t", "phi",
     "half_eps_t", "velocity", "resolution", "q_noise", "dq_noise", "out_x", "out_u", "out_theta",
     "peaks", "nfev", "kern",
 )  # fmt: skip

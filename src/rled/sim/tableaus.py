@@ -77,20 +77,17 @@ class Tableau:
     @property
     def index(self) -> int:
         """Its position in :data:`TABLEAUS`: the compiled integrator's stages are
-        written out for each method there (:func:`rled.sim.rosenbrock.stage_source`)
-        and picked by it."""
+        written out, its a, c and dense coefficients in them, for each method there
+        (:func:`rled.sim.rosenbrock.stage_source`), and picked by it."""
         if TABLEAUS.get(self.name) is not self:
             raise ValueError(f"{self.name} is not one of rled's methods ({', '.join(TABLEAUS)})")
         return list(TABLEAUS).index(self.name)
 
     @property
-    def coefficients(self) -> FloatArray:
-        """The packed form the integrator reads, shape (2s + 4, s): a, c, the three rows
-        of ``dense``, then (γ, 1/(embedded + 1), :attr:`index`, 0, …)."""
-        s = self.stages
-        last = np.zeros((1, s))
-        last[0, :3] = self.gamma, 1.0 / (self.embedded + 1), self.index
-        return np.ascontiguousarray(np.vstack((self.a, self.c, self.dense, last)))
+    def constants(self) -> FloatArray:
+        """What the compiled integrator reads at run time, shape (4,): γ, the step
+        controller's exponent 1/(embedded + 1), :attr:`index` and s."""
+        return np.array([self.gamma, 1.0 / (self.embedded + 1), self.index, self.stages])
 
     def describe(self) -> str:
         """One line: the method, its order and its source."""
