@@ -58,12 +58,13 @@ def test_parameters_and_box(short: rled.Scenario) -> None:
 def test_rows_summary_and_files(short: rled.Scenario, tmp_path: Path, reference: bytes) -> None:
     lines = reference.decode().splitlines()
     assert lines[0].startswith("sample,motors.torque_constant[1],")
-    assert lines[0].endswith("peak_current_1,peak_current_2,converged")
+    assert lines[0].endswith("peak_current_1,peak_current_2,peaks_unresolved,converged")
     assert [int(line.split(",")[0]) for line in lines[1:]] == list(range(12))
     out = tmp_path / "again"
     run = montecarlo(short, samples=12, seed=3, out=out, workers=2)
     assert (out / "samples.csv").read_bytes() == reference  # same seed, other workers
-    assert run.summary["counts"] == {"samples": 12, "converged": 12, "not_converged": 0}
+    assert run.summary["counts"] == {"samples": 12, "converged": 12, "not_converged": 0,
+                                     "peaks_unresolved": 0}  # fmt: skip
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["settling_time"]["joint_1"]) == {"p5", "p50", "p95", "max"}
     assert (out / "histograms.png").read_bytes()[:4] == b"\x89PNG"
@@ -100,6 +101,35 @@ def test_each_row_is_its_own_plant(short: rled.Scenario, reference: bytes) -> No
     m = rled.metrics(traj, short.controller.q_desired)
     np.testing.assert_allclose(row[cols.index("peak_current_1")], m.peak_current[0], rtol=1e-6)
     np.testing.assert_allclose(row[cols.index("settling_time_2")], m.settling_time[1])
+
+
+def test_a_sample_whose_peaks_rest_on_the_samples_says_so(
+    short: rled.Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:  # fmt: skip
+    """On LSODA with its peak re-integrations denied all but one step (as in
+    test_peaks), every sample's first interval keeps its samples: its row counts the
+    intervals, summary.json the samples, and ``rled montecarlo`` warns; on RODAS5P, whose
+    observer resolves every peak, none."""
+    from rled.sim import compiled
+
+    lsoda = replace(short, duration=0.5, solver=replace(short.solver, method="LSODA"))
+    monkeypatch.setattr(compiled, "REFINE_STEPS", 1)
+    runs = {}
+    for name, sc in (("lsoda", lsoda), ("rodas5p", replace(lsoda, solver=short.solver))):
+        runs[name] = montecarlo(sc, samples=4, seed=3, out=tmp_path / name, workers=1)
+        lines = (tmp_path / name / "samples.csv").read_text().splitlines()
+        cols = lines[0].split(",")
+        lost = [int(line.split(",")[cols.index("peaks_unresolved")]) for line in lines[1:]]
+        assert all(k > 0 for k in lost) if name == "lsoda" else lost == [0] * 4
+    assert runs["lsoda"].summary["counts"]["peaks_unresolved"] == 4  # type: ignore[index]
+    assert runs["rodas5p"].summary["counts"]["peaks_unresolved"] == 0  # type: ignore[index]
+    text = SHORT.replace("duration = 20.0", 'duration = 0.5\nmethod = "LSODA"')
+    (tmp_path / "s.toml").write_text(text)
+    argv = ["montecarlo", str(tmp_path / "s.toml"), "--samples", "4", "--workers", "1",
+            "--out", str(tmp_path / "cli")]  # fmt: skip
+    assert main(argv) == 0
+    assert "the peaks of 4 sample(s) rest on the output samples" in capsys.readouterr().err
 
 
 def test_interrupt_and_resume_lose_and_duplicate_nothing(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,7 @@ from rled.cli.common import (
     path,
     whole,
 )
+from rled.core.errors import RLEDWarning
 
 
 def add(sub: Any) -> None:
@@ -103,6 +105,17 @@ def command(args: argparse.Namespace) -> int:
                 else ", ".join(f"{k} {v:.4g}" for k, v in stats.items())
             )
             print(f"  {key} [{unit}] {joint}: {text}")
+    counts = res.summary["counts"]
+    assert isinstance(counts, dict)
+    if counts["peaks_unresolved"]:
+        warnings.warn(
+            f"the peaks of {counts['peaks_unresolved']} sample(s) rest on the output samples "
+            "in some interval (samples.csv's peaks_unresolved > 0): re-integrating it failed, "
+            "so their peak columns are lower bounds; shorten simulation.output_interval or "
+            "set simulation.method = 'RODAS5P'",
+            RLEDWarning,
+            stacklevel=1,
+        )
     figures = ", ".join(str(out / f"histograms.{k}") for k in kinds)
     print(f"wrote {out / 'samples.csv'}, {out / 'summary.json'}, {figures}")
     return 0

@@ -168,9 +168,9 @@ def run_summaries(
     check_interrupt()
     errors, peaks, _, stats = _outcomes(status, records, counts, options, kernels, tableau)
     peak_u, peak_i = peak_arrays(peaks, n)
-    return Summaries(
-        rows=rows, peak_voltage=peak_u, peak_current=peak_i, errors=errors, stats=stats
-    )
+    return Summaries(rows=rows, peak_voltage=peak_u, peak_current=peak_i,
+                     peaks_unresolved=np.zeros(S, dtype=np.int64), errors=errors,
+                     stats=stats)  # fmt: skip
 
 
 def _outcomes(

@@ -13,7 +13,7 @@ from types import MappingProxyType
 import numpy as np
 
 from rled.core.errors import SimulationError
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, IntArray
 from rled.sim.peaks import Peaks
 
 
@@ -287,6 +287,10 @@ class Summaries:
         reached (its energy, on a path that kept none, the samples' trapezoid).
     peak_voltage, peak_current : ndarray, shape (S, n)
         True peak |u| [V] and |i| [A] between the samples (NaN for a failed run).
+    peaks_unresolved : ndarray of int, shape (S,)
+        Each run's output intervals whose peaks could not be refined
+        (:attr:`rled.sim.peaks.Peaks.unresolved`): there its peaks are lower bounds.  0
+        on the Rosenbrock path, whose observer resolves every peak on its own steps.
     errors : tuple of (SimulationError or None), length S
         What stopped each run, or ``None``.
     stats : SolverStats
@@ -296,11 +300,12 @@ class Summaries:
     rows: FloatArray
     peak_voltage: FloatArray
     peak_current: FloatArray
+    peaks_unresolved: IntArray
     errors: tuple[SimulationError | None, ...]
     stats: SolverStats
 
     def __post_init__(self) -> None:
-        for key in ("rows", "peak_voltage", "peak_current"):
+        for key in ("rows", "peak_voltage", "peak_current", "peaks_unresolved"):
             object.__setattr__(self, key, _read_only(getattr(self, key)))
 
 

@@ -73,8 +73,9 @@ def run_chunk(
     found = sc.summarise_plants(plants, band=SETTLING_BAND)
     ran = from_rows(found.rows, (found.peak_voltage, found.peak_current))
     outcomes = [None if e is not None else m for e, m in zip(found.errors, ran, strict=True)]
-    n = sc.plant.n
-    return "".join(row(k, v, m, n) for (k, v), m in zip(block, outcomes, strict=True))
+    n, lost = sc.plant.n, found.peaks_unresolved
+    return "".join(row(k, v, m, n, int(lost[s]))
+                   for s, ((k, v), m) in enumerate(zip(block, outcomes, strict=True)))  # fmt: skip
 
 
 def execute(

@@ -28,11 +28,13 @@ def header(sc: Scenario, params: Sequence[Parameter]) -> list[str]:
     cols = ["sample", *(p.name for p in params)]
     for key in ("final_error", "settling_time", "peak_voltage", "peak_current"):
         cols += [f"{key}_{j + 1}" for j in range(sc.plant.n)]
-    return [*cols, "converged"]
+    return [*cols, "peaks_unresolved", "converged"]
 
 
-def row(index: int, values: FloatArray, m: Metrics | None, n: int) -> str:
-    """One CSV line (with its newline) for sample ``index``; ``m`` None: the run failed."""
+def row(index: int, values: FloatArray, m: Metrics | None, n: int, unresolved: int = 0) -> str:
+    """One CSV line (with its newline) for sample ``index``; ``m`` None: the run failed;
+    ``unresolved`` the output intervals whose peaks rest on the samples (its peak
+    columns then lower bounds: :attr:`rled.sim.trajectory.Summaries.peaks_unresolved`)."""
     if m is None:
         results, converged = np.full(4 * n, math.nan), False
     else:
@@ -42,6 +44,7 @@ def row(index: int, values: FloatArray, m: Metrics | None, n: int) -> str:
         str(index),
         *(format(float(v), ".17g") for v in values),
         *(format(float(v), ".17g") for v in results),
+        str(int(unresolved)),
         str(int(converged)),
     ]
     return ",".join(cells) + "\n"
@@ -54,6 +57,8 @@ def summarise(cols: list[str], data: FloatArray, n: int) -> dict[str, object]:
             "samples": int(data.shape[0]),
             "converged": int(conv.sum()),
             "not_converged": int((~conv).sum()),
+            # samples whose peak columns are lower bounds (:func:`row`)
+            "peaks_unresolved": int((data[:, cols.index("peaks_unresolved")] > 0).sum()),
         }
     }
     for key in ("settling_time", "peak_voltage", "peak_current", "final_error"):
