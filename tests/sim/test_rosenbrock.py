@@ -12,6 +12,7 @@ cold compile, about 30 s, so the suite binds one, for y' = A y + B y∘y.
 from __future__ import annotations
 
 import functools
+import math
 from fractions import Fraction
 
 import numba
@@ -99,6 +100,27 @@ def _van_der_pol_jacobian(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # typ
     jac[0], jac[1] = 0.0, 1.0
     jac[2] = -2.0 * mu * x[0] * x[1] - 1.0
     jac[3] = mu * (1.0 - x[0] * x[0])
+
+
+@numba.cfunc(KERNEL)
+def _saturated(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-untyped-def]
+    """y₀' = −e/(1 + |e|), e = y₀ − 1 (smooth: C¹ at e = 0), and y₁' = −y₁."""
+    x, f = _view(y, w), _view(out, w)
+    e = x[0] - 1.0
+    f[0] = -e / (1.0 + math.sqrt(e * e))
+    f[1] = -x[1]
+
+
+@numba.cfunc(KERNEL)
+def _saturated_jacobian(y, p, ints, work, mass, out, w, n_p, n_i, n_w):  # type: ignore[no-untyped-def]
+    """Its Jacobian by the chain rule through √(e²), as a trace derives it: 0·∞ = NaN
+    at e = 0 exactly, where the true derivative is −1."""
+    x, jac = _view(y, w), _view(out, w * w)
+    e = x[0] - 1.0
+    r = math.sqrt(e * e)
+    dr = e / r if r > 0.0 else e * math.inf  # d√(e²)/de, 0·∞ at e = 0
+    jac[0] = -1.0 / (1.0 + r) + e / (1.0 + r) ** 2 * dr
+    jac[1], jac[2], jac[3] = 0.0, 0.0, -1.0
 
 
 @numba.cfunc(KERNEL)
@@ -348,6 +370,22 @@ def test_budget_is_reported(method: Tableau) -> None:
         [2.0, 0.0], method="Radau", rtol=1e-11, atol=1e-11,
     )  # fmt: skip
     np.testing.assert_allclose(out[-1], ref.y[:, -1], rtol=1e-5, atol=1e-7)
+
+
+@METHODS
+def test_a_jacobian_that_is_not_finite_falls_back_to_differences(method: Tableau) -> None:
+    """Started on e = 0, where the given Jacobian is NaN: every step takes forward
+    differences instead (w more evaluations per Jacobian), y₀ stays at 1 and y₁ follows
+    e^(−t); before, such a run stopped with a step-size underflow (the adaptive PD and
+    backstepping at q = q_d to the last bit)."""
+    times = np.linspace(0.0, 5.0, 11)
+    out, status, stats, _ = _solve(_saturated, _saturated_jacobian, True, [0.0],
+                                   np.array([1.0, 1.0]), times, 1e-8, 1e-10, method)  # fmt: skip
+    assert status == 0
+    np.testing.assert_array_equal(out[:, 0], 1.0)
+    np.testing.assert_allclose(out[:, 1], np.exp(-times), rtol=1e-6)
+    s = method.stages
+    assert stats[ros.NFEV] == 3 * stats[ros.NJEV] + (s - 1) * stats[ros.NLU]  # 1 + w each
 
 
 @METHODS

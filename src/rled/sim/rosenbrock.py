@@ -23,8 +23,8 @@ order q, and after a rejection the step is not allowed to grow.  Dense output on
 (RODAS has no K₃: its third row of h_rj is zero).
 
 The Jacobian is the caller's ``jacobian`` where it gives one (derived from the same
-definition as ``fun``: :mod:`rled.sim.generated`), else forward differences of ``fun``
-itself (RODAS's increment √(10⁻¹⁶ max(10⁻⁵, |y_k|))).
+definition as ``fun``: :mod:`rled.sim.generated`) and it is finite, else forward
+differences of ``fun`` itself (RODAS's increment √(10⁻¹⁶ max(10⁻⁵, |y_k|))).
 W is factored by the caller's structured LU where it gives one and accepts the
 factorisation (:mod:`rled.sim.elimination`: a generated loop's, on its Jacobian's
 structure), else by dense LU with partial pivoting.
@@ -155,8 +155,16 @@ def make_integrator(
     @register_jitable(error_model="numpy")
     def _exact(y: FloatArray, f0: FloatArray, args: Any, jac: FloatArray,
                scratch: FloatArray) -> int:  # fmt: skip
-        """∂f/∂y from ``jacobian``; no evaluation of ``fun``."""
+        """∂f/∂y from ``jacobian``, no evaluation of ``fun``; where an entry is not
+        finite at this (finite) y, forward differences instead.  The chain rule can give
+        0·∞ where f itself is smooth: a law's ε q̃/(1 + ‖q̃‖) at q = q_d to the last bit
+        (the adaptive PD's and backstepping's, d‖q̃‖ = q̃ dq̃ / ‖q̃‖), which stopped such
+        runs near the end with a step-size underflow."""
         jacobian(y, args, jac)
+        for i in range(jac.shape[0]):
+            for k in range(jac.shape[1]):
+                if not math.isfinite(jac[i, k]):
+                    return _differences(y, f0, args, jac, scratch)
         return 0
 
     @register_jitable(error_model="numpy")
