@@ -161,10 +161,12 @@ def make_integrator(
         (the adaptive PD's and backstepping's, d‖q̃‖ = q̃ dq̃ / ‖q̃‖), which stopped such
         runs near the end with a step-size underflow."""
         jacobian(y, args, jac)
+        zero = 0.0  # NaN (so != 0) if an entry is ±∞ or NaN; no branch per entry
         for i in range(jac.shape[0]):
             for k in range(jac.shape[1]):
-                if not math.isfinite(jac[i, k]):
-                    return _differences(y, f0, args, jac, scratch)
+                zero += jac[i, k] * 0.0
+        if zero != 0.0:
+            return _differences(y, f0, args, jac, scratch)
         return 0
 
     @register_jitable(error_model="numpy")
