@@ -8,13 +8,14 @@ import numpy as np
 
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, positive_integer, scalar
+from rled.sim.tableaus import TABLEAUS
 
 #: ``scipy.integrate.solve_ivp`` methods of the reference path: all handle stiff problems.
 METHODS = ("Radau", "BDF", "LSODA")
 #: The compiled path's Rosenbrock methods in numba (:mod:`rled.sim.rosenbrock`, their
 #: coefficients :mod:`rled.sim.tableaus`): RODAS5P (Steinebach 2023, order 5(4), the
 #: default) and RODAS (Hairer-Wanner 1996, order 4(3)).
-ROSENBROCK = ("RODAS5P", "RODAS")
+ROSENBROCK = tuple(TABLEAUS)
 #: Integrators of the compiled path: the Rosenbrock methods and ODEPACK's LSODA through
 #: ``odeint``.
 COMPILED_METHODS = (*ROSENBROCK, "LSODA")

@@ -136,10 +136,10 @@ class Path:
         rows = metric_rows(batch.t, batch.q, batch.dq, batch.current, batch.voltage, q_desired,
                            band, batch.energy)  # fmt: skip
         peak_u, peak_i = batch.peak_arrays()
-        unresolved = np.array([0 if p is None else p.unresolved.size for p in batch.peaks])
+        unresolved = [0 if p is None else p.unresolved.size for p in batch.peaks]
         return Summaries(rows=rows, peak_voltage=peak_u, peak_current=peak_i,
-                         peaks_unresolved=unresolved.astype(np.int64), errors=batch.errors,
-                         stats=batch.stats)  # fmt: skip
+                         peaks_unresolved=np.array(unresolved, dtype=np.int64),
+                         errors=batch.errors, stats=batch.stats)  # fmt: skip
 
     def warm(self, *, summaries: bool = False) -> float:
         """Compile (or load from numba's cache) what :meth:`run` will call, on a 10 ms run

@@ -31,7 +31,7 @@ def header(sc: Scenario, params: Sequence[Parameter]) -> list[str]:
     return [*cols, "peaks_unresolved", "converged"]
 
 
-def row(index: int, values: FloatArray, m: Metrics | None, n: int, unresolved: int = 0) -> str:
+def row(index: int, values: FloatArray, m: Metrics | None, n: int, unresolved: int) -> str:
     """One CSV line (with its newline) for sample ``index``; ``m`` None: the run failed;
     ``unresolved`` the output intervals whose peaks rest on the samples (its peak
     columns then lower bounds: :attr:`rled.sim.trajectory.Summaries.peaks_unresolved`)."""
