@@ -19,7 +19,7 @@ _EXPORTS = {
     "AdaptivePD": "rled.control.baselines.adaptive_pd",
     "Batch": "rled.sim.trajectory",
     "CheckReport": "rled.analysis.certify.check",
-    "ComputedCertificate": "rled.analysis.certify.computed",
+    "ComputedCertificate": "rled.analysis.certify.computed_record",
     "ComputedTune": "rled.analysis.law_tuning.computed",
     "CompiledRegulator": "rled.export.loader",
     "Controller": "rled.control.protocol",
@@ -135,7 +135,8 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:
     from rled.analysis.certify.check import CheckReport, check
-    from rled.analysis.certify.computed import ComputedCertificate, certify_scenario
+    from rled.analysis.certify.computed import certify_scenario
+    from rled.analysis.certify.computed_record import ComputedCertificate
     from rled.analysis.law_tuning.computed import ComputedTune, computed_tune
     from rled.analysis.metrics import Metrics, metrics
     from rled.analysis.tune import TuneResult, TuneSettings, tune

@@ -12,17 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
+from scipy.integrate import solve_ivp
 
 import rled
-from rled.analysis.certify.computed import (
-    ComputedCertificate,
-    certify_scenario,
-    error_states,
-    motor_box,
-    vertices,
-)
+from rled.analysis.certify.computed import certify_scenario, error_states
+from rled.analysis.certify.computed_record import ComputedCertificate
 from rled.analysis.certify.emulation import emulation_time, sample_time_bound
 from rled.analysis.certify.error_loop import ErrorLoop
+from rled.analysis.certify.motor_box import motor_box, vertices
 from rled.cli import main
 from rled.io.scenario import scenario_toml
 
@@ -110,7 +107,7 @@ def test_what_it_proves_holds_along_the_run(proved: tuple[rled.Scenario, object]
     2 % settling time within the settling bound."""
     sc, cert = proved
     assert isinstance(cert, ComputedCertificate)
-    assert cert.holds and cert.failure == "" and cert.within_supply
+    assert cert.holds and cert.failure == "" and cert.within_limits
     run = rled.simulate(sc.plant, sc.controller, sc.initial_state, duration=3.0,
                         output_interval=1e-3, solver=TIGHT)  # fmt: skip
     z = error_states(sc.plant, sc.controller, run) / cert.scale
@@ -224,3 +221,114 @@ def test_the_sampled_bounds_hold_along_the_run(proved: tuple[rled.Scenario, obje
     push[:, :n] = e * inv_l / cert.scale[:n]  # S⁻¹Be: e_j / (L_j s_j) in the current rows
     moved = 2 * np.abs(np.einsum("ti,ij,tj->t", z, cert.P, push))
     assert np.all(moved <= 2 * beta * np.sqrt(v) * np.linalg.norm(e, axis=1) * (1 + 1e-9))
+
+
+def test_a_current_limit_below_the_holding_current_is_not_certified(paper: rled.Scenario) -> None:
+    """The audit's first scope case (issue 46): paper-fast 0.01 rad short of q_d, ±10 %
+    box, ``motors.current_limit = [3.4, 1.0]``.  Holding q_d takes g₁(q_d) = 28.9 N m
+    (Pinocchio's gravity of the same arm's URDF, a library nobody here wrote); at the
+    box's weakest motor (K_a −10 %) 3.4 A gives 0.9 K_a N × 3.4 A = 26.3 N m.  So the
+    limiter acts at the target on that plant, and no certificate may ignore it (it said
+    "certified, 0.908 s" before)."""
+    pin = pytest.importorskip("pinocchio")
+    urdf = Path(rled.__file__).parent / "scenarios" / "reyes_kelly_2001.urdf"
+    model = pin.buildModelFromUrdf(str(urdf))
+    c = rled.load_scenario("paper-fast").controller
+    hold = pin.computeGeneralizedGravity(model, model.createData(), c.q_desired)
+    d = paper.plant.drives
+    assert 0.9 * d.torque_constant[0] * d.gear_ratio[0] * 3.4 < hold[0]
+    sc = near(paper, 0.01, 0.1)
+    sc = replace(sc, plant=replace(sc.plant, current_limit=np.array([3.4, 1.0])))
+    cert = certify_scenario(sc)
+    assert not cert.certified and not cert.holds
+    assert "joint 1" in cert.failure and "motors.current_limit = 3.4 A" in cert.failure
+    assert json.loads(json.dumps(cert.as_dict(), allow_nan=False))["certified"] is False
+
+
+@pytest.fixture(scope="module")
+def clipped(paper: rled.Scenario) -> tuple[rled.Scenario, ComputedCertificate]:
+    """The audit's second scope case on the nominal plant: joint 2's supply 1.2 V."""
+    sc = near(paper, 0.01, 0.0)
+    sc = replace(sc, plant=replace(sc.plant, voltage_limit=np.array([160.0, 1.2])))
+    return sc, certify_scenario(sc)
+
+
+def test_each_joint_is_held_to_its_own_supply(
+    clipped: tuple[rled.Scenario, ComputedCertificate],
+) -> None:
+    """``motors.voltage_limit = [160, 1.2]`` (issue 46): joint 2's voltage on the set is
+    held against its own 1.2 V, not the largest joint's 160 V, and the certificate
+    refuses.  Why it must: from the point of {V = c} where the law asks joint 2 the most
+    (z* = √c P⁻¹a / (aᵀP⁻¹a)^½ for its voltage row a), the loop with the 1.2 V limiter
+    (the reference path, tight) leaves the set: V climbs above c, so no claim made on
+    the set would hold for the limited loop."""
+    sc, cert = clipped
+    np.testing.assert_array_equal(cert.supply, [160.0, 1.2])
+    assert cert.holds and not cert.certified and cert.voltage_bound[1] > 1.2
+    assert [line for line in cert.scope if "joint 2" in line and "1.2 V" in line]
+    assert not [line for line in cert.scope if "joint 1" in line]
+    c, n, plant = sc.controller, sc.plant.n, sc.plant
+    row = ErrorLoop(plant, c).voltage_rows()[1] * cert.scale
+    pa = np.linalg.solve(cert.P, row)
+    z = np.sqrt(cert.level) * pa / np.sqrt(row @ pa)
+    x = z * cert.scale  # (ĩ, q̃, q̇, ϑ, w̃) of the nominal plant
+    i_star = plant.robot.gravity(c.q_desired) / plant.drives.Km
+    theta = np.linalg.lstsq(
+        plant.regressor(c.q_desired), x[4 * n :] + plant.drives.resistance * i_star, rcond=None
+    )[0]
+    y0 = np.concatenate(
+        [x[:n] + i_star, x[n : 2 * n] + c.q_desired, x[2 * n : 3 * n], x[3 * n : 4 * n], theta]
+    )
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        xp, xc = y[: 3 * n], y[3 * n :]
+        q, dq = xp[n : 2 * n], xp[2 * n :]
+        u = c.voltage(t, xc, q, dq)  # the plant's dynamics clip it to its voltage_limit
+        return np.concatenate([plant.dynamics(xp, u), c.derivative(t, xc, q, dq)])
+
+    sol = solve_ivp(
+        f, (0.0, 0.5), y0, method="Radau", rtol=1e-9, atol=1e-11, t_eval=np.linspace(0.0, 0.5, 2001)
+    )
+    y = sol.y.T
+    w = y[:, 3 * n + n :] @ plant.regressor(c.q_desired).T
+    zt = (
+        np.hstack(
+            [
+                y[:, :n] - i_star,
+                y[:, n : 2 * n] - c.q_desired,
+                y[:, 2 * n : 4 * n],
+                w - plant.drives.resistance * i_star,
+            ]
+        )
+        / cert.scale
+    )
+    v = np.einsum("ti,ij,tj->t", zt, cert.P, zt)
+    assert v[0] == pytest.approx(cert.level, rel=1e-6)
+    assert v.max() > 1.05 * cert.level
+
+
+def test_a_lower_umax_or_a_lower_limit_wins_per_joint(
+    clipped: tuple[rled.Scenario, ComputedCertificate],
+) -> None:
+    """The supply of each joint is the lower of ``umax`` and ``motors.voltage_limit``: a
+    given ``umax`` never lifts a joint above its drive's limit."""
+    from rled.analysis.certify.computed_record import limits_of
+
+    sc, _ = clipped
+    np.testing.assert_array_equal(limits_of(sc.plant, 100.0, None).supply, [100.0, 1.2])
+    np.testing.assert_array_equal(limits_of(sc.plant, 0.5, None).supply, [0.5, 0.5])
+    np.testing.assert_array_equal(limits_of(sc.plant, None, None).supply, [160.0, 1.2])
+
+
+def test_a_sampled_scenario_is_not_certified_by_the_continuous_proof(
+    proved: tuple[rled.Scenario, ComputedCertificate],
+) -> None:
+    """The scenario that certifies in continuous time, sampled at 1 ms (what ``rled
+    export`` writes): the certificate of its continuous loop is computed (it crashed on
+    the sampled run's states before) and still holds, but the sampled loop is not
+    certified: T* is far below 1 ms, and T* is not about the Tustin recursion anyway."""
+    sc, continuous = proved
+    cert = certify_scenario(replace(sc, sample_time=1e-3), umax=160.0, max_cells=400)
+    assert continuous.certified and cert.holds and not cert.certified
+    assert cert.sample_time_bound < 1e-3
+    assert len(cert.scope) == 1 and "T = 0.001 s" in cert.scope[0]

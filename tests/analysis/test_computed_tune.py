@@ -13,7 +13,7 @@ import pytest
 
 import rled
 import rled.analysis.law_tuning.computed as tuning
-from rled.analysis.certify.computed import ComputedCertificate
+from rled.analysis.certify.computed_record import ComputedCertificate
 from rled.analysis.law_tuning import Budget, SearchSettings, box_plants
 from rled.analysis.law_tuning.computed import computed_tune, segment
 from rled.cli import main
@@ -58,7 +58,7 @@ def test_the_tuned_gains_are_certified_and_settle_within_the_bound(near: rled.Sc
     budget = Budget(supply=160.0, current=20.0, horizon=near.duration)
     found = computed_tune(near, budget=budget, settings=SETTINGS, max_cells=600)
     cert = found.certificate
-    assert cert.holds and cert.within_supply and found.verdict.certified
+    assert cert.holds and cert.within_limits and found.verdict.certified
     assert 0.0 <= found.blend <= 1.0
     assert isinstance(found.fast.controller, rled.Proposition1)
     want = segment(near.controller, found.fast.controller, found.blend)
@@ -84,7 +84,8 @@ def fake(accept: float) -> tuple[list[float], object]:
         return ComputedCertificate(
             holds=s <= accept, alpha=1.0, P=np.eye(5 * n), scale=np.ones(5 * n), level=1.0,
             q_range=np.zeros((n, 2)), settling_bound=1.0, band=np.ones(n),
-            voltage_bound=np.zeros(n), umax=umax, cells=1, design_alpha=1.0,
+            voltage_bound=np.zeros(n), supply=np.full(n, umax), current_bound=np.zeros(n),
+            current_limit=np.full(n, np.inf), sample_time=None, cells=1, design_alpha=1.0,
             sample_time_bound=1.0, sampling=(1.0, 1.0, 0.0),
             failure="" if s <= accept else f"refused at s = {s:g}",
         )  # fmt: skip

@@ -18,7 +18,7 @@ from rled.io.scenario import Scenario, load_scenario
 from rled.model.uncertainty import Uncertainty
 
 if TYPE_CHECKING:
-    from rled.analysis.certify.computed import ComputedCertificate
+    from rled.analysis.certify.computed_record import ComputedCertificate
 
 #: The derived matrices printed, in order.
 DERIVED = ("Psi", "F1", "F2", "F3", "F4", "Kv", "KP_low", "KD_low", "KP_prime", "KD")
@@ -34,11 +34,13 @@ def add(sub: Any) -> None:
     add_scenario(chk)
     chk.add_argument("--json", action="store_true", help="print the report as JSON")
     chk.add_argument(
-        "--certificate", choices=("paper", "computed"), default="paper",
+        "--certificate",
+        choices=("paper", "computed"),
+        default="paper",
         help="paper: Proposition 1's conditions with Remark 2 (default); computed: a "
         "Lyapunov function computed for the scenario's gains, verified in interval "
         "arithmetic over the motor box (rate, set, settling bound, voltage bound)",
-    )  # fmt: skip
+    )
     chk.add_argument(
         "--max-epsilon",
         action="store_true",
@@ -46,18 +48,23 @@ def add(sub: Any) -> None:
         "certificate alone, no simulation), the gains that attain it, the binding conditions",
     )
     chk.add_argument(
-        "--umax", type=number(), default=None,
+        "--umax",
+        type=number(),
+        default=None,
         help="with --max-epsilon: voltage limit [V] capping KP at t = 0 (default: "
         "motors.voltage_limit, else the peak |u| of the scenario's own gains); with "
         "--certificate computed: the supply the set's voltage bound is held against "
-        "(default: motors.voltage_limit)",
-    )  # fmt: skip
+        "(each joint's: the lower of it and motors.voltage_limit)",
+    )
     chk.add_argument(
-        "--radius", type=number(), default=None,
+        "--radius",
+        type=number(),
+        default=None,
         help="with --max-epsilon: radius r of condition (30) (default: design.radius)",
-    )  # fmt: skip
-    chk.add_argument("--seed", type=SEED, default=None,
-                     help="with --max-epsilon: search seed (default 0)")  # fmt: skip
+    )
+    chk.add_argument(
+        "--seed", type=SEED, default=None, help="with --max-epsilon: search seed (default 0)"
+    )
 
 
 def command(args: argparse.Namespace) -> int:
@@ -87,23 +94,19 @@ def command(args: argparse.Namespace) -> int:
 
 def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
     """``--certificate computed``: the computed certificate, printed or as JSON; exit 0
-    when it holds (and, with a supply, the set lies within it), 1 otherwise."""
+    when it is certified (proved, and covering every limit and the sample time the
+    scenario runs), 1 otherwise."""
     from rled.analysis.certify.computed import certify_scenario
 
-    if sc.sample_time is not None:
-        warnings.warn(
-            "the computed certificate is for the continuous-time loop; the scenario "
-            f"samples at {sc.sample_time:g} s",
-            RLEDWarning,
-            stacklevel=1,
+    def announce() -> None:
+        print(
+            "computing the certificate: LMIs by cutting planes, then a branch and bound in "
+            "interval arithmetic (about a minute on a ±10 % box)",
+            file=sys.stderr,
+            flush=True,
         )
-    print(
-        "computing the certificate: LMIs by cutting planes, then a branch and bound in "
-        "interval arithmetic (about a minute on a ±10 % box)",
-        file=sys.stderr,
-        flush=True,
-    )
-    cert = certify_scenario(sc, umax=args.umax)
+
+    cert = certify_scenario(sc, umax=args.umax, on_start=announce)
     ok = cert.certified
     if args.json:
         print(json.dumps(cert.as_dict(), indent=2))
@@ -114,30 +117,47 @@ def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _joints(values: Any, unit: str) -> str:
+    """Per-joint values with their unit, ``none`` where infinite (once where all are)."""
+    if not np.isfinite(values).any():
+        return "none"
+    return ", ".join(f"{v:.4g}" if np.isfinite(v) else "none" for v in values) + f" {unit}"
+
+
 def print_certificate(cert: ComputedCertificate) -> None:
-    """The computed certificate's rate, set, bounds and verdict."""
+    """The computed certificate's rate, set, bounds, scope and verdict."""
     print("certificate: computed (quadratic V from LMIs, verified in interval arithmetic)")
-    print(f"rate: alpha = {cert.alpha:.4g} 1/s (the LMIs reached {cert.design_alpha:.4g}); "
-          f"{cert.cells} boxes of q tested")  # fmt: skip
-    ranges = ", ".join(
-        f"q{j + 1} in [{lo:.4g}, {hi:.4g}]" for j, (lo, hi) in enumerate(cert.q_range)
+    print(
+        f"rate: alpha = {cert.alpha:.4g} 1/s (the LMIs reached {cert.design_alpha:.4g}); "
+        f"{cert.cells} boxes of q tested"
     )
-    print(f"set: V <= {cert.level:.5g}, holding every plant's initial state; {ranges} rad")
+    if np.isfinite(cert.level):
+        ranges = ", ".join(
+            f"q{j + 1} in [{lo:.4g}, {hi:.4g}]" for j, (lo, hi) in enumerate(cert.q_range)
+        )
+        print(f"set: V <= {cert.level:.5g}, holding every plant's initial state; {ranges} rad")
     if cert.holds:
-        print(f"certified settling bound: {cert.settling_bound:.4g} s "
-              f"(bands {', '.join(f'{b:.4g}' for b in cert.band)} rad)")  # fmt: skip
-        print(f"sample time: the voltage sampled and held at any T < "
-              f"{cert.sample_time_bound:.3g} s keeps it (emulation bound of Nesic, Teel & "
-              "Carnevale 2009, with the law's states integrated exactly; the Tustin "
-              "recursion of a sampled scenario is not covered)")  # fmt: skip
-    volts = ", ".join(f"{v:.4g}" for v in cert.voltage_bound)
-    supply = "" if cert.umax is None else (
-        f" against umax = {cert.umax:g} V: the limiter "
-        + ("never acts" if cert.within_supply else "may act, and the certificate does not "
-           "cover the limited loop"))  # fmt: skip
-    print(f"voltage bound on the set: |u| <= {volts} V{supply}")
-    if not cert.holds:
+        print(
+            f"certified settling bound: {cert.settling_bound:.4g} s "
+            f"(bands {', '.join(f'{b:.4g}' for b in cert.band)} rad)"
+        )
+        print(
+            f"sample time: the voltage sampled and held at any T < "
+            f"{cert.sample_time_bound:.3g} s keeps it (emulation bound of Nesic, Teel & "
+            "Carnevale 2009, with the law's states integrated exactly; the Tustin "
+            "recursion of a sampled scenario is not covered)"
+        )
+        print(
+            f"on the set: |u| <= {_joints(cert.voltage_bound, 'V')} (supply "
+            f"{_joints(cert.supply, 'V')}); |i| <= {_joints(cert.current_bound, 'A')} "
+            f"(current limit {_joints(cert.current_limit, 'A')})"
+        )
+        if cert.within_limits:
+            print("limits: the set keeps every plant within them: no limiter acts")
+    else:
         print(f"error: not proved: {cert.failure}")
+    for line in cert.scope:
+        print(f"error: not covered: {line}")
     print(f"certified: {'yes' if cert.certified else 'no'}")
 
 
@@ -151,16 +171,22 @@ def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:
     gains = {k: np.atleast_1d(getattr(c, k)).tolist() for k in GAIN_NAMES}
     if args.json:
         out = {
-            "max_epsilon": cap.max_epsilon, "gains": gains, "binding": list(cap.binding),
-            "umax": cap.umax, "radius": cap.radius, "candidates": cap.candidates,
+            "max_epsilon": cap.max_epsilon,
+            "gains": gains,
+            "binding": list(cap.binding),
+            "umax": cap.umax,
+            "radius": cap.radius,
+            "candidates": cap.candidates,
             "uncertainty": sc.uncertainty.as_dict(),
-        }  # fmt: skip
+        }
         print(json.dumps(out, indent=2))
         return 0
     print(sc.title)
     print(f"uncertainty: {sc.uncertainty.describe()}")
-    print(f"largest certifiable epsilon: {cap.max_epsilon:.4g} 1/s (umax {cap.umax:g} V, "
-          f"radius {cap.radius:g}; {cap.candidates} gain sets checked)")  # fmt: skip
+    print(
+        f"largest certifiable epsilon: {cap.max_epsilon:.4g} 1/s (umax {cap.umax:g} V, "
+        f"radius {cap.radius:g}; {cap.candidates} gain sets checked)"
+    )
     print(f"binding conditions: {', '.join(cap.binding) or 'none'}")
     for k, v in gains.items():
         print(f"  {k:<8} {', '.join(f'{x:.5g}' for x in v)}")

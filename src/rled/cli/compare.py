@@ -79,7 +79,8 @@ def add(sub: Any) -> None:
     )  # fmt: skip
     cmp.add_argument(
         "--supply", type=number(), default=None,
-        help="the drive's supply for --tune [V] (default: motors.voltage_limit, else "
+        help="the drive's supply for --tune [V], never above motors.voltage_limit (default: "
+        "motors.voltage_limit, else "
         f"{DEFAULT_SUPPLY:g} V, see rled.analysis.law_tuning.DEFAULT_SUPPLY)",
     )  # fmt: skip
     cmp.add_argument(

@@ -51,7 +51,8 @@ def add(sub: Any) -> None:
         type=number(),
         default=None,
         help="largest peak |u| [V] (default: the peak of the scenario's own gains; with "
-        "--certificate computed, the scenario's motors.voltage_limit, else 160 V)",
+        "--certificate computed, the scenario's motors.voltage_limit, else 160 V; never above "
+        "motors.voltage_limit)",
     )
     tun.add_argument(
         "--hold-box", action="store_true",

@@ -21,12 +21,14 @@ from rled.io.scenario import Scenario
 
 
 def supply_of(sc: Scenario, given: float | None) -> float:
-    """The supply of the budget [V]: ``given``, else the scenario's voltage limit, else
-    :data:`rled.analysis.law_tuning.DEFAULT_SUPPLY`."""
-    limit = sc.plant.limits[1]
+    """The supply of the budget [V]: the lower of ``given`` and the scenario's
+    ``motors.voltage_limit`` (its smallest joint's: the budget holds every joint to one
+    supply, and a drive applies no more than its limit), either where only one is set,
+    else :data:`rled.analysis.law_tuning.DEFAULT_SUPPLY`."""
+    least = float(sc.plant.limits[1].min())
     if given is not None:
-        return given
-    return float(limit.max()) if np.isfinite(limit).all() else DEFAULT_SUPPLY
+        return min(given, least)
+    return least if np.isfinite(least) else DEFAULT_SUPPLY
 
 
 def _cells(values: Any, fmt: str) -> str:

@@ -33,29 +33,48 @@ motor parameters, in three steps (issue 31):
    every plant: where that is at most the supply, the limiter never acts and the
    certificate covers the limited loop.
 
+4. **Its scope: every limit the scenario has.**  The drive's limits act on the loop only
+   where the state reaches them, so the certificate covers the limited loop where its set
+   keeps every plant away from them, joint by joint: |u_j| ≤ |w*_j| + (μ_u,j c)^½ within
+   the supply of joint j (the lower of ``umax`` and ``motors.voltage_limit``), and
+   |i_j| ≤ |i*_j| + (μ_i,j c)^½ within ``motors.current_limit`` (i* = K_m⁻¹g(q_d) over the
+   box).  Where a plant of the box needs more than a limit to hold q_d, nothing is
+   computed: the limiter acts at the target.  A sampled scenario (``controller.sample_time``)
+   runs the Tustin recursion of :mod:`rled.control.sampled`, which this continuous-time
+   certificate does not cover (its emulation bound T* is for a held voltage with the law's
+   states integrated exactly, :mod:`rled.analysis.certify.emulation`): it is computed and
+   reported for the continuous loop, and the scenario is not certified.  Each limit or
+   sample time outside the certificate is one line of :attr:`ComputedCertificate.scope`,
+   naming the joint and the limit; :attr:`ComputedCertificate.certified` needs none.
+
 What it does not cover is said in the report: Coulomb friction (refused), a robot box
-(the rigid-body parameters are the nominal ones).  Sampling: where it holds, the voltage
-may be held over any T below T* (:mod:`rled.analysis.certify.emulation`).
+(the rigid-body parameters are the nominal ones).
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rled.analysis.certify.branch_bound import branch_and_bound
+from rled.analysis.certify.computed_record import (
+    ComputedCertificate,
+    Limits,
+    limits_of,
+    unproved,
+)
 from rled.analysis.certify.emulation import sample_time_bound, sampled_bounds
 from rled.analysis.certify.error_loop import ErrorLoop
 from rled.analysis.certify.lmi import Design
+from rled.analysis.certify.motor_box import free_entries, motor_box, vertices
 from rled.analysis.metrics import SETTLING_BAND
-from rled.core.errors import ParameterError
+from rled.core.errors import ParameterError, SimulationError
 from rled.core.interval import Interval, up
 from rled.core.interval_matrix import matmul, quadratic_bound
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, positive_integer, scalar
 from rled.model.uncertainty import Uncertainty
 
 if TYPE_CHECKING:
@@ -77,95 +96,13 @@ REFINEMENTS = 2
 MAX_VERTICES = 512
 
 
-@dataclass(frozen=True, kw_only=True)
-class ComputedCertificate:
-    """The computed certificate of one gain set over one box (module docstring).
-
-    Parameters
-    ----------
-    holds : bool
-        Whether V̇ ≤ −2αV was proved on the whole set, for every plant.
-    alpha : float
-        The rate α [1/s] proved (the design's, where nothing was).
-    P : ndarray, shape (5n, 5n)
-        V = zᵀPz, z = x / scale.
-    scale : ndarray, shape (5n,)
-        The state scaling s (units of ĩ [A], q̃ [rad], q̇ [rad/s], ϑ [rad], w̃ [V]).
-    level : float
-        c: the set {V ≤ c} holds every plant's initial state.
-    q_range : ndarray, shape (n, 2)
-        The box of q the set lies in [rad].
-    settling_bound : float
-        T [s]: every plant of the box inside its band from T on (inf where not proved).
-    band : ndarray, shape (n,)
-        The bands b_j [rad].
-    voltage_bound : ndarray, shape (n,)
-        The largest |u_j| on the set, over the box [V].
-    umax : float or None
-        The supply the voltage bound is held against.
-    cells : int
-        Boxes of (q, θ) the branch and bound tested.
-    failure : str
-        Where the proof gave out (empty when it holds).
-    design_alpha : float
-        The α the convex step reached on its samples [1/s].
-    sample_time_bound : float
-        T* [s]: the voltage held over any T < T* keeps every plant stable from the set
-        (:mod:`rled.analysis.certify.emulation`); 0 where nothing was proved.
-    sampling : tuple of float
-        (β, h, ℓ), what T* rests on: V̇ ≤ −2αV + 2β√V|e|, |ė| ≤ h√V + ℓ|e| (NaN: none).
-    """
-
-    holds: bool
-    alpha: float
-    P: FloatArray
-    scale: FloatArray
-    level: float
-    q_range: FloatArray
-    settling_bound: float
-    band: FloatArray
-    voltage_bound: FloatArray
-    umax: float | None
-    cells: int
-    failure: str
-    design_alpha: float
-    sample_time_bound: float
-    sampling: tuple[float, float, float]
-
-    @property
-    def within_supply(self) -> bool | None:
-        """Whether the set lies where |u| ≤ umax for every plant (None: no umax)."""
-        return None if self.umax is None else bool(np.all(self.voltage_bound <= self.umax))
-
-    @property
-    def certified(self) -> bool:
-        """The verdict: V̇ ≤ −2αV proved on the set, and the set within the supply where
-        one is given (so the limiter never acts)."""
-        return self.holds and self.within_supply is not False
-
-    def as_dict(self) -> dict[str, Any]:
-        """A JSON-ready report."""
-        return {
-            "certificate": "computed", "holds": self.holds, "alpha": self.alpha,
-            "design_alpha": self.design_alpha, "level": self.level,
-            "settling_bound": self.settling_bound if math.isfinite(self.settling_bound) else None,
-            "band": self.band.tolist(), "q_range": self.q_range.tolist(),
-            "voltage_bound": self.voltage_bound.tolist(), "umax": self.umax,
-            "within_supply": self.within_supply, "cells": self.cells, "failure": self.failure,
-            "sample_time_bound": _finite(self.sample_time_bound),
-            "sampling": {k: _finite(v) for k, v in zip(("beta", "h", "ell"), self.sampling,
-                                                       strict=True)},
-            "scale": self.scale.tolist(), "P": self.P.tolist(),
-        }  # fmt: skip
-
-
-def _finite(v: float) -> float | None:
-    """``v`` for JSON: ``None`` where it is inf or NaN."""
-    return v if math.isfinite(v) else None
-
-
-def certify_scenario(sc: Scenario, *, umax: float | None = None,
-                     max_cells: int = 2000) -> ComputedCertificate:  # fmt: skip
+def certify_scenario(
+    sc: Scenario,
+    *,
+    umax: float | None = None,
+    max_cells: int = 2000,
+    on_start: Callable[[], None] | None = None,
+) -> ComputedCertificate:
     """:func:`certify` of a scenario's Proposition 1 regulator over its box, from its
     initial state, guided by its nominal run: the scaling s is each error coordinate's
     peak along it, and the convex step's configurations are points of it and q_d.
@@ -173,31 +110,87 @@ def certify_scenario(sc: Scenario, *, umax: float | None = None,
     Parameters
     ----------
     sc : Scenario
-        The scenario (``controller.kind = "proposition1"``, continuous time).
+        The scenario (``controller.kind = "proposition1"``).  A sampled one is certified
+        only for the loop it runs: its continuous loop is computed and reported, and
+        :attr:`ComputedCertificate.scope` says why the sampled loop is not covered.
     umax : float, optional
-        The supply [V]; default the scenario's ``motors.voltage_limit`` (largest joint).
+        The supply [V]; each joint's is the lower of it and ``motors.voltage_limit``
+        (default: ``motors.voltage_limit`` alone).
     max_cells : int
         Budget of the branch and bound.
+    on_start : callable, optional
+        Called once the scenario is accepted, before the computation (a command announces
+        its work there, so that a refusal is its only line).
     """
+    if umax is not None:
+        umax = scalar("umax", umax)
+    max_cells = positive_integer("max_cells", max_cells)
+    prepared = _accepted(sc)
+    loop, theta, _ = prepared
+    c, n = sc.controller, sc.plant.n
+    limits = limits_of(sc.plant, umax, sc.sample_time)
+    step = np.abs(c.q_desired - sc.initial_state[n : 2 * n])
+    band = SETTLING_BAND * np.where(step > 0, step, 1.0)
+    if on_start is not None:
+        on_start()
+    unscaled = np.full(5 * n, np.nan)
+    beyond = _beyond_at_target(loop, theta, limits)
+    if beyond:
+        return unproved(n, unscaled, band, limits, math.nan, beyond)
+    try:
+        run = sc.simulate(controller=c)  # the continuous loop, also where the scenario samples
+    except SimulationError as err:
+        why = f"the nominal run, which guides the certificate, failed: {err}"
+        return unproved(n, unscaled, band, limits, math.nan, why)
+    x = error_states(sc.plant, c, run)
+    s = np.max(np.abs(x), axis=0)
+    floor = np.maximum(1e-3 * np.max(s.reshape(5, -1), axis=1), 1e-9)
+    s = np.maximum(s, np.repeat(floor, n))
+    picks = np.linspace(0, run.t.size - 1, 9).astype(int)
+    samples = np.vstack([run.q[picks], c.q_desired[None]])
+    return _certify(
+        prepared,
+        sc.initial_state,
+        scale=s,
+        samples=samples,
+        band=band,
+        limits=limits,
+        max_cells=max_cells,
+    )
+
+
+def validate_scenario(sc: Scenario) -> None:
+    """Refuse, before any work, a scenario the computed certificate does not cover.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+
+    Raises
+    ------
+    ParameterError
+        Not a scenario, not Proposition 1, a robot box, an uncertain rotor inertia,
+        Coulomb friction, or a motor box of more than :data:`MAX_VERTICES` corners.
+    """
+    _accepted(sc)
+
+
+def _accepted(sc: Scenario) -> Prepared:
+    """:func:`validate_scenario`, returning what :func:`_certify` needs."""
+    from rled.sim.scenario import Scenario
+
+    if not isinstance(sc, Scenario):
+        raise ParameterError(
+            f"the computed certificate takes a Scenario (rled.load_scenario(...)); got "
+            f"{type(sc).__name__}"
+        )
     if sc.kind != "proposition1":
         raise ParameterError(
             f"the computed certificate is for Proposition 1; the scenario has "
             f"controller.kind = {sc.kind!r}"
         )
-    run = sc.simulate()
-    c = sc.controller
-    x = error_states(sc.plant, c, run)
-    s = np.max(np.abs(x), axis=0)
-    floor = np.maximum(1e-3 * np.max(s.reshape(5, -1), axis=1), 1e-9)
-    s = np.maximum(s, np.repeat(floor, sc.plant.n))
-    picks = np.linspace(0, run.t.size - 1, 9).astype(int)
-    samples = np.vstack([run.q[picks], c.q_desired[None]])
-    step = np.abs(c.q_desired - sc.initial_state[sc.plant.n : 2 * sc.plant.n])
-    band = SETTLING_BAND * np.where(step > 0, step, 1.0)
-    if umax is None and np.all(np.isfinite(sc.plant.limits[1])):
-        umax = float(np.max(sc.plant.limits[1]))
-    return certify(sc.plant, c, sc.initial_state, uncertainty=sc.uncertainty, scale=s,
-                   samples=samples, band=band, umax=umax, max_cells=max_cells)  # fmt: skip
+    return _prepared(sc.plant, sc.controller, sc.uncertainty)
 
 
 def error_states(plant: Plant, controller: Proposition1, run: Trajectory) -> FloatArray:
@@ -217,42 +210,6 @@ def error_states(plant: Plant, controller: Proposition1, run: Trajectory) -> Flo
     )
 
 
-def motor_box(plant: Plant, uncertainty: Uncertainty) -> tuple[Interval, bool]:
-    """θ's box (K_a, R, 1/L, K_e per joint), shape (4, n), from the scenario's widths, and
-    whether K_e is tied to K_a (K_e = K_a K_e₀/K_a₀, as in
-    :class:`~rled.model.uncertainty.MotorBox`, unless the box gives K_e apart)."""
-    d = plant.drives
-    ka = uncertainty.interval("torque_constant", d.torque_constant)
-    tied = uncertainty.back_emf_constant is None
-    ke = (ka * (d.back_emf_constant / d.torque_constant) if tied
-          else uncertainty.interval("back_emf_constant", d.back_emf_constant))  # fmt: skip
-    rows = [ka, uncertainty.interval("resistance", d.resistance),
-            uncertainty.interval("inductance", d.inductance).reciprocal(), ke]  # fmt: skip
-    return Interval(np.stack([r.lo for r in rows]), np.stack([r.hi for r in rows])), tied
-
-
-def vertices(plant: Plant, theta: Interval, tied: bool) -> Interval:
-    """The corners of θ's box, shape (V, 4, n): every end of K_a, R, 1/L (and K_e where it
-    is free); a tied K_e is K_a's corner times K_e₀/K_a₀, enclosed.  𝓜 being
-    multi-affine in θ, a test convex in 𝓜 that holds at every corner holds on the box."""
-    lo, hi = theta.lo, theta.hi
-    rows = 3 if tied else 4
-    free = [(k, j) for k in range(rows) for j in range(lo.shape[1]) if lo[k, j] < hi[k, j]]
-    ratio = Interval(plant.drives.back_emf_constant / plant.drives.torque_constant)
-    out_lo, out_hi = [], []
-    for signs in itertools.product((0, 1), repeat=len(free)):
-        v = lo.copy()
-        for (k, j), sgn in zip(free, signs, strict=True):
-            v[k, j] = hi[k, j] if sgn else lo[k, j]
-        corner = Interval(v)
-        if tied:
-            ke = corner[0] * ratio
-            corner = Interval(np.vstack([v[:3], ke.lo[None]]), np.vstack([v[:3], ke.hi[None]]))
-        out_lo.append(corner.lo)
-        out_hi.append(corner.hi)
-    return Interval(np.array(out_lo), np.array(out_hi))
-
-
 def certify(
     plant: Plant,
     controller: Proposition1,
@@ -264,13 +221,14 @@ def certify(
     band: FloatArray,
     umax: float | None = None,
     max_cells: int = 2000,
+    sample_time: float | None = None,
 ) -> ComputedCertificate:
     """The computed certificate (module docstring) of ``controller`` on ``plant``'s box.
 
     Parameters
     ----------
     plant : Plant
-        The nominal plant.
+        The nominal plant, with its drive limits (``voltage_limit``, ``current_limit``).
     controller : Proposition1
         The gains.
     x0 : ndarray, shape (3n,)
@@ -284,11 +242,33 @@ def certify(
     band : ndarray, shape (n,)
         The settling bands [rad].
     umax : float, optional
-        The supply [V] the voltage bound is compared with.
+        A supply [V]: each joint's voltage bound is held against the lower of it and the
+        plant's ``voltage_limit``.
     max_cells : int
         Budget of q-boxes for each verification.
+    sample_time : float, optional
+        The sample time the loop runs at [s] (module docstring, step 4).
     """
     unc = uncertainty if uncertainty is not None else Uncertainty()
+    prepared = _prepared(plant, controller, unc)
+    limits = limits_of(plant, umax, sample_time)
+    band = np.asarray(band, dtype=float)
+    beyond = _beyond_at_target(prepared[0], prepared[1], limits)
+    if beyond:
+        return unproved(plant.n, scale, band, limits, math.nan, beyond)
+    return _certify(
+        prepared, x0, scale=scale, samples=samples, band=band, limits=limits, max_cells=max_cells
+    )
+
+
+#: What a certificate is computed on: the error loop, θ's box, its corners.
+Prepared = tuple[ErrorLoop, Interval, Interval]
+
+
+def _prepared(plant: Plant, controller: Proposition1, unc: Uncertainty) -> Prepared:
+    """The error loop, θ's box and its corners, or the refusal of what the certificate
+    does not cover (a robot box, an uncertain rotor inertia, Coulomb friction, too many
+    corners): every refusal made before any work."""
     if unc.robot or any(getattr(unc, k) is not None for k in ("masses", "com", "inertias")):
         raise ParameterError(
             "the computed certificate covers the motor box only; set uncertainty.robot = 0 "
@@ -299,14 +279,31 @@ def certify(
             "the computed certificate takes the rotor inertia as exact; drop "
             "uncertainty.rotor_inertia"
         )
-    loop = ErrorLoop(plant, controller)
     theta, tied = motor_box(plant, unc)
-    corners = vertices(plant, theta, tied)
-    if corners.lo.shape[0] > MAX_VERTICES:
+    count = 2 ** len(free_entries(theta, tied))
+    if count > MAX_VERTICES:
         raise ParameterError(
             f"the computed certificate tests every corner of the motor box; this box has "
-            f"{corners.lo.shape[0]} (at most {MAX_VERTICES}): give fewer parameters a width"
+            f"{count} (at most {MAX_VERTICES}): give fewer parameters a width"
         )
+    loop = ErrorLoop(plant, controller)
+    return loop, theta, vertices(plant, theta, tied)
+
+
+def _certify(
+    prepared: Prepared,
+    x0: FloatArray,
+    *,
+    scale: FloatArray,
+    samples: FloatArray,
+    band: FloatArray,
+    limits: Limits,
+    max_cells: int,
+) -> ComputedCertificate:
+    """Steps 1-4 of the module docstring on a prepared loop whose target is within the
+    limits (:func:`_beyond_at_target`)."""
+    loop, theta, corners = prepared
+    plant = loop.plant
     design = Design(loop, np.asarray(scale, dtype=float), corners, np.atleast_2d(samples))
     top = design.largest_alpha()
     Found = tuple[ComputedCertificate | None, FloatArray | None]
@@ -318,8 +315,19 @@ def certify(
         if p is None:
             return None, None
         for _ in range(REFINEMENTS):
-            found = _verify(loop, p, design.scale, theta, corners, x0, fraction * top, band,
-                            umax, max_cells, top)  # fmt: skip
+            found = _verify(
+                loop,
+                p,
+                design.scale,
+                theta,
+                corners,
+                x0,
+                fraction * top,
+                band,
+                limits,
+                max_cells,
+                top,
+            )
             if found.holds or not design.add_range(found.q_range):
                 break
             refined = design.lyapunov(margin * top)
@@ -341,37 +349,50 @@ def certify(
                 break
             last = higher
     if last is None:
-        n = plant.n
-        return ComputedCertificate(
-            holds=False, alpha=0.0, P=np.full((5 * n, 5 * n), np.nan), scale=design.scale,
-            level=math.nan, q_range=np.full((n, 2), np.nan), settling_bound=math.inf,
-            band=np.asarray(band, dtype=float), voltage_bound=np.full(n, np.inf), umax=umax,
-            cells=0, design_alpha=top, sample_time_bound=0.0, sampling=(math.nan,) * 3,
-            failure=_infeasible(design, corners),
-        )  # fmt: skip
+        return unproved(plant.n, design.scale, band, limits, top, _infeasible(design, corners))
     return last
+
+
+def _beyond_at_target(loop: ErrorLoop, theta: Interval, limits: Limits) -> str:
+    """:meth:`Limits.beyond_at_target` of the loop's equilibrium over θ's box."""
+    i_star, w_star = loop.equilibrium(theta)
+    return limits.beyond_at_target(up(i_star.magnitude()), up(w_star.magnitude()))
 
 
 def _infeasible(design: Design, corners: Interval) -> str:
     """Why no P was found: an unstable corner (named), or LMIs infeasible at every rate."""
     if design.unstable is None:
-        return ("no quadratic Lyapunov function decreases on the pool of configurations and "
-                "corners at any rate tried (the LMIs are infeasible)")  # fmt: skip
+        return (
+            "no quadratic Lyapunov function decreases on the pool of configurations and "
+            "corners at any rate tried (the LMIs are infeasible)"
+        )
     v, rate = design.unstable
     names = ("K_a", "R", "1/L", "K_e")
     corner = 0.5 * (corners.lo[v] + corners.hi[v])
-    where = "; ".join(f"{name} = {', '.join(f'{x:.4g}' for x in row)}"
-                      for name, row in zip(names, corner, strict=True))  # fmt: skip
+    where = "; ".join(
+        f"{name} = {', '.join(f'{x:.4g}' for x in row)}"
+        for name, row in zip(names, corner, strict=True)
+    )
     return (
         f"the linearisation at q_d does not decay on the corner {where} of the motor box "
         f"(spectral abscissa {rate:.3g} 1/s): no Lyapunov function exists there"
     )
 
 
-def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corners: Interval,
-            x0: FloatArray, alpha: float, band: FloatArray, umax: float | None,
-            max_cells: int, design: float) -> ComputedCertificate:  # fmt: skip
-    """Step 2 of the module docstring for this P and α."""
+def _verify(
+    loop: ErrorLoop,
+    p: FloatArray,
+    s: FloatArray,
+    theta: Interval,
+    corners: Interval,
+    x0: FloatArray,
+    alpha: float,
+    band: FloatArray,
+    limits: Limits,
+    max_cells: int,
+    design: float,
+) -> ComputedCertificate:
+    """Steps 2-4 of the module docstring for this P and α."""
     n = loop.n
     pi = Interval(p)
     z0 = loop.initial(x0, theta) / Interval(s)
@@ -384,24 +405,38 @@ def _verify(loop: ErrorLoop, p: FloatArray, s: FloatArray, theta: Interval, corn
     rates = np.sqrt([_extent(p, s, 2 * n + j) * level for j in range(n)]) * (1 + 1e-12)
     fixed = Interval(2 * alpha) * pi
     cells, failure, holds = branch_and_bound(loop, p, s, corners, q_range, rates, fixed, max_cells)
-    # what the set certifies
+    # what the set certifies: |u_j| ≤ |w*_j| + (μ_u,j c)^½, |i_j| ≤ |i*_j| + (μ_i,j c)^½
     rows = loop.voltage_rows() * s[None, :]
-    km = theta[0] * loop.plant.drives.gear_ratio
-    w_star = Interval(loop.plant.robot.gravity(qd)) * theta[1] / km
+    i_star, w_star = loop.equilibrium(theta)
     mu_u = np.array([quadratic_bound(p, np.outer(r, r)) for r in rows])
     volts = up(w_star.magnitude() + np.sqrt(mu_u * level) * (1 + 1e-12))
-    reach_band = float(np.max(mu_q * level / np.asarray(band, dtype=float) ** 2))
+    mu_i = np.array([_extent(p, s, j) for j in range(n)])
+    amps = up(i_star.magnitude() + np.sqrt(mu_i * level) * (1 + 1e-12))
+    reach_band = float(np.max(mu_q * level / band**2))
     settle = math.log(max(reach_band, 1.0)) / (2 * alpha) if holds and alpha > 0 else math.inf
     sampling = (math.nan,) * 3
     if holds:
         sampling = sampled_bounds(loop, p, s, theta, corners, q_range, rates)
     return ComputedCertificate(
-        holds=holds, alpha=alpha, P=p, scale=s, level=level, q_range=q_range,
-        settling_bound=settle, band=np.asarray(band, dtype=float), voltage_bound=volts,
-        umax=umax, cells=cells, failure=failure, design_alpha=design,
+        holds=holds,
+        alpha=alpha,
+        P=p,
+        scale=s,
+        level=level,
+        q_range=q_range,
+        settling_bound=settle,
+        band=band,
+        voltage_bound=volts,
+        supply=limits.supply,
+        current_bound=amps,
+        current_limit=limits.current,
+        sample_time=limits.sample_time,
+        cells=cells,
+        failure=failure,
+        design_alpha=design,
         sample_time_bound=sample_time_bound(alpha, *sampling) if holds else 0.0,
         sampling=sampling,
-    )  # fmt: skip
+    )
 
 
 def _extent(p: FloatArray, s: FloatArray, k: int) -> float:

@@ -264,6 +264,13 @@ class ErrorLoop:
         return Interval(lo, hi)
 
     # -- the initial state ------------------------------------------------------------------
+    def equilibrium(self, theta: Interval) -> tuple[Interval, Interval]:
+        """i* = K_m⁻¹g(q_d) [A] and w* = R i* [V] for every θ of ``theta`` (shape (4, n)),
+        each shape (n,): the current and the voltage that hold q_d (eq. (1)-(2) at rest)."""
+        gd = Interval(self.plant.robot.gravity(self.controller.q_desired))
+        i_star = gd / (theta[0] * self.plant.drives.gear_ratio)
+        return i_star, theta[1] * i_star
+
     def initial(self, x0: FloatArray, theta: Interval) -> Interval:
         """x(0) in error coordinates for every θ of ``theta`` (shape (4, n)): ĩ = i(0) −
         K_m⁻¹g(q_d), q̃ = q(0) − q_d, q̇(0), ϑ = 0, w̃ = −R K_m⁻¹ g(q_d) (θ̂(0) = 0).
@@ -274,11 +281,9 @@ class ErrorLoop:
             The plant's initial state (i, q, q̇).
         """
         n, c = self.n, self.controller
-        gd = self.plant.robot.gravity(c.q_desired)
-        km = theta[0] * self.plant.drives.gear_ratio
-        i_star = Interval(gd) / km
+        i_star, w_star = self.equilibrium(theta)
         parts = [Interval(x0[:n]) - i_star, Interval(x0[n : 2 * n] - c.q_desired),
-                 Interval(x0[2 * n :]), Interval(np.zeros(n)), -(theta[1] * i_star)]  # fmt: skip
+                 Interval(x0[2 * n :]), Interval(np.zeros(n)), -w_star]  # fmt: skip
         return Interval(
             np.concatenate([p.lo for p in parts]), np.concatenate([p.hi for p in parts])
         )

@@ -31,7 +31,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rled.analysis.certify.computed import ComputedCertificate, certify_scenario
+from rled.analysis.certify.computed import certify_scenario, validate_scenario
+from rled.analysis.certify.computed_record import ComputedCertificate
 from rled.analysis.law_tuning.budget import (
     DEFAULT_CURRENT,
     Budget,
@@ -41,7 +42,7 @@ from rled.analysis.law_tuning.budget import (
 )
 from rled.analysis.law_tuning.search import SearchSettings, searched_gains, tune_law
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
-from rled.core.errors import ParameterError, RLEDError
+from rled.core.errors import RLEDError
 
 if TYPE_CHECKING:
     from rled.sim.scenario import Scenario
@@ -82,8 +83,8 @@ class ComputedTune:
 
 def budget_of(sc: Scenario, supply: float) -> Budget:
     """The budget of the computed tune: ``supply`` [V], the scenario's current limit
-    (else :data:`~rled.analysis.law_tuning.budget.DEFAULT_CURRENT`), its duration as the
-    horizon.
+    (its smallest joint's, else :data:`~rled.analysis.law_tuning.budget.DEFAULT_CURRENT`),
+    its duration as the horizon.
 
     Parameters
     ----------
@@ -92,8 +93,8 @@ def budget_of(sc: Scenario, supply: float) -> Budget:
     supply : float
         The supply [V].
     """
-    rating = sc.plant.limits[0]
-    current = float(rating.max()) if np.isfinite(rating).all() else DEFAULT_CURRENT
+    least = float(sc.plant.limits[0].min())  # every joint held to its smallest rating
+    current = least if np.isfinite(least) else DEFAULT_CURRENT
     return Budget(supply=supply, current=current, horizon=sc.duration)
 
 
@@ -153,17 +154,19 @@ def computed_tune(
     RLEDError
         Neither the fast search's winner nor the scenario's own gains certify.
     """
-    if sc.kind != "proposition1":
-        raise ParameterError(
-            f"the computed certificate is for Proposition 1; the scenario has "
-            f"controller.kind = {sc.kind!r}"
-        )
+    validate_scenario(sc)  # its refusals before the search, not after it
     report = progress or (lambda stage, done, total: None)
-    verification = box_plants(sc, corners=None, random_plants=settings.random_plants,
-                              seed=settings.seed)  # fmt: skip
-    fast = tune_law(sc, kind="proposition1", budget=budget, settings=settings,
-                    verification=verification,
-                    progress=lambda done, total: report("search", done, total))  # fmt: skip
+    verification = box_plants(
+        sc, corners=None, random_plants=settings.random_plants, seed=settings.seed
+    )
+    fast = tune_law(
+        sc,
+        kind="proposition1",
+        budget=budget,
+        settings=settings,
+        verification=verification,
+        progress=lambda done, total: report("search", done, total),
+    )
     far = fast.controller
     if not isinstance(far, Proposition1):  # tune_law returns the law it was asked for
         raise RLEDError("the fast search returned no Proposition 1 gains")
@@ -171,11 +174,14 @@ def computed_tune(
     made: list[ComputedCertificate] = []
 
     def certified(s: float) -> ComputedCertificate | None:
-        cert = certify_scenario(replace(sc, controller=segment(sc.controller, far, s)),
-                                umax=budget.supply, max_cells=max_cells)  # fmt: skip
+        cert = certify_scenario(
+            replace(sc, controller=segment(sc.controller, far, s)),
+            umax=budget.supply,
+            max_cells=max_cells,
+        )
         made.append(cert)
         report("certify", len(made), total)
-        return cert if cert.certified else None  # umax is given: within the supply too
+        return cert if cert.certified else None  # within every limit too
 
     best, s_best = certified(1.0), 1.0
     if best is None:
@@ -200,15 +206,28 @@ def computed_tune(
     if s_best == 1.0:  # the fast search's own gains, already judged on the same plants
         judged = replace(fast, label=LABEL, certified=True)
     else:
-        judged = verdict(sc, "proposition1", LABEL, c, searched_gains(c, "proposition1"),
-                         budget, verification, certified=True)  # fmt: skip
-    return ComputedTune(controller=c, verdict=judged, fast=fast, certificate=best, blend=s_best,
-                        certifications=len(made))  # fmt: skip
+        judged = verdict(
+            sc,
+            "proposition1",
+            LABEL,
+            c,
+            searched_gains(c, "proposition1"),
+            budget,
+            verification,
+            certified=True,
+        )
+    return ComputedTune(
+        controller=c,
+        verdict=judged,
+        fast=fast,
+        certificate=best,
+        blend=s_best,
+        certifications=len(made),
+    )
 
 
 def _why(cert: ComputedCertificate) -> str:
     """Why a certificate was refused, in a few words."""
     if not cert.holds:
         return f"not proved: {cert.failure}"
-    volts = ", ".join(f"{v:.4g}" for v in cert.voltage_bound)
-    return f"its set reaches |u| = {volts} V, beyond umax = {cert.umax:g} V"
+    return "; ".join(cert.scope)
