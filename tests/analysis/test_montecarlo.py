@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import shutil
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import rled
 import rled.analysis.montecarlo.runner
@@ -63,8 +66,12 @@ def test_rows_summary_and_files(short: rled.Scenario, tmp_path: Path, reference:
     out = tmp_path / "again"
     run = montecarlo(short, samples=12, seed=3, out=out, workers=2)
     assert (out / "samples.csv").read_bytes() == reference  # same seed, other workers
-    assert run.summary["counts"] == {"samples": 12, "converged": 12, "not_converged": 0,
-                                     "peaks_unresolved": 0}  # fmt: skip
+    assert run.summary["counts"] == {
+        "samples": 12,
+        "converged": 12,
+        "not_converged": 0,
+        "peaks_unresolved": 0,
+    }
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["settling_time"]["joint_1"]) == {"p5", "p50", "p95", "max"}
     assert (out / "histograms.png").read_bytes()[:4] == b"\x89PNG"
@@ -104,9 +111,11 @@ def test_each_row_is_its_own_plant(short: rled.Scenario, reference: bytes) -> No
 
 
 def test_a_sample_whose_peaks_rest_on_the_samples_says_so(
-    short: rled.Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+    short: rled.Scenario,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
-) -> None:  # fmt: skip
+) -> None:
     """On LSODA with its peak re-integrations denied all but one step (as in
     test_peaks), every sample's first interval keeps its samples: its row counts the
     intervals, summary.json the samples, and ``rled montecarlo`` warns; on RODAS5P, whose
@@ -126,8 +135,16 @@ def test_a_sample_whose_peaks_rest_on_the_samples_says_so(
     assert runs["rodas5p"].summary["counts"]["peaks_unresolved"] == 0  # type: ignore[index]
     text = SHORT.replace("duration = 20.0", 'duration = 0.5\nmethod = "LSODA"')
     (tmp_path / "s.toml").write_text(text)
-    argv = ["montecarlo", str(tmp_path / "s.toml"), "--samples", "4", "--workers", "1",
-            "--out", str(tmp_path / "cli")]  # fmt: skip
+    argv = [
+        "montecarlo",
+        str(tmp_path / "s.toml"),
+        "--samples",
+        "4",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "cli"),
+    ]
     assert main(argv) == 0
     assert "the peaks of 4 sample(s) rest on the output samples" in capsys.readouterr().err
 
@@ -150,6 +167,86 @@ def test_interrupt_and_resume_lose_and_duplicate_nothing(
         f.write(b"10,0.57,0.3")
     montecarlo(short, samples=12, seed=3, out=tmp_path, resume=True, workers=1)
     assert (tmp_path / "samples.csv").read_bytes() == reference
+
+
+@pytest.fixture(scope="module")
+def interrupted(short: rled.Scenario, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder of the reference run (seed 3, 12 samples) interrupted after its first
+    chunk: its run.json is the one a resume checks."""
+    out = tmp_path_factory.mktemp("interrupted")
+
+    def stop(done: int, total: int) -> None:
+        if done >= 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        montecarlo(short, samples=12, seed=3, out=out, workers=1, progress=stop)
+    return out
+
+
+def _edited(rows: list[str], edit: str, at: int) -> list[str]:
+    """``rows`` (each ending in a newline) with one edit at row ``at`` (wrapped)."""
+    if not rows or edit == "none":
+        return rows
+    k = at % len(rows)
+    cells = rows[k].rstrip("\n").split(",")
+    if edit == "duplicate":
+        return [*rows[: k + 1], rows[k], *rows[k + 1 :]]
+    if edit == "delete":
+        return rows[:k] + rows[k + 1 :]
+    if edit == "blank":
+        return [*rows[:k], "\n", *rows[k:]]
+    if edit == "extra field":
+        return [*rows[:k], rows[k].rstrip("\n") + ",0\n", *rows[k + 1 :]]
+    cells[1] = {
+        "nan": "nan",
+        "digit": cells[1][:-1] + str((int(cells[1][-1]) + 1) % 10),
+        "empty": "",
+    }[edit]
+    return [*rows[:k], ",".join(cells) + "\n", *rows[k + 1 :]]
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    rows=st.integers(0, 12),
+    cut=st.integers(0, 60),
+    edit=st.sampled_from(
+        ["none", "duplicate", "delete", "blank", "extra field", "nan", "digit", "empty"]
+    ),
+    at=st.integers(0, 11),
+)
+def test_a_resume_holds_exactly_its_seeds_samples_or_refuses_in_one_line(
+    short: rled.Scenario,
+    reference: bytes,
+    interrupted: Path,
+    tmp_path_factory: pytest.TempPathFactory,
+    rows: int,
+    cut: int,
+    edit: str,
+    at: int,
+) -> None:
+    """A folder as an interruption leaves it (the first ``rows`` rows, and a row cut
+    ``cut`` characters in), then edited as a person or a bad copy might: ``--resume``
+    either completes exactly the seed's 12 samples (the uninterrupted run's bytes) or
+    refuses in one line; it refuses exactly where the rows are not a prefix of the
+    seed's own (issue 48: a duplicated, deleted, blank or ``nan`` row had been trusted
+    by its line count)."""
+    lines = reference.decode().splitlines(keepends=True)
+    body = _edited(lines[1 : 1 + rows], edit, at)
+    tail = lines[1 + rows][: min(cut, len(lines[1 + rows]) - 1)] if rows < 12 else ""
+    out = tmp_path_factory.mktemp("resume")
+    shutil.copy(interrupted / "run.json", out / "run.json")
+    (out / "samples.csv").write_text("".join([lines[0], *body, tail]))
+    prefix = "".join(body) == "".join(lines[1 : 1 + len(body)])
+    if prefix:
+        montecarlo(short, samples=12, seed=3, out=out, resume=True, workers=1)
+        assert (out / "samples.csv").read_bytes() == reference
+    else:
+        with pytest.raises(rled.ParameterError, match="not sample") as err:
+            montecarlo(short, samples=12, seed=3, out=out, resume=True, workers=1)
+        assert "\n" not in str(err.value)
 
 
 def test_dask_cluster_gives_the_local_result(

@@ -177,7 +177,7 @@ def _prepare(
                 f"{csv} holds the rows of another scenario, seed, "
                 "sample count or solver; choose another --out"
             )
-        done = finished_rows(csv, cols)
+        done = finished_rows(csv, cols, values)
     else:
         text = json.dumps(meta, indent=2) + "\n"
         atomic_write(meta_path, lambda f: f.write(text))
@@ -212,8 +212,26 @@ def append_rows(csv: Path, lines: str) -> None:
         ) from None
 
 
-def finished_rows(csv: Path, cols: list[str]) -> int:
-    """Count the complete rows, dropping a row cut short by a crash (no newline)."""
+def finished_rows(csv: Path, cols: list[str], values: FloatArray) -> int:
+    """Count the complete rows, dropping a row cut short by a crash (no newline), and
+    check that they are this run's: row k is sample k, with the seed's own draws of
+    ``values[k]`` to the digit, a number in every result cell, 0 or 1 in ``converged``.
+
+    Parameters
+    ----------
+    csv : Path
+        ``samples.csv``.
+    cols : list of str
+        Its header.
+    values : ndarray, shape (N, p)
+        The seed's draws of every sample's parameters.
+
+    Raises
+    ------
+    ParameterError
+        Another header, or a row that is not the sample its place says (a row edited,
+        repeated, removed or added after it was written): one line naming it.
+    """
     raw = csv.read_bytes()
     if not raw.endswith(b"\n"):
         raw = raw[: raw.rfind(b"\n") + 1]
@@ -221,10 +239,48 @@ def finished_rows(csv: Path, cols: list[str]) -> int:
             f.write(raw)
             f.flush()
             os.fsync(f.fileno())
-    lines = raw.decode().splitlines()
+    try:
+        lines = raw.decode().split("\n")[:-1]
+    except UnicodeDecodeError:
+        raise ParameterError(f"{csv} is not a text file; choose another --out") from None
     if not lines or lines[0] != ",".join(cols):
         raise ParameterError(f"{csv} has another header; choose another --out")
+    for k, line in enumerate(lines[1:]):
+        why = _not_sample(line, k, cols, values)
+        if why:
+            raise ParameterError(
+                f"{csv}, line {k + 2}: not sample {k} of this run ({why}): the file was "
+                f"changed after it was written; choose another --out, or delete line "
+                f"{k + 2} and every line after it and pass --resume to run them again"
+            )
     return len(lines) - 1
+
+
+def _not_sample(line: str, k: int, cols: list[str], values: FloatArray) -> str:
+    """Why ``line`` is not sample ``k``'s row (:func:`rled.analysis.montecarlo.store.row`),
+    or ''."""
+    if k >= values.shape[0]:
+        return f"the run has {values.shape[0]} samples"
+    cells = line.split(",")
+    if len(cells) != len(cols):
+        return f"{len(cells)} fields, the header has {len(cols)}"
+    if cells[0] != str(k):
+        return f"its sample column reads {cells[0]!r}"
+    p = values.shape[1]
+    drawn = [format(float(v), ".17g") for v in values[k]]
+    for name, cell, want in zip(cols[1 : 1 + p], cells[1 : 1 + p], drawn, strict=True):
+        if cell != want:
+            return f"{name} reads {cell!r}, the seed drew {want}"
+    for name, cell in zip(cols[1 + p : -2], cells[1 + p : -2], strict=True):
+        try:
+            float(cell)
+        except ValueError:
+            return f"{name} reads {cell!r}, not a number"
+    if not cells[-2].isdigit():
+        return f"peaks_unresolved reads {cells[-2]!r}, not a count"
+    if cells[-1] not in ("0", "1"):
+        return f"converged reads {cells[-1]!r}, not 0 or 1"
+    return ""
 
 
 def load(csv: Path) -> tuple[list[str], FloatArray]:
