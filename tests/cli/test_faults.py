@@ -283,3 +283,30 @@ def test_a_closed_stdout_is_one_line_exit_2() -> None:
                           timeout=300)  # fmt: skip
     assert done.returncode == 2
     assert "standard output is closed" in one_line(done.stderr)
+
+
+def test_montecarlo_workers_end_when_their_parent_is_killed(tmp_path: Path) -> None:
+    """SIGKILL (or the OOM killer) gives the parent no chance to stop its pool: its
+    workers must end by themselves (issue 48: two were still alive 65 minutes later).
+    The workers are found as the parent's children by psutil, not by rled."""
+    psutil = pytest.importorskip("psutil")
+    out, brief = tmp_path / "mc", tmp_path / "brief.toml"
+    brief.write_text(SHORT.replace("duration = 2.0", "duration = 0.05"))
+    proc = subprocess.Popen(
+        [*CLI, "montecarlo", str(brief), "--solver", "reference", "--samples", "400",
+         "--workers", "2", "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    deadline = time.monotonic() + 300.0
+    while not _rows(out / "samples.csv") and proc.poll() is None:
+        assert time.monotonic() < deadline, "no row of samples.csv was written in 300 s"
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    assert workers, "the run has no worker processes"
+    proc.kill()
+    proc.wait(timeout=60)
+    _, alive = psutil.wait_procs(workers, timeout=60)
+    for child in alive:  # leave nothing behind whatever the verdict
+        child.kill()
+    assert not alive, f"{len(alive)} worker(s) outlived their killed parent"

@@ -7,8 +7,13 @@ resume, summary and figures) are :mod:`rled.io.montecarlo`'s.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
+import os
 import signal
+import sys
+import threading
+import time
 from collections.abc import Generator, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
@@ -104,7 +109,9 @@ def execute(
     if client is not None:
         yield from _execute_dask(sc, params, blocks, client)
     elif workers > 1:
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+        pool = ProcessPoolExecutor(
+            max_workers=workers, initializer=_worker_start, initargs=(os.getpid(),)
+        )
         # futures submitted by hand, not pool.map: on an interrupt map cancels the pending
         # ones, and once the workers are killed CPython 3.11's manager thread sets
         # BrokenProcessPool on every pending future, raising InvalidStateError (a
@@ -124,9 +131,36 @@ def execute(
             yield run_chunk(sc, params, block)
 
 
-def _ignore_interrupts() -> None:
-    """Workers leave Ctrl-C to the parent, which stops them (no traceback from each)."""
+#: Seconds between a worker's checks that its parent is alive.
+WATCH_PERIOD = 0.5
+
+
+def _worker_start(parent: int) -> None:
+    """A worker leaves Ctrl-C to its parent, which stops it (no traceback from each), and
+    ends when its parent ends, even by SIGKILL or the OOM killer, which give the parent
+    no chance to stop it: on Linux the kernel sends it SIGKILL then (prctl
+    PR_SET_PDEATHSIG); everywhere, a daemon thread ends it once it is orphaned (its
+    parent's pid is no longer ``parent``), at the latest when a compiled block returns
+    the interpreter to it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # no prctl: the thread below alone
+            pass
+    threading.Thread(target=_watch, args=(parent,), daemon=True).start()
+
+
+#: prctl(2)'s option: the signal a process gets when its parent dies (linux/prctl.h).
+PR_SET_PDEATHSIG = 1
+
+
+def _watch(parent: int) -> None:
+    """End this process once it is orphaned (:func:`_worker_start`)."""
+    while os.getppid() == parent:
+        time.sleep(WATCH_PERIOD)
+    os._exit(1)
 
 
 def connect(address: str) -> Any:
