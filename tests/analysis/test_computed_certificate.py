@@ -223,7 +223,9 @@ def test_the_sampled_bounds_hold_along_the_run(proved: tuple[rled.Scenario, obje
     assert np.all(moved <= 2 * beta * np.sqrt(v) * np.linalg.norm(e, axis=1) * (1 + 1e-9))
 
 
-def test_a_current_limit_below_the_holding_current_is_not_certified(paper: rled.Scenario) -> None:
+def test_a_current_limit_below_the_holding_current_is_not_certified(
+    paper: rled.Scenario, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """The audit's first scope case (issue 46): paper-fast 0.01 rad short of q_d, ±10 %
     box, ``motors.current_limit = [3.4, 1.0]``.  Holding q_d takes g₁(q_d) = 28.9 N m
     (Pinocchio's gravity of the same arm's URDF, a library nobody here wrote); at the
@@ -242,7 +244,22 @@ def test_a_current_limit_below_the_holding_current_is_not_certified(paper: rled.
     cert = certify_scenario(sc)
     assert not cert.certified and not cert.holds
     assert "joint 1" in cert.failure and "motors.current_limit = 3.4 A" in cert.failure
-    assert json.loads(json.dumps(cert.as_dict(), allow_nan=False))["certified"] is False
+    # the command line says so too, exit 1, in strict JSON (null where nothing was proved)
+    doc = tomllib.loads(scenario_toml(sc, title="near q_d", controller=sc.controller))
+    doc["simulation"]["initial"]["q"] = sc.initial_state[2:4].tolist()
+    doc["motors"]["current_limit"] = [3.4, 1.0]
+    path = tmp_path / "limited.toml"
+    path.write_text(tomli_w.dumps(doc))
+    assert main(["check", str(path), "--certificate", "computed", "--json"]) == 1
+    out, err = capsys.readouterr()
+
+    def strict(word: str) -> None:
+        raise AssertionError(f"{word} is not JSON")
+
+    report = json.loads(out, parse_constant=strict)
+    assert report["certified"] is False and report["voltage_bound"] == [None, None]
+    assert "joint 1 needs up to 3.734 A" in report["failure"]
+    assert "computing the certificate" in err
 
 
 @pytest.fixture(scope="module")

@@ -177,3 +177,20 @@ def test_a_flag_that_would_be_ignored_is_refused(
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
+
+
+def test_a_supply_is_never_above_the_drive_s_limit(paper: rled.Scenario) -> None:
+    """``tune --certificate computed --umax 160`` on a 20 V drive (issue 48: it tuned and
+    certified against 160 V, and wrote gains the drive cannot follow): the budget's
+    supply is the lower of the flag and the scenario's smallest joint limit."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from rled.cli.tuned import supply_of
+
+    limited = replace(paper, plant=replace(paper.plant, voltage_limit=np.array([20.0, 30.0])))
+    assert supply_of(limited, 160.0) == 20.0
+    assert supply_of(limited, 10.0) == 10.0
+    assert supply_of(limited, None) == 20.0
+    assert supply_of(paper, None) == 160.0  # no limit: the stated default

@@ -310,3 +310,24 @@ def test_montecarlo_workers_end_when_their_parent_is_killed(tmp_path: Path) -> N
     for child in alive:  # leave nothing behind whatever the verdict
         child.kill()
     assert not alive, f"{len(alive)} worker(s) outlived their killed parent"
+
+
+def test_ctrl_c_while_the_command_loads_is_one_line_exit_130() -> None:
+    """SIGINT while ``rled``'s modules are imported (about a second of numpy, scipy and
+    matplotlib; issue 48: a KeyboardInterrupt traceback): the signal is sent from inside
+    the first import of rled.cli, so the test does not race the clock."""
+    script = (
+        "import builtins, os, signal, sys\n"
+        "real = builtins.__import__\n"
+        "def hook(name, *a, **k):\n"
+        "    if name.startswith('rled.cli'):\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "    return real(name, *a, **k)\n"
+        "builtins.__import__ = hook\n"
+        "from rled.command import main\n"
+        "sys.exit(main())\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script, "scenario"], capture_output=True,
+                          text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 130, done.stderr
+    assert "interrupted" in one_line(done.stderr)

@@ -211,6 +211,8 @@ def test_cli_compare_runs_the_current_loops_at_their_own_rate(
     for bad, message in (
         ("3e-4", "must divide controller.sample_time"),
         ("-1e-4", "--current-sample-time: expected a positive number"),
+        ("1e-300", "current samples per position sample"),  # overflowed (issue 48)
+        ("1e-9", "at most 1000"),  # ran for hours (issue 48)
     ):
         assert main([*args, f"--current-sample-time={bad}"]) == 2
         err = capsys.readouterr().err.strip().splitlines()

@@ -120,3 +120,42 @@ def test_true_peaks_cannot_be_made_writable(paper_run: rled.Trajectory) -> None:
             arr[0] = 0.0
         with pytest.raises(ValueError):
             arr.setflags(write=True)
+
+
+@pytest.mark.parametrize("spec", [42, {}, b"paper", ["paper"]])
+def test_load_scenario_refuses_what_is_not_a_name_or_path(spec: object) -> None:
+    """Issue 48: these raised TypeError from pathlib."""
+    with pytest.raises(rled.ScenarioError, match=r"a path to a \.toml file or an embedded"):
+        rled.load_scenario(spec)  # type: ignore[arg-type]
+
+
+def test_a_controller_for_another_robot_is_refused_by_joint_count(paper: rled.Scenario) -> None:
+    """The paper's 2-joint regulator on the 6-joint UR5 (issue 48: an IndexError)."""
+    ur5 = rled.load_scenario("ur5")
+    with pytest.raises(rled.ParameterError, match="controller is for 2 joints; the plant has 6"):
+        rled.simulate(ur5.plant, paper.controller, ur5.initial_state, duration=0.1)
+
+
+def test_check_refuses_an_uncertainty_that_is_not_one(paper: rled.Scenario) -> None:
+    with pytest.raises(rled.ParameterError, match=r"uncertainty must be an rled\.Uncertainty"):
+        rled.check(paper.plant, paper.controller, paper.initial_state, uncertainty="x")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("paper",), "takes a Scenario"),
+        ((None,), "takes a Scenario"),
+        (("sc", "160"), "umax must be a positive number"),
+        (("sc", None, "x"), "max_cells must be"),
+    ],
+)
+def test_certify_scenario_refuses_bad_arguments_before_any_work(
+    paper: rled.Scenario, args: tuple[object, ...], message: str
+) -> None:
+    """Issue 48: a TypeError or AttributeError, one only after the whole computation."""
+    sc = paper if args[0] == "sc" else args[0]
+    umax = args[1] if len(args) > 1 else None
+    cells = args[2] if len(args) > 2 else 2000
+    with pytest.raises(rled.ParameterError, match=message):
+        rled.certify_scenario(sc, umax=umax, max_cells=cells)  # type: ignore[arg-type]

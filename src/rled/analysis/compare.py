@@ -157,6 +157,12 @@ def running_law(
     return Emulated(law, current_sample_time)
 
 
+#: Most current-loop samples per position sample, and in one run, ``--current-sample-time``
+#: accepts: beyond them a run takes hours (each current sample is one step of the loop).
+MAX_CURRENT_RATIO = 1000
+MAX_CURRENT_SAMPLES = 10_000_000
+
+
 def current_rate(sc: Scenario, current_sample_time: float) -> float:
     """``current_sample_time`` [s], checked: positive, and a whole divisor of the
     scenario's ``controller.sample_time``.
@@ -164,13 +170,21 @@ def current_rate(sc: Scenario, current_sample_time: float) -> float:
     Raises
     ------
     ParameterError
-        The scenario runs in continuous time, or T is not a whole multiple of T_i.
+        The scenario runs in continuous time, T is not a whole multiple of T_i, or T_i
+        asks more samples than :data:`MAX_CURRENT_RATIO` or :data:`MAX_CURRENT_SAMPLES`.
     """
     ti = scalar("--current-sample-time", current_sample_time)
     if sc.sample_time is None:
         raise ParameterError(
             "--current-sample-time needs a sampled loop (controller.sample_time); the "
             "scenario runs in continuous time"
+        )
+    if sc.sample_time / ti > MAX_CURRENT_RATIO or sc.duration / ti > MAX_CURRENT_SAMPLES:
+        raise ParameterError(
+            f"--current-sample-time {ti:g} s asks {sc.sample_time / ti:.3g} current samples "
+            f"per position sample and {sc.duration / ti:.3g} in the run; at most "
+            f"{MAX_CURRENT_RATIO} and {MAX_CURRENT_SAMPLES:.0e} (a drive's current loop runs "
+            "10-20 times faster than its position loop)"
         )
     if not whole_multiple(sc.sample_time, ti):
         raise ParameterError(

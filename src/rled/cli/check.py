@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import warnings
 from typing import TYPE_CHECKING, Any
@@ -11,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rled.analysis.certify.check import CheckReport, check_scenario, report_dict
-from rled.cli.common import SEED, add_scenario, number
+from rled.cli.common import SEED, add_scenario, number, print_json
 from rled.control.proposition1 import GAIN_NAMES
 from rled.core.errors import ParameterError, RLEDWarning
 from rled.io.scenario import Scenario, load_scenario
@@ -85,7 +84,7 @@ def command(args: argparse.Namespace) -> int:
     for note in notes:
         warnings.warn(note, RLEDWarning, stacklevel=1)
     if args.json:
-        print(json.dumps(report_dict(rep), indent=2))
+        print_json(report_dict(rep))
         return 0 if rep.all_hold else 1
     print(sc.title)
     print_report(rep, sc.uncertainty)
@@ -109,7 +108,7 @@ def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
     cert = certify_scenario(sc, umax=args.umax, on_start=announce)
     ok = cert.certified
     if args.json:
-        print(json.dumps(cert.as_dict(), indent=2))
+        print_json(cert.as_dict())
         return 0 if ok else 1
     print(sc.title)
     print(f"uncertainty: {sc.uncertainty.describe()}")
@@ -179,7 +178,7 @@ def epsilon_command(sc: Scenario, args: argparse.Namespace) -> int:
             "candidates": cap.candidates,
             "uncertainty": sc.uncertainty.as_dict(),
         }
-        print(json.dumps(out, indent=2))
+        print_json(out)
         return 0
     print(sc.title)
     print(f"uncertainty: {sc.uncertainty.describe()}")

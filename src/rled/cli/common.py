@@ -4,17 +4,25 @@ arguments, loading the scenario, and the output folder."""
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from rled.core.errors import ParameterError, RLEDError
 from rled.core.validation import SIGN_WORDS, parse_number, scalar
+from rled.io.files import json_ready
 from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
 from rled.sim.options import SOLVERS
+
+
+def print_json(doc: Any) -> None:
+    """``doc`` on stdout as JSON (indented): inf and NaN as null, since JSON has neither
+    (a parser would refuse the ``NaN`` Python writes by default)."""
+    print(json.dumps(json_ready(doc), indent=2, allow_nan=False))
 
 
 class Parser(argparse.ArgumentParser):

@@ -41,6 +41,11 @@ def _check_types(plant: Any, controller: Any) -> None:
             "controller must be an rled controller (Controller or DiscreteController); "
             f"got {type(controller).__name__}"
         )
+    if controller.n != plant.n:
+        raise ParameterError(
+            f"controller is for {controller.n} joints; the plant has {plant.n} (design the "
+            "controller for this plant, e.g. its scenario's controller)"
+        )
 
 
 def simulate(

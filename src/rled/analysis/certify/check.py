@@ -145,6 +145,11 @@ def check(
         Sub-intervals of L/R (see :func:`rled.analysis.certify.remark2.derive`).
     """
     unc = uncertainty if uncertainty is not None else Uncertainty()
+    if not isinstance(unc, Uncertainty):
+        raise ParameterError(
+            f"uncertainty must be an rled.Uncertainty (e.g. rled.Uncertainty(motors=0.1)); "
+            f"got {type(unc).__name__}"
+        )
     box = MotorBox.around(plant.drives, unc)
     bounds = unc.robot_bounds(plant, bound_norm)
     gains = Gains.of(controller)

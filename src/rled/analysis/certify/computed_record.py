@@ -129,43 +129,33 @@ class ComputedCertificate:
         return self.holds and not self.scope
 
     def as_dict(self) -> dict[str, Any]:
-        """A JSON-ready report (inf and NaN as null)."""
+        """A report of plain values, arrays as lists (inf and NaN kept: the command line
+        prints them as null, :func:`rled.io.files.json_ready`)."""
+        beta, h, ell = self.sampling
         return {
             "certificate": "computed",
             "certified": self.certified,
             "holds": self.holds,
             "alpha": self.alpha,
-            "design_alpha": _finite(self.design_alpha),
-            "level": _finite(self.level),
-            "settling_bound": _finite(self.settling_bound),
+            "design_alpha": self.design_alpha,
+            "level": self.level,
+            "settling_bound": self.settling_bound,
             "band": self.band.tolist(),
-            "q_range": _finite_list(self.q_range),
-            "voltage_bound": _finite_list(self.voltage_bound),
-            "supply": _finite_list(self.supply),
-            "current_bound": _finite_list(self.current_bound),
-            "current_limit": _finite_list(self.current_limit),
+            "q_range": self.q_range.tolist(),
+            "voltage_bound": self.voltage_bound.tolist(),
+            "supply": self.supply.tolist(),
+            "current_bound": self.current_bound.tolist(),
+            "current_limit": self.current_limit.tolist(),
             "within_limits": self.within_limits,
             "sample_time": self.sample_time,
             "scope": list(self.scope),
             "cells": self.cells,
             "failure": self.failure,
-            "sample_time_bound": _finite(self.sample_time_bound),
-            "sampling": {
-                k: _finite(v) for k, v in zip(("beta", "h", "ell"), self.sampling, strict=True)
-            },
-            "scale": _finite_list(self.scale),
-            "P": _finite_list(self.P),
+            "sample_time_bound": self.sample_time_bound,
+            "sampling": {"beta": beta, "h": h, "ell": ell},
+            "scale": self.scale.tolist(),
+            "P": self.P.tolist(),
         }
-
-
-def _finite(v: float) -> float | None:
-    """``v`` for JSON: ``None`` where it is inf or NaN."""
-    return float(v) if math.isfinite(v) else None
-
-
-def _finite_list(a: FloatArray) -> Any:
-    """An array for JSON, nested lists with ``None`` where an entry is inf or NaN."""
-    return [_finite_list(row) if np.ndim(row) else _finite(row) for row in a]
 
 
 @dataclass(frozen=True)

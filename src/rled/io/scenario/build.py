@@ -92,6 +92,11 @@ def load_scenario(spec: str | Path | None = None) -> Scenario:
         The file does not exist or any key is wrong (the message names it).
     """
     spec = DEFAULT_SCENARIO if spec is None else spec
+    if not isinstance(spec, str | Path):
+        raise ScenarioError(
+            "load_scenario takes a path to a .toml file or an embedded scenario's name "
+            f"(rled.embedded_scenarios()); got {type(spec).__name__} {spec!r:.60}"
+        )
     path = Path(spec)
     if path.is_file():
         try:
