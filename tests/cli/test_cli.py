@@ -6,6 +6,7 @@ import json
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +24,17 @@ def rled_cmd(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*cmd, *args], cwd=cwd, capture_output=True, text=True, timeout=300)
 
 
-def test_run_default_writes_the_three_files(tmp_path: Path, paper_run: rled.Trajectory) -> None:
+def test_run_default_writes_the_three_files(
+    tmp_path: Path, paper: rled.Scenario, paper_run: rled.Trajectory
+) -> None:
+    """The files of the default run are the run of the path that ran (the manifest says
+    which: the reference path where the compiled one is not built yet)."""
     done = rled_cmd("run", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     out = tmp_path / "rled-out" / "paper"
+    if json.loads((out / "manifest.json").read_text())["solver"] == "reference":
+        reference = replace(paper.solver, solver="reference")
+        paper_run = replace(paper, solver=reference).simulate()
     header = (out / "trajectory.csv").read_text().splitlines()[0]
     assert header == "t,q1,q2,dq1,dq2,i1,i2,u1,u2,theta_hat1,theta_hat2,theta_hat3"
     data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)

@@ -132,7 +132,7 @@ def test_load_scenario_refuses_what_is_not_a_name_or_path(spec: object) -> None:
 def test_a_controller_for_another_robot_is_refused_by_joint_count(paper: rled.Scenario) -> None:
     """The paper's 2-joint regulator on the 6-joint UR5 (issue 48: an IndexError)."""
     ur5 = rled.load_scenario("ur5")
-    with pytest.raises(rled.ParameterError, match="controller is for 2 joints; the plant has 6"):
+    with pytest.raises(rled.ParameterError, match="controller drives 2 joints but the plant has 6"):
         rled.simulate(ur5.plant, paper.controller, ur5.initial_state, duration=0.1)
 
 

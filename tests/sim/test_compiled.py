@@ -14,6 +14,7 @@ from rled.analysis.montecarlo.sampling import draw, sample_scenario, uncertain_p
 from rled.cli import main
 from rled.model.rigid_body import FourierDynamics
 from rled.model.robots.urdf import URDFRobot
+from rled.sim import generated
 from rled.sim.compiled import pack
 from rled.sim.options import SolverOptions
 
@@ -181,9 +182,13 @@ def test_an_lsoda_failure_holds_the_last_reached_state(paper: rled.Scenario) -> 
     assert moved[-1] + 1 < 10  # it did stop early
 
 
-def test_cli_solver_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """The path that ran, as the manifest records it: by default RODAS on the kernels
-    generated for the paper's loop; with --solver reference, SciPy's LSODA."""
+def test_cli_solver_option(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The path that ran, as the manifest records it: by default (the compiled path
+    built) RODAS on the kernels generated for the paper's loop; with --solver reference,
+    SciPy's LSODA."""
+    monkeypatch.setattr(generated, "shared_compiled", lambda: True)
     assert main(["run", "--no-figure", "--out", str(tmp_path / "c")]) == 0
     assert "compiled path ready in" in capsys.readouterr().out
     ran = json.loads((tmp_path / "c" / "manifest.json").read_text())
@@ -233,3 +238,30 @@ def test_sampled_loop_on_the_compiled_plant_matches_the_reference(
     # states, against the Python plant's odeint with its own energy states
     assert ours.energy is not None and theirs.energy is not None
     np.testing.assert_allclose(ours.energy, theirs.energy, rtol=1e-6)
+
+
+def test_a_first_run_takes_the_path_that_finishes_first(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Where the compiled path's shared entries are not built yet (a fresh install: a
+    minute of compiling for a run of about a second), ``rled run`` takes the reference
+    path and says so, with the same printed digits; a scenario that names its path
+    gets the path it named (issue 47)."""
+    monkeypatch.setattr(generated, "shared_compiled", lambda: False)
+    assert main(["run", "--no-figure", "--out", str(tmp_path / "cold")]) == 0
+    out, err = capsys.readouterr()
+    assert "reference path" in out and "took the reference path" in err
+    ran = json.loads((tmp_path / "cold" / "manifest.json").read_text())
+    assert ran["solver"] == "reference"
+    monkeypatch.setattr(generated, "shared_compiled", lambda: True)
+    assert main(["run", "--no-figure", "--out", str(tmp_path / "warm")]) == 0
+    table = [line for line in capsys.readouterr().out.splitlines() if line.startswith("    ")]
+    assert table == [line for line in out.splitlines() if line.startswith("    ")]
+    monkeypatch.setattr(generated, "shared_compiled", lambda: False)
+    named = tmp_path / "named.toml"
+    text = rled.embedded_scenarios()["paper"].replace("duration = 50.0", "duration = 1.0")
+    named.write_text(text.replace("[simulation]", '[simulation]\nsolver = "compiled"'))
+    assert main(["run", str(named), "--no-figure", "--out", str(tmp_path / "named")]) == 0
+    assert "took the reference path" not in capsys.readouterr().err
+    ran = json.loads((tmp_path / "named" / "manifest.json").read_text())
+    assert ran["solver"] == "compiled"

@@ -68,7 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as stop:  # a usage error (2) or --help (0), printed by argparse
         return stop.code if isinstance(stop.code, int) else 2
     if sys.stdout is None:  # started with stdout closed (``>&-``): print would be lost
-        return _fail(args.command, "standard output is closed; redirect it to a file", [])
+        return _fail(args.command, "standard output is closed; redirect it to a file")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -76,22 +76,22 @@ def main(argv: Sequence[str] | None = None) -> int:
                 status = int(COMMANDS[args.command].command(args))
             sys.stdout.flush()  # a full or closed stdout fails here, not at exit
         except RLEDError as exc:
-            return _fail(args.command, str(exc), caught)
+            return _fail(args.command, str(exc))
         except KeyboardInterrupt:
-            return _interrupted(args.command, caught)
+            return _interrupted(args.command)
         except BrokenPipeError:
             _silence_stdout()
-            return _fail(args.command, "the output pipe was closed before the end", caught)
+            return _fail(args.command, "the output pipe was closed before the end")
         except OSError as exc:
             if exc.filename is None and sys.stdout is not None:  # stdout itself failed
                 _silence_stdout()
-                return _fail(args.command, f"cannot write the output ({exc.strerror})", caught)
+                return _fail(args.command, f"cannot write the output ({exc.strerror})")
             if _caused_by_interrupt(exc):
-                return _interrupted(args.command, caught)
+                return _interrupted(args.command)
             raise
         except Exception as exc:
             if _caused_by_interrupt(exc):  # Ctrl-C inside native code comes back wrapped
-                return _interrupted(args.command, caught)
+                return _interrupted(args.command)
             raise
     _print_warnings(caught)
     return status
@@ -108,16 +108,15 @@ def _caused_by_interrupt(exc: BaseException) -> bool:
     return False
 
 
-def _interrupted(command: str, caught: list[warnings.WarningMessage]) -> int:
-    """One line, exit status 130."""
-    _print_warnings(caught)
+def _interrupted(command: str) -> int:
+    """One line, exit status 130 (the warnings of the work it stopped are dropped)."""
     print(f"rled {command}: interrupted; no file was left half-written", file=sys.stderr)
     return 130
 
 
-def _fail(command: str, message: str, caught: list[warnings.WarningMessage]) -> int:
-    """One line on stderr, exit status 2."""
-    _print_warnings(caught)
+def _fail(command: str, message: str) -> int:
+    """One line on stderr, exit status 2: a refusal or a fault is its one line, without
+    the warnings of the work it ended."""
     print(f"rled {command}: error: {message}", file=sys.stderr)
     return 2
 

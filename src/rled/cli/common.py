@@ -12,7 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, NoReturn
 
-from rled.core.errors import ParameterError, RLEDError
+from rled.core.errors import ParameterError, RLEDError, RLEDWarning
 from rled.core.validation import SIGN_WORDS, parse_number, scalar
 from rled.io.files import json_ready
 from rled.io.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
@@ -117,13 +117,17 @@ def add_solver(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def load(args: argparse.Namespace, *, summaries: bool = False) -> Scenario:
+def load(args: argparse.Namespace, *, summaries: bool = False, by_cost: bool = False) -> Scenario:
     """The scenario named on the command line, with ``--solver`` applied and the
     compiled kernels made ready (their compile or cache-load time reported apart);
-    ``summaries``: those that reduce a batch to its metrics too (a Monte Carlo)."""
+    ``summaries``: those that reduce a batch to its metrics too (a Monte Carlo);
+    ``by_cost``: one continuous run, which takes the reference path where the compiled
+    one would first have to build its shared entries (:func:`by_cost`)."""
     sc = load_scenario(args.scenario)
     if getattr(args, "solver", None) is not None:
         sc = replace(sc, solver=replace(sc.solver, solver=args.solver))
+    elif by_cost:
+        sc = cheapest(sc)
     if sc.solver.path == "compiled":
         from rled.sim.plan import plan
 
@@ -134,6 +138,31 @@ def load(args: argparse.Namespace, *, summaries: bool = False) -> Scenario:
         if path.kind != "reference":
             print(f"compiled path ready in {ready:.2f} s (numba, cached on disk)")
     return sc
+
+
+def cheapest(sc: Scenario) -> Scenario:
+    """``sc`` on the path that finishes one run first: the reference path where the
+    scenario leaves the path to rled (no ``simulation.solver``, ``method`` or ``kernel``),
+    runs in continuous time
+    and the compiled path's shared entries are not built on this machine yet (a fresh
+    install: 30-73 s of compiling for a run the reference path does in about a second,
+    with the same printed digits); the compiled path otherwise.  Says which, in a
+    warning."""
+    named = {"solver", "method", "kernel"} & set(sc.document.get("simulation", {}))
+    if named or sc.sample_time is not None or sc.solver.path != "compiled":
+        return sc
+    from rled.sim.generated import shared_compiled
+
+    if shared_compiled():
+        return sc
+    warnings.warn(
+        "the compiled path is not built on this machine yet (about a minute, once), so "
+        "this run took the reference path, which finishes first (--solver compiled builds "
+        "it; rled montecarlo, tune and compare build it too)",
+        RLEDWarning,
+        stacklevel=2,
+    )
+    return replace(sc, solver=replace(sc.solver, solver="reference"))
 
 
 def print_warning(message: Warning | str, *_: object, **__: object) -> None:

@@ -62,7 +62,7 @@ def command(args: argparse.Namespace) -> int:
     """Simulate, print, write."""
     if args.controller_prefix is not None and args.controller_lib is None:
         raise RLEDError("--controller-prefix goes with --controller-lib")
-    sc = load(args)
+    sc = load(args, by_cost=args.controller_lib is None and not args.lyapunov)
     kinds = formats(args.format)
     if args.lyapunov and args.controller_lib is not None:
         raise RLEDError("--lyapunov and --controller-lib exclude each other")

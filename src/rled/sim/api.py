@@ -30,8 +30,9 @@ from rled.sim.trajectory import Batch, Summaries, Trajectory
 
 
 def _check_types(plant: Any, controller: Any) -> None:
-    """Refuse, by name, a plant that is not a :class:`Plant` (a scenario's name, say) and a
-    controller with neither a continuous nor a sampled law's interface."""
+    """Refuse, by name, a plant that is not a :class:`Plant` (a scenario's name, say), a
+    controller with neither a continuous nor a sampled law's interface, and one for
+    another number of joints."""
     if not isinstance(plant, Plant):
         hint = " (a scenario? use rled.load_scenario(name).simulate())" if isinstance(
             plant, str) else ""  # fmt: skip
@@ -43,8 +44,8 @@ def _check_types(plant: Any, controller: Any) -> None:
         )
     if controller.n != plant.n:
         raise ParameterError(
-            f"controller is for {controller.n} joints; the plant has {plant.n} (design the "
-            "controller for this plant, e.g. its scenario's controller)"
+            f"controller drives {controller.n} joints but the plant has {plant.n} (design "
+            "the controller for this plant, e.g. its scenario's controller)"
         )
 
 

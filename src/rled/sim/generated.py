@@ -146,6 +146,16 @@ def shared_module() -> SimpleNamespace:
     return _SHARED_MODULE[0]
 
 
+def shared_compiled() -> bool:
+    """Whether numba's cache on disk holds the shared entries (:func:`shared_module`),
+    the build that makes the compiled path's first run slow (30-73 s measured on a fresh
+    install, against seconds for a loop structure's own kernels): their module's index
+    files are in the cache folder.  A cache numba cannot use (another numba, another
+    CPU) reads as held; the path then compiles, as it does without this test."""
+    path = _module_path(shared_source())
+    return any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+
+
 class _Quiet:
     """A numba dispatcher of the shared entries, called without
     numba's note that first-class functions are experimental (the CLI prints every

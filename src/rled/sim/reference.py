@@ -20,7 +20,6 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from rled.control.protocol import Controller, measures_current
-from rled.core.errors import ParameterError
 from rled.core.interrupts import check as check_interrupt
 from rled.core.validation import FloatArray, vector
 from rled.model.plant import Plant
@@ -77,8 +76,6 @@ def simulate_reference(
     """
     opts = options
     n = plant.n
-    if controller.n != n:
-        raise ParameterError(f"controller drives {controller.n} joints but the plant has {n}")
     x0 = vector("initial state", x0, length=3 * n, sign="finite", per="(i, q, dq)")
     t_eval = output_times(duration, output_interval)
     y0 = np.concatenate((x0, controller.initial_state()))

@@ -96,8 +96,6 @@ def simulate_sampled(
     """
     opts = options
     n = plant.n
-    if regulator.n != n:
-        raise ParameterError(f"controller drives {regulator.n} joints but the plant has {n}")
     x = vector("initial state", x0, length=3 * n, sign="finite", per="(i, q, dq)").copy()
     duration = scalar("simulation.duration", duration)
     T = regulator.sample_time
