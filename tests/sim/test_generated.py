@@ -332,6 +332,9 @@ def test_generated_kernels_asked_for_where_they_cannot_run_are_refused(
     ):
         with pytest.raises(rled.ParameterError, match=rf"kernel = 'generated'.*{message}"):
             rled.SolverOptions(kernel="generated", **kwargs)  # type: ignore[arg-type]
+    # nor the generic kernels on the reference path (issue 47: accepted and ignored)
+    with pytest.raises(rled.ParameterError, match=r"kernel = 'generic' names the compiled"):
+        rled.SolverOptions(solver="reference", kernel="generic")
     limited = replace(paper.plant, voltage_limit=np.array([120.0, 60.0]))
     with pytest.raises(rled.ParameterError, match=r"this loop cannot be generated"):
         rled.simulate(limited, paper.controller, paper.initial_state, duration=0.1,

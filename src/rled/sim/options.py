@@ -108,11 +108,15 @@ class SolverOptions:
             raise ParameterError(
                 f"{p}kernel must be one of {', '.join(KERNELS)}; got {self.kernel!r}"
             )
-        if self.kernel == "generated" and (self.solver == "reference" or self.method == "LSODA"):
-            ran = "the reference path" if self.solver == "reference" else "LSODA"
+        if self.kernel != "auto" and self.solver == "reference":
+            raise ParameterError(
+                f"{p}kernel = {self.kernel!r} names the compiled path's kernels, which the "
+                f"reference path does not run; drop {p}kernel or set {p}solver = 'compiled'"
+            )
+        if self.kernel == "generated" and self.method == "LSODA":
             raise ParameterError(
                 f"{p}kernel = 'generated' names the Rosenbrock methods' generated kernels, "
-                f"which {ran} does not run; drop {p}kernel or set {p}method = 'RODAS5P'"
+                f"which LSODA does not run; drop {p}kernel or set {p}method = 'RODAS5P'"
             )
         object.__setattr__(self, "rtol", scalar(p + "rtol", self.rtol))
         if self.rtol > MAX_RTOL:
