@@ -110,6 +110,14 @@ def test_a_folder_of_another_command_is_refused(
     assert main(["montecarlo", str(short(tmp_path)), "--samples", "2", "--out", str(out)]) == 2
     assert "holds the files of 'rled run'" in one_line(capsys.readouterr().err)
     assert _whole_set(out) == before
+    # an interrupted Monte Carlo (its record and rows, no manifest yet) is one too
+    stopped = tmp_path / "stopped"
+    stopped.mkdir()
+    (stopped / "run.json").write_text("{}\n")
+    (stopped / "samples.csv").write_text("sample\n")
+    assert main(["run", str(short(tmp_path)), "--no-figure", "--out", str(stopped)]) == 2
+    assert "holds the files of 'rled montecarlo'" in one_line(capsys.readouterr().err)
+    assert sorted(p.name for p in stopped.iterdir()) == ["run.json", "samples.csv"]
 
 
 def test_files_follow_the_umask(tmp_path: Path) -> None:

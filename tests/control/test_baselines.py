@@ -281,6 +281,12 @@ def test_cli_compare_robustness_runs_every_law_on_the_same_plants(
     for a, b in zip(heads[0][1:], heads[1][1:], strict=True):
         assert [a.split(",")[c] for c in params] == [b.split(",")[c] for c in params]
     assert "converged" in capsys.readouterr().out
+    # the manifest names robustness/'s files too, and a later compare without --samples
+    # is refused rather than leave them beside its own set (issue 48)
+    listed = json.loads((out / "manifest.json").read_text())["files"]
+    assert "robustness/cascade/samples.csv" in listed
+    assert main(["compare", str(path), "--controllers", "pd", "--out", str(out)]) == 2
+    assert "holds robustness/ of an earlier rled compare" in capsys.readouterr().err
 
 
 def test_robustness_runs_the_given_gains_and_never_mixes_them(tmp_path: Path) -> None:

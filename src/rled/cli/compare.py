@@ -37,6 +37,7 @@ from rled.cli.common import (
 from rled.cli.tuned import tune_laws
 from rled.control.protocol import Controller
 from rled.control.registry import KINDS
+from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray, scalar
 from rled.io.files import claim, json_file, write_set
 from rled.io.montecarlo import robustness
@@ -130,6 +131,11 @@ def command(args: argparse.Namespace) -> int:
         move_path(sc, args.move)  # a sampled loop or a bad T refused before the folder
     out = output_folder(args.out, Path("rled-out") / sc.name / "compare")
     claim(out, "compare")
+    if not args.samples and (out / "robustness").exists():  # decided before any work
+        raise RLEDError(
+            f"--out {out} holds robustness/ of an earlier rled compare --samples, which this "
+            "run would leave beside its own files; choose another --out, or remove it"
+        )
     print(sc.title)
     extra: dict[str, Any] = {}
     laws = None
@@ -192,9 +198,9 @@ def command(args: argparse.Namespace) -> int:
             "supply": args.supply, "current_rating": list(ratings), "tolerance": args.tolerance,
             "generations": args.generations,
         }  # fmt: skip
-    paths = write_set(out, files, settings, command="compare")
-    if args.samples:
-        paths.append(out / "robustness")
+    folder = out / "robustness"
+    kept = [str(p.relative_to(out)) for p in sorted(folder.rglob("*")) if p.is_file()]
+    paths = write_set(out, files, settings, command="compare", kept=kept)
     print(f"wrote {', '.join(map(str, paths))}")
     return 0
 

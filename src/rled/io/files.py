@@ -185,9 +185,15 @@ MANIFEST = "manifest.json"
 Files = Mapping[str, tuple[Callable[[IO[Any]], Any], bool]]
 
 
+#: A Monte Carlo's own record in its folder, written before its first row
+#: (:mod:`rled.io.montecarlo`).
+MONTECARLO_RECORD = "run.json"
+
+
 def owner(folder: Path) -> str | None:
     """The command whose set of files ``folder`` holds (its manifest's ``command``; a
-    manifest of an earlier rled without one is ``run``'s), or None.
+    manifest of an earlier rled without one is ``run``'s; no manifest but a Monte
+    Carlo's record, an interrupted ``montecarlo``'s), or None.
 
     Parameters
     ----------
@@ -195,7 +201,9 @@ def owner(folder: Path) -> str | None:
         An output folder.
     """
     doc = _manifest(folder)
-    return None if doc is None else str(doc.get("command", "run"))
+    if doc is None:  # an interrupted Monte Carlo has its record and rows, no manifest yet
+        return "montecarlo" if (folder / MONTECARLO_RECORD).is_file() else None
+    return str(doc.get("command", "run"))
 
 
 def claim(folder: Path, command: str) -> None:

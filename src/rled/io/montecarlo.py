@@ -46,7 +46,7 @@ from rled.analysis.montecarlo.sampling import Parameter, draw, uncertain_paramet
 from rled.analysis.montecarlo.store import header, summarise
 from rled.core.errors import ParameterError, RLEDError, SimulationError
 from rled.core.validation import FloatArray, integer
-from rled.io.files import atomic_write, claim, json_file, write_set
+from rled.io.files import MONTECARLO_RECORD, atomic_write, claim, json_file, write_set
 from rled.io.plots import figure_files, histogram_figure
 from rled.sim.scenario import Scenario
 
@@ -57,7 +57,7 @@ if TYPE_CHECKING:
 
 
 #: The run's own record in its folder (what --resume checks against).
-META = "run.json"
+META = MONTECARLO_RECORD
 
 
 @dataclass(frozen=True, kw_only=True)
