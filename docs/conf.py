@@ -28,12 +28,19 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
+    # MathJax served from the site itself (copied into _static/mathjax): the model's
+    # equations render without a network, as the site is read from docs/_build
+    "sphinx-mathjax-offline",
     "numpydoc",
     "myst_parser",
     "sphinx_gallery.gen_gallery",
     "sphinxarg.ext",
     "sphinx_copybutton",
 ]
+
+# flags print as typed: Sphinx's smart quotes would turn the CLI reference's "--solver"
+# into an en dash, and a copied flag would fail
+smartquotes = False
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = [

@@ -141,3 +141,14 @@ def test_the_paths_table_says_what_runs(paper_run: rled.Trajectory) -> None:
     st = paper_run.stats
     assert st.solver in default and st.integrator in default and st.kernel in default
     assert rows["Proposition 1, 24 V supply"][3].startswith("**refused**")
+
+
+def test_the_site_renders_flags_and_math_without_a_network() -> None:
+    """Flags print as typed (no smart dashes: a copied ``--solver`` must work) and MathJax
+    is served from the site, not a CDN (issue 49); the docs extra installs it."""
+    conf = (DOCS / "conf.py").read_text()
+    assert re.search(r"^smartquotes = False$", conf, re.M)
+    assert '"sphinx-mathjax-offline"' in conf and "mathjax_path" not in conf
+    docs_extra = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"]["docs"]  # fmt: skip
+    assert any(d.startswith("sphinx-mathjax-offline") for d in docs_extra)
