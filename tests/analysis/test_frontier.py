@@ -126,7 +126,7 @@ def test_a_bad_target_is_refused_before_the_search(
         ("0,1.0", "--uncertainty entries must lie in [0, 1)"),
         ("-0.1", "--uncertainty must be a non-negative"),
         ("0.1 --kinds stiffness", "--kinds entries must be among motors, robot, torque_constant"),
-        ("0.1 --kinds ,", "--kinds must name at least one parameter kind"),
+        ("0.1 --kinds ,", "--kinds has an empty entry"),
     ],
 )
 def test_bad_grid(

@@ -202,3 +202,22 @@ def test_a_supply_is_never_above_the_drive_s_limit(paper: rled.Scenario) -> None
     assert supply_of(limited, 10.0) == 10.0
     assert supply_of(limited, None) == 20.0
     assert supply_of(paper, None) == 160.0  # no limit: the stated default
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["compare", "--controllers", "pd,pd"], "--controllers names 'pd' more than once"),
+        (["compare", "--controllers", "pd,,pid"], "--controllers has an empty entry"),
+        (["frontier", "--uncertainty", "0,,0.1"], "--uncertainty has an empty entry"),
+        (["frontier", "--uncertainty", "0,0.1,0"], "--uncertainty names '0' more than once"),
+        (["frontier", "--kinds", "motors,motors"], "--kinds names 'motors' more than once"),
+    ],
+)
+def test_a_list_with_an_empty_or_repeated_entry_is_refused(
+    args: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 48: two rows under one JSON key, or an empty entry silently dropped."""
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err

@@ -38,7 +38,7 @@ from rled.control.reference import MinimumJerk, Moving
 from rled.control.registry import KINDS
 from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError, SimulationError
-from rled.core.validation import FloatArray, scalar, whole_multiple
+from rled.core.validation import FloatArray, comma_list, scalar, whole_multiple
 from rled.sim.api import simulate
 from rled.sim.trajectory import Trajectory
 
@@ -102,7 +102,7 @@ def parse_kinds(text: str) -> list[str]:
     text : str
         For example "proposition1,pid".
     """
-    kinds = [k.strip() for k in text.split(",") if k.strip()]
+    kinds = comma_list("--controllers", text)
     for k in kinds:
         if k not in KINDS:
             raise ParameterError(f"--controllers: unknown kind {k!r}; known: {', '.join(KINDS)}")

@@ -41,7 +41,7 @@ from rled.analysis.metrics import metrics
 from rled.analysis.tune import TuneSettings, search_options, tune
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
 from rled.core.errors import ParameterError, RLEDError
-from rled.core.validation import positive_integer, scalar
+from rled.core.validation import comma_list, positive_integer, scalar
 from rled.model.uncertainty import KINDS, ROBOT_KINDS, nominal_values
 
 if TYPE_CHECKING:
@@ -126,8 +126,9 @@ def grid(text: str, name: str) -> tuple[float, ...]:
     name : str
         The option, for messages ("--uncertainty").
     """
+    entries = comma_list(name, text)
     try:
-        values = tuple(float(v) for v in text.split(",") if v.strip())
+        values = tuple(float(v) for v in entries)
     except ValueError:
         raise ParameterError(f"{name} must be comma-separated numbers; got {text!r}") from None
     if not values:

@@ -24,6 +24,7 @@ from rled.analysis.law_tuning.search import SearchSettings
 from rled.analysis.metrics import metrics
 from rled.cli.common import SEED, add_format, add_scenario, load, number, output_folder, path
 from rled.core.errors import ParameterError
+from rled.core.validation import comma_list
 from rled.io.files import claim, json_file, write_set
 from rled.io.frontier_plots import frontier_figure
 from rled.io.plots import figure_files, formats
@@ -74,7 +75,7 @@ def command(args: argparse.Namespace) -> int:
 
     sc = load(args)
     deltas = grid(args.uncertainty, "--uncertainty")
-    chosen = check_kinds([k.strip() for k in args.kinds.split(",") if k.strip()])
+    chosen = check_kinds(comma_list("--kinds", args.kinds))
     if "back_emf_constant" in chosen and "back_emf_constant" not in sc.document.get("motors", {}):
         raise ParameterError(  # the rule the scenario loader applies to [uncertainty]
             "--kinds back_emf_constant applies when motors.back_emf_constant is given; "

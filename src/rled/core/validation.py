@@ -148,6 +148,29 @@ def scalar(name: str, value: Any, *, sign: str = "positive") -> float:
     return out
 
 
+def comma_list(name: str, text: str) -> list[str]:
+    """The entries of a comma-separated list given on the command line, each stripped
+    (none for a blank text), or :class:`ParameterError`: an empty entry (``0,,0.1``) or one given twice
+    (``pd,pd``) is refused, naming the option, rather than dropped or run twice.
+
+    Parameters
+    ----------
+    name : str
+        The option, for messages ("--controllers").
+    text : str
+        The list, for example "proposition1,pid".
+    """
+    if not text.strip():
+        return []  # nothing given: the caller says what at least one entry is
+    entries = [e.strip() for e in text.split(",")]
+    if "" in entries:
+        raise ParameterError(f"{name} has an empty entry; got {text!r}")
+    twice = sorted({e for e in entries if entries.count(e) > 1})
+    if twice:
+        raise ParameterError(f"{name} names {', '.join(map(repr, twice))} more than once")
+    return entries
+
+
 def whole_multiple(longer: float, shorter: float) -> int:
     """``longer / shorter`` where it is a whole number of at least 1 (to 1e-9 of the
     ratio, or of 1 below it), else 0: how many sample periods fit in an interval.
