@@ -212,6 +212,9 @@ def test_a_supply_is_never_above_the_drive_s_limit(paper: rled.Scenario) -> None
         (["frontier", "--uncertainty", "0,,0.1"], "--uncertainty has an empty entry"),
         (["frontier", "--uncertainty", "0,0.1,0"], "--uncertainty names '0' more than once"),
         (["frontier", "--kinds", "motors,motors"], "--kinds names 'motors' more than once"),
+        (["compare", "--supply", "100"], "--supply sets --tune's budget; add --tune"),
+        (["compare", "--tolerance", "0.01"], "--tolerance sets --tune's budget; add --tune"),
+        (["compare", "--move", "1e9"], "--move 1e+09 s does not end within the run"),
     ],
 )
 def test_a_list_with_an_empty_or_repeated_entry_is_refused(

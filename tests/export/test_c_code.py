@@ -331,3 +331,27 @@ def test_a_non_finite_voltage_is_the_library_s_not_the_plant_s(
     law = CompiledRegulator(library)
     with pytest.raises(rled.SimulationError, match=r"fake_step returned a non-finite voltage"):
         rled.simulate(paper.plant, law, paper.initial_state, duration=0.01, output_interval=0.001)
+
+
+def test_the_header_links_from_cpp(paper10: rled.Scenario, tmp_path: Path) -> None:
+    """A C++ controller board includes the header and links the C object (issue 48: no
+    ``extern "C"`` guards, so C++'s mangled names found no symbol)."""
+    cxx = shutil.which("c++")
+    if cxx is None:
+        pytest.skip("needs a C++ compiler (c++)")
+    module = scenario_module(paper10, prefix="reg", precision="double")
+    for name, text in module.files().items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "main.cpp").write_text(
+        '#include "reg.h"\n'
+        "int main() {\n"
+        "    reg_state s; reg_init(&s);\n"
+        "    double q[REG_JOINTS] = {0.0}, dq[REG_JOINTS] = {0.0}, u[REG_JOINTS];\n"
+        "    reg_step(&s, q, dq, u);\n"
+        "    return reg_joints() == REG_JOINTS ? 0 : 1;\n"
+        "}\n"
+    )
+    subprocess.run(["cc", "-std=c99", "-c", "reg.c", "-o", "reg.o"], cwd=tmp_path, check=True)
+    subprocess.run([cxx, "-Wall", "-Werror", "main.cpp", "reg.o", "-o", "board"], cwd=tmp_path,
+                   check=True)  # fmt: skip
+    assert subprocess.run([str(tmp_path / "board")]).returncode == 0

@@ -248,18 +248,23 @@ def compare(
 def move_path(sc: Scenario, duration: float) -> MinimumJerk:
     """The smooth move of ``duration`` seconds [s] from the scenario's initial position
     to its q_d (:class:`rled.control.reference.MinimumJerk`), checked: the scenario runs
-    in continuous time, and ``duration`` is positive.
+    in continuous time, and ``duration`` is positive and ends within the run.
 
     Raises
     ------
     ParameterError
         The scenario is sampled (``controller.sample_time``), or ``duration`` is not
-        positive.
+        positive or not shorter than ``simulation.duration``.
     """
     if sc.sample_time is not None:
         raise ParameterError(
             f"--move runs the laws in continuous time; the scenario samples them "
             f"(controller.sample_time = {sc.sample_time:g} s)"
+        )
+    if scalar("--move", duration) >= sc.duration:
+        raise ParameterError(
+            f"--move {duration:g} s does not end within the run (simulation.duration = "
+            f"{sc.duration:g} s): give a shorter move or a longer run"
         )
     n = sc.plant.n
     return MinimumJerk(start=sc.initial_state[n : 2 * n], goal=sc.controller.q_desired,

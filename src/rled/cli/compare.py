@@ -85,15 +85,15 @@ def add(sub: Any) -> None:
         f"{DEFAULT_SUPPLY:g} V, see rled.analysis.law_tuning.DEFAULT_SUPPLY)",
     )  # fmt: skip
     cmp.add_argument(
-        "--current-rating", type=str, default=f"{DEFAULT_CURRENT:g}",
+        "--current-rating", type=str, default=None,
         help="the drive's current rating for --tune [A]; several, comma-separated, give "
         "the per-law frontier of settling time against it (comparison.json, "
         "law_frontier.png), and the comparison runs the first one's gains "
         f"(default {DEFAULT_CURRENT:g}, see rled.analysis.law_tuning.DEFAULT_CURRENT)",
     )  # fmt: skip
-    cmp.add_argument("--tolerance", type=number(), default=1e-3,
+    cmp.add_argument("--tolerance", type=number(), default=None,
                      help="largest final |q - q_d| for --tune [rad] (default 1e-3)")  # fmt: skip
-    cmp.add_argument("--generations", type=whole(1, 10_000), default=25,
+    cmp.add_argument("--generations", type=whole(1, 10_000), default=None,
                      help="--tune's generations of differential evolution per round "
                      "(default 25)")  # fmt: skip
     cmp.add_argument(
@@ -114,6 +114,13 @@ def add(sub: Any) -> None:
                      help="worker processes of those runs (default 1)")  # fmt: skip
 
 
+#: The defaults of the flags that set ``--tune``'s budget (each refused without it).
+TUNE_DEFAULTS: dict[str, Any] = {
+    "supply": None, "current_rating": f"{DEFAULT_CURRENT:g}", "tolerance": 1e-3,
+    "generations": 25,
+}  # fmt: skip
+
+
 def command(args: argparse.Namespace) -> int:
     """Run every law, print the table, write comparison.json and comparison.png."""
     from rled.analysis.frontier import grid
@@ -121,6 +128,11 @@ def command(args: argparse.Namespace) -> int:
 
     kinds = parse_kinds(args.controllers)
     figure_kinds = formats(args.format)
+    for key, default in TUNE_DEFAULTS.items():  # the budget's flags, honoured or refused
+        if getattr(args, key) is None:
+            setattr(args, key, default)
+        elif not args.tune:
+            raise RLEDError(f"--{key.replace('_', '-')} sets --tune's budget; add --tune")
     ratings = grid(args.current_rating, "--current-rating")
     for rating in ratings:
         scalar("--current-rating", rating)

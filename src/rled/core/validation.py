@@ -150,8 +150,9 @@ def scalar(name: str, value: Any, *, sign: str = "positive") -> float:
 
 def comma_list(name: str, text: str) -> list[str]:
     """The entries of a comma-separated list given on the command line, each stripped
-    (none for a blank text), or :class:`ParameterError`: an empty entry (``0,,0.1``) or one given twice
-    (``pd,pd``) is refused, naming the option, rather than dropped or run twice.
+    (none for a blank text), or :class:`ParameterError`: an empty entry (``0,,0.1``) or
+    one given twice (``pd,pd``) is refused, naming the option, rather than dropped or run
+    twice.
 
     Parameters
     ----------

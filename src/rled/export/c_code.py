@@ -164,6 +164,10 @@ def _header(
 #define {N}_H
 
 {inc}
+#ifdef __cplusplus
+extern "C" {{ /* C linkage when included from C++ */
+#endif
+
 #define {N}_JOINTS {n}
 #define {N}_PARAMETERS {m}
 
@@ -192,6 +196,10 @@ int {P}_uses_counts(void);
 double {P}_sample_time(void);
 int {P}_joints(void);
 const char *{P}_scenario_sha256(void);
+
+#ifdef __cplusplus
+}}
+#endif
 
 #endif
 """
