@@ -35,6 +35,31 @@ def test_trig_enclosures_hold_every_point_and_are_tight(fn: str, rng: np.random.
     assert np.all(found.hi - values.max(axis=0) <= step**2 + 1e-14)
 
 
+@pytest.mark.parametrize("fn", ["cos", "sin"])
+def test_trig_enclosures_hold_the_exact_value(fn: str, rng: np.random.Generator) -> None:
+    """Against mpmath at 60 digits, not numpy's cosine (issue 48: the library rounding
+    TRIG_ERROR allows for was only checked against the same library): every box holds
+    the exact value of both ends and of a point inside, at ordinary arguments, near the
+    extrema and zeros (multiples of π/2, where the rounding's share is largest) and at
+    large ones."""
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.dps = 60
+    near = (np.arange(-40, 41) * np.pi / 2)[:, None] + np.array([-1e-9, 0.0, 1e-9])
+    lo = np.concatenate([rng.uniform(-10, 10, 300), near.ravel(), rng.uniform(-1e4, 1e4, 100)])
+    width = np.concatenate([rng.choice([0.0, 1e-12, 1e-6, 0.1], size=lo.size - 100),
+                            np.zeros(100)])  # fmt: skip
+    found = getattr(Interval(lo, lo + width), fn)()
+    exact = getattr(mpmath, fn)
+    for k in range(lo.size):
+        for x in (lo[k], lo[k] + width[k], lo[k] + 0.5 * width[k]):
+            if not lo[k] <= x <= lo[k] + width[k]:
+                continue
+            value = exact(mpmath.mpf(float(x)))
+            assert mpmath.mpf(float(found.lo[k])) <= value <= mpmath.mpf(float(found.hi[k])), (
+                fn, x,
+            )  # fmt: skip
+
+
 def test_products_and_inverses_hold_every_member(rng: np.random.Generator) -> None:
     centre = rng.normal(size=(3, 3)) + 4 * np.eye(3)
     a = Interval(centre - 0.05, centre + 0.05)

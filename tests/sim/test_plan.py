@@ -10,6 +10,7 @@ import pytest
 import rled
 from rled.control.emulated import Emulated
 from rled.control.sampled import SampledProposition1
+from rled.sim import generated
 from rled.sim.plan import CompiledPath, ReferencePath, SampledPath, plan
 
 KW = {"duration": 0.2, "output_interval": 0.01}
@@ -87,7 +88,10 @@ def test_a_warm_path_has_compiled_what_it_runs(paper: rled.Scenario) -> None:
     """warm() runs the path's own entry points; a reference path has nothing to compile."""
     assert plan([paper.plant], [rled.OpenLoop(2)], rled.SolverOptions()).warm() == 0.0
     path = plan([paper.plant], [paper.controller], rled.SolverOptions())
-    assert path.warm(summaries=True) >= 0.0
+    path.warm(summaries=True)
+    # the entry points a run and a summary call are compiled (or loaded) by then
+    shared = generated.shared_module()
+    assert shared.loops.signatures and shared.summaries.signatures
     found = path.summarise(paper.initial_state, q_desired=paper.controller.q_desired, band=0.02,
                            **KW)  # fmt: skip
     assert found.stats.kernel == "generated" and np.all(np.isfinite(found.peak_voltage))
