@@ -16,6 +16,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+import pytest
 import tomli_w
 
 import rled
@@ -152,3 +153,18 @@ def test_the_site_renders_flags_and_math_without_a_network() -> None:
     docs_extra = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
         "optional-dependencies"]["docs"]  # fmt: skip
     assert any(d.startswith("sphinx-mathjax-offline") for d in docs_extra)
+
+
+def test_the_getting_started_example_prints_what_the_page_shows(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The page's Python block, run as written, prints its "It prints" block (issue 49),
+    and it is the short example the page promises."""
+    page = (DOCS / "getting-started.md").read_text()
+    code = re.search(r"```python\n(.*?)```", page, re.S)
+    shown = re.search(r"It prints:\n\n```text\n(.*?)```", page, re.S)
+    assert code is not None and shown is not None
+    assert len([line for line in code.group(1).splitlines() if line.strip()]) <= 10
+    exec(compile(code.group(1), "getting-started.md", "exec"), {})
+    assert capsys.readouterr().out == shown.group(1)
+    assert (DOCS / "index.md").read_text().index("getting-started") < 600  # linked first
