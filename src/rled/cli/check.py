@@ -95,7 +95,11 @@ def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
     """``--certificate computed``: the computed certificate, printed or as JSON; exit 0
     when it is certified (proved, and covering every limit and the sample time the
     scenario runs), 1 otherwise."""
+    from tqdm import tqdm
+
     from rled.analysis.certify.computed import certify_scenario
+
+    bars: list[Any] = []  # made once the scenario is accepted: a refusal is one line
 
     def announce() -> None:
         print(
@@ -104,8 +108,17 @@ def computed_command(sc: Scenario, args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
+        bars.append(tqdm(desc="certificate", unit="stage", file=sys.stderr, disable=None))
 
-    cert = certify_scenario(sc, umax=args.umax, on_start=announce)
+    def progress(stage: str) -> None:
+        bars[0].set_postfix_str(stage, refresh=False)
+        bars[0].update()
+
+    try:
+        cert = certify_scenario(sc, umax=args.umax, on_start=announce, progress=progress)
+    finally:
+        for bar in bars:
+            bar.close()
     ok = cert.certified
     if args.json:
         print_json(cert.as_dict())

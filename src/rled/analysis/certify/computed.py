@@ -102,6 +102,7 @@ def certify_scenario(
     umax: float | None = None,
     max_cells: int = 2000,
     on_start: Callable[[], None] | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> ComputedCertificate:
     """:func:`certify` of a scenario's Proposition 1 regulator over its box, from its
     initial state, guided by its nominal run: the scaling s is each error coordinate's
@@ -121,6 +122,8 @@ def certify_scenario(
     on_start : callable, optional
         Called once the scenario is accepted, before the computation (a command announces
         its work there, so that a refusal is its only line).
+    progress : callable, optional
+        Told, in a few words, of each convex solve and verification as it starts.
     """
     if umax is not None:
         umax = scalar("umax", umax)
@@ -156,6 +159,7 @@ def certify_scenario(
         band=band,
         limits=limits,
         max_cells=max_cells,
+        progress=progress,
     )
 
 
@@ -299,12 +303,14 @@ def _certify(
     band: FloatArray,
     limits: Limits,
     max_cells: int,
+    progress: Callable[[str], None] | None = None,
 ) -> ComputedCertificate:
     """Steps 1-4 of the module docstring on a prepared loop whose target is within the
-    limits (:func:`_beyond_at_target`)."""
+    limits (:func:`_beyond_at_target`); ``progress`` told of each stage as it starts."""
     loop, theta, corners = prepared
     plant = loop.plant
-    design = Design(loop, np.asarray(scale, dtype=float), corners, np.atleast_2d(samples))
+    tell = progress or (lambda stage: None)
+    design = Design(loop, np.asarray(scale, dtype=float), corners, np.atleast_2d(samples), progress)
     top = design.largest_alpha()
     Found = tuple[ComputedCertificate | None, FloatArray | None]
 
@@ -315,6 +321,7 @@ def _certify(
         if p is None:
             return None, None
         for _ in range(REFINEMENTS):
+            tell(f"verifying alpha = {fraction * top:.3g} (branch and bound)")
             found = _verify(
                 loop,
                 p,

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import itertools
 import warnings
+from collections.abc import Callable
 
 import numpy as np
 
@@ -38,8 +39,11 @@ class Design:
     for the LMIs)."""
 
     def __init__(self, loop: ErrorLoop, scale: FloatArray, corners: Interval,
-                 samples: FloatArray) -> None:  # fmt: skip
+                 samples: FloatArray,
+                 progress: Callable[[str], None] | None = None) -> None:  # fmt: skip
         self.loop, self.scale = loop, scale
+        #: Told of each solve before it starts (a six-joint arm's take minutes).
+        self.progress = progress
         mid = 0.5 * (corners.lo + corners.hi)
         points = [np.asarray(q, dtype=float) for q in samples]
         #: The pool's configurations, one of each within :data:`SAME`, the last given last
@@ -98,6 +102,9 @@ class Design:
         infeasible."""
         active = self.active | {(k, 0) for k in range(len(self.points))}
         for _ in range(30):
+            if self.progress is not None:
+                m = self.loop.size
+                self.progress(f"LMIs at alpha = {alpha:.3g}: {len(active)} blocks of {m}x{m}")
             p = _solve(self.loop.size, [self.matrix(k, v) for k, v in sorted(active)], alpha)
             if p is None:
                 return None
