@@ -317,6 +317,15 @@ def test_a_step_that_crashes_is_reported_in_one_line(
     subprocess.run(["cc", "-shared", "-fPIC", "-o", str(library), str(source)], check=True)
     with pytest.raises(rled.ParameterError, match=r"fake_step crashed \(SIGSEGV\) on its first"):
         CompiledRegulator(library)
+    # one that crashes on its second call (issue 48: it killed rled, exit 139, no word)
+    second = (
+        "(void)s; (void)q; (void)dq; u[0] = 0.0; u[1] = 0.0; static int k = 0; "
+        "if (k++) { volatile int *p = 0; *p = 1; }"
+    )
+    source.write_text(text.replace(body, second))
+    subprocess.run(["cc", "-shared", "-fPIC", "-o", str(library), str(source)], check=True)
+    with pytest.raises(rled.ParameterError, match=r"crashed \(SIGSEGV\) on its call 2 of a trial"):
+        CompiledRegulator(library)
 
 
 def test_a_non_finite_voltage_is_the_library_s_not_the_plant_s(

@@ -58,22 +58,38 @@ def compile_library(source: Path, library: Path, *, compiler: str = "cc") -> Pat
     return library
 
 
-#: The first call of a foreign library's init and step, made in a child process (ctypes
-#: only) so that a crash there is reported, not rled's own death by signal.
+#: Steps of a foreign library's trial run in a child process (:func:`_probe`).
+PROBE_STEPS = 1000
+
+#: A foreign library's init and its first :data:`PROBE_STEPS` steps, made in a child
+#: process (ctypes only) so that a crash there is reported, not rled's own death by
+#: signal: every input zero first, then a sweep of positions and rates (a sine of
+#: 0.5 rad and 2 rad/s, in counts where the library takes counts), a reset halfway.
 _PROBE = """
-import ctypes, sys
-path, name, n, real, counts, size = sys.argv[1], sys.argv[2], *map(int, sys.argv[3:])
+import ctypes, math, sys
+path, name, n, real, counts, size, steps = sys.argv[1], sys.argv[2], *map(int, sys.argv[3:])
 lib = ctypes.CDLL(path)
 state = ctypes.create_string_buffer(size)
-q = (ctypes.c_int64 * n)() if counts else (ctypes.c_char * (real * n))()
-dq, u = (ctypes.c_char * (real * n))(), (ctypes.c_char * (real * n))()
+number = ctypes.c_double if real == 8 else ctypes.c_float
+q = (ctypes.c_int64 * n)() if counts else (number * n)()
+dq, u = (number * n)(), (number * n)()
 getattr(lib, name + "_init")(state)
-getattr(lib, name + "_step")(state, q, dq, u)
+step, reset = getattr(lib, name + "_step"), getattr(lib, name + "_reset")
+for k in range(steps):
+    if k == steps // 2:
+        reset(state)
+    for j in range(n):
+        s = math.sin(0.01 * k + j) if k else 0.0
+        q[j] = int(1000 * s) if counts else 0.5 * s
+        dq[j] = 2.0 * s
+    print(k, flush=True)
+    step(state, q, dq, u)
 """
 
 
 def _probe(path: Path, name: str, n: int, real: int, counts: bool, size: int) -> None:
-    """Call the library's ``init`` and one ``step`` (all inputs zero) in a child process.
+    """Call the library's ``init`` and its first :data:`PROBE_STEPS` steps in a child
+    process (:data:`_PROBE`).
 
     Raises
     ------
@@ -83,7 +99,8 @@ def _probe(path: Path, name: str, n: int, real: int, counts: bool, size: int) ->
     import signal
     import sys
 
-    args = [str(path.resolve()), name, str(n), str(real), str(int(counts)), str(size)]
+    args = [str(path.resolve()), name, str(n), str(real), str(int(counts)), str(size),
+            str(PROBE_STEPS)]  # fmt: skip
     try:
         done = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True,
                               text=True, timeout=60, check=False)  # fmt: skip
@@ -94,9 +111,12 @@ def _probe(path: Path, name: str, n: int, real: int, counts: bool, size: int) ->
         ) from None
     if done.returncode < 0:
         sig = signal.Signals(-done.returncode).name
+        calls = done.stdout.split()
+        which = "first call, with every input zero" if len(calls) <= 1 else (
+            f"call {len(calls)} of a trial run of {PROBE_STEPS}")  # fmt: skip
         raise ParameterError(
-            f"--controller-lib {str(path)!r}: {name}_step crashed ({sig}) on its first call, "
-            "with every input zero; rled did not run it in its own process"
+            f"--controller-lib {str(path)!r}: {name}_step crashed ({sig}) on its {which}; "
+            "rled did not run it in its own process"
         )
     if done.returncode != 0:
         last = (done.stderr.strip().splitlines() or ["no message"])[-1]
