@@ -192,6 +192,9 @@ def good_rows(k: int, t0: float = 0.0) -> str:
          r"the motor side needs the currents i1..i2; the log has none"),
         (GOOD_HEAD + "".join(f"{0.001 * r:.3f},0,0,1,1,0.5,0.5\n" for r in range(200)),
          r"joint 1 has no voltage change: the data do not excite it \(a robot at rest\?\)"),
+        ("t,q1,q2,dq1,dq2,u1,u2,i1,i2\n" + "".join(
+            f"{0.001 * r:.3f},{0.01 * r},0,0,0,1,{r % 3},0.1,0.2\n" for r in range(200)),
+         r"dq1 is 0 in every row while q1 moves by 1.99 rad"),  # issue 48: accepted
     ],
 )  # fmt: skip
 def test_bad_logs_are_one_line_exit_2(

@@ -26,6 +26,11 @@ JITTER = 1e-3
 MAX_BYTES = 512 * 2**20
 
 
+#: A joint whose logged position spans more than this [rad] moves (many encoder counts:
+#: a 4096-count encoder resolves 1.5e-3 rad).
+STILL = 0.01
+
+
 def joints(header: list[str]) -> int:
     """n: the columns q1, q2, ... present in a row, counted from q1."""
     n = 0
@@ -139,4 +144,14 @@ def read_log(path: Path) -> Log:
         )
     q, u = block("q", True), block("u", True)
     assert q is not None and u is not None
-    return Log(t=t, q=q, u=u, i=block("i", False), dq=block("dq", False), source=name)
+    dq = block("dq", False)
+    if dq is not None:
+        for j in range(n):
+            moved = float(np.ptp(q[:, j]))
+            if moved > STILL and not np.any(dq[:, j]):
+                raise ParameterError(
+                    f"{name}: dq{j + 1} is 0 in every row while q{j + 1} moves by "
+                    f"{moved:.3g} rad (a velocity column never filled?); fill it, or drop "
+                    "the dq columns and rled differentiates q"
+                )
+    return Log(t=t, q=q, u=u, i=block("i", False), dq=dq, source=name)
