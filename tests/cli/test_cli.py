@@ -224,3 +224,21 @@ def test_a_list_with_an_empty_or_repeated_entry_is_refused(
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
+
+
+def test_tune_computed_refuses_what_no_gains_can_meet_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Holding the paper's q_d takes R g(q_d)/K_m = 7.7 V on joint 1 (2.3 Ω × 28.9 N m /
+    8.6 N m/A), 9.45 V at the ±10 % box's corner R +10 %, K_a −10 %: a 1 mV supply
+    cannot, whatever the gains (issue 48: it said "the closed loop diverged" after its
+    search).  A sampled scenario is refused too: the computed
+    certificate does not cover its loop.  Nothing is printed but the refusal."""
+    assert main(["tune", "--certificate", "computed", "--umax", "0.001"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "no gains can meet this budget: joint 1 needs up to 9.4" in err
+    sampled = tmp_path / "sampled.toml"
+    sampled.write_text(PAPER.replace("epsilon = 0.27 ", "epsilon = 0.27\nsample_time = 0.001\n#"))
+    assert main(["tune", str(sampled), "--certificate", "computed"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "the scenario samples at controller.sample_time = 0.001 s" in err

@@ -117,13 +117,22 @@ def add_solver(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def load(args: argparse.Namespace, *, summaries: bool = False, by_cost: bool = False) -> Scenario:
+def load(
+    args: argparse.Namespace,
+    *,
+    summaries: bool = False,
+    by_cost: bool = False,
+    check: Callable[[Scenario, argparse.Namespace], None] | None = None,
+) -> Scenario:
     """The scenario named on the command line, with ``--solver`` applied and the
     compiled kernels made ready (their compile or cache-load time reported apart);
     ``summaries``: those that reduce a batch to its metrics too (a Monte Carlo);
     ``by_cost``: one continuous run, which takes the reference path where the compiled
-    one would first have to build its shared entries (:func:`by_cost`)."""
+    one would first have to build its shared entries (:func:`cheapest`); ``check``:
+    the command's own refusals, made before anything is compiled or printed."""
     sc = load_scenario(args.scenario)
+    if check is not None:
+        check(sc, args)
     if getattr(args, "solver", None) is not None:
         sc = replace(sc, solver=replace(sc.solver, solver=args.solver))
     elif by_cost:

@@ -93,7 +93,7 @@ def _check_writable(out: Path) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """Search, write the tuned scenario, print the check and the comparison."""
-    sc = load(args)
+    sc = load(args, check=_computed_check if args.certificate == "computed" else None)
     if sc.sample_time is not None:
         warnings.warn(
             "rled tune designs and simulates the continuous-time regulator; the "
@@ -169,6 +169,15 @@ def _bars() -> tuple[Callable[[str, int, int], None], dict[str, Any]]:
         bars[stage].update(done - bars[stage].n)
 
     return progress, bars
+
+
+def _computed_check(sc: Scenario, args: argparse.Namespace) -> None:
+    """Refuse, before any compile or search, what --certificate computed cannot certify
+    (the scenario, or a supply below what holding q_d needs)."""
+    from rled.analysis.certify.computed import validate_scenario
+    from rled.cli.tuned import supply_of
+
+    validate_scenario(sc, umax=supply_of(sc, args.umax))
 
 
 def computed_command(sc: Scenario, args: argparse.Namespace, out: Path) -> int:

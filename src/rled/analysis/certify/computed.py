@@ -163,21 +163,34 @@ def certify_scenario(
     )
 
 
-def validate_scenario(sc: Scenario) -> None:
-    """Refuse, before any work, a scenario the computed certificate does not cover.
+def validate_scenario(sc: Scenario, *, umax: float | None = None) -> None:
+    """Refuse, before any work, a scenario no gains of it can be certified for: a search
+    for certified gains (``rled tune --certificate computed``) asks this first.
 
     Parameters
     ----------
     sc : Scenario
         The scenario.
+    umax : float, optional
+        The supply [V] (each joint's: the lower of it and ``motors.voltage_limit``).
 
     Raises
     ------
     ParameterError
         Not a scenario, not Proposition 1, a robot box, an uncertain rotor inertia,
-        Coulomb friction, or a motor box of more than :data:`MAX_VERTICES` corners.
+        Coulomb friction, a motor box of more than :data:`MAX_VERTICES` corners, a
+        sampled loop, or a plant of the box that needs more than a limit to hold q_d.
     """
-    _accepted(sc)
+    loop, theta, _ = _accepted(sc)
+    if sc.sample_time is not None:
+        raise ParameterError(
+            f"the computed certificate is for the continuous loop; the scenario samples at "
+            f"controller.sample_time = {sc.sample_time:g} s, which it does not cover: drop "
+            "controller.sample_time to search gains for the continuous loop"
+        )
+    beyond = _beyond_at_target(loop, theta, limits_of(sc.plant, umax, None))
+    if beyond:
+        raise ParameterError(f"no gains can meet this budget: {beyond}")
 
 
 def _accepted(sc: Scenario) -> Prepared:

@@ -154,7 +154,7 @@ def computed_tune(
     RLEDError
         Neither the fast search's winner nor the scenario's own gains certify.
     """
-    validate_scenario(sc)  # its refusals before the search, not after it
+    validate_scenario(sc, umax=budget.supply)  # its refusals before the search
     report = progress or (lambda stage, done, total: None)
     verification = box_plants(
         sc, corners=None, random_plants=settings.random_plants, seed=settings.seed
