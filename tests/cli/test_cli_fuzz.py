@@ -175,3 +175,30 @@ def test_every_command_exits_cleanly_and_leaves_whole_sets(
             errors = [line for line in err.splitlines() if line and "warning:" not in line]
             assert len(errors) == 1, err
         _sets_are_whole(tmp)
+
+
+def test_hostile_draws_through_the_real_entry_point_end_in_one_line(tmp_path: Path) -> None:
+    """A few hostile invocations as a user types them, through ``python -m rled`` (the
+    console script's entry) in a child process, so a traceback anywhere, imports
+    included, reaches stderr where it can be seen (issue 48: in-process draws could not
+    show one)."""
+    import subprocess
+    import sys
+
+    scenario = tmp_path / "scenario.toml"
+    scenario.write_text(SHORT)
+    cases = [
+        ["run", str(scenario), "--out", str(scenario)],
+        ["check", str(scenario), "--certificate", "computed", "--umax", "nan"],
+        ["compare", str(scenario), "--controllers", "pd,,pid"],
+        ["montecarlo", str(scenario), "--samples", "0"],
+        ["export", str(scenario), "--out", str(tmp_path / "c")],
+        ["identify", str(scenario), "--out", str(tmp_path / "x.toml")],
+        ["tune", str(scenario), "--generations", "1e300"],
+    ]
+    for args in cases:
+        done = subprocess.run([sys.executable, "-m", "rled", *args], capture_output=True,
+                              text=True, timeout=300, cwd=tmp_path)  # fmt: skip
+        assert done.returncode == 2, (args, done.stderr)
+        lines = [line for line in done.stderr.splitlines() if line]
+        assert len(lines) == 1 and lines[0].startswith("rled"), (args, done.stderr)
