@@ -159,3 +159,25 @@ def test_certify_scenario_refuses_bad_arguments_before_any_work(
     cells = args[2] if len(args) > 2 else 2000
     with pytest.raises(rled.ParameterError, match=message):
         rled.certify_scenario(sc, umax=umax, max_cells=cells)  # type: ignore[arg-type]
+
+
+def test_the_api_names_a_wrong_argument_instead_of_failing_inside(
+    paper: rled.Scenario, paper_run: rled.Trajectory
+) -> None:
+    """A fresh hostile pass over the Python API (issue 48): each of these raised a
+    ValueError from numpy's broadcasting or an AttributeError deep inside."""
+    with pytest.raises(
+        rled.ParameterError, match=r"x0 must be one finite state .* got shape \(3, 2\)"
+    ):
+        rled.simulate_many([paper.plant], [paper.controller], np.zeros((3, 2)), duration=0.1)
+    with pytest.raises(rled.ParameterError, match="metrics takes a Trajectory"):
+        rled.metrics("run", paper.controller.q_desired)  # type: ignore[arg-type]
+    with pytest.raises(rled.ScenarioError, match=r"a scenario is TOML text \(a str\); got int"):
+        rled.parse_scenario(42)  # type: ignore[arg-type]
+    with pytest.raises(rled.ParameterError, match=r"check takes an rled\.Plant"):
+        rled.check("paper", paper.controller, paper.initial_state)  # type: ignore[arg-type]
+    with pytest.raises(rled.ParameterError, match="computed_tune takes a Budget"):
+        rled.computed_tune(paper, budget=None, settings=None)  # type: ignore[arg-type]
+    with pytest.raises(rled.ParameterError, match="q_desired must have 2 finite entries"):
+        rled.summarise_many([paper.plant], [paper.controller], paper.initial_state,
+                            q_desired=np.zeros(3), band=0.02, duration=0.1)  # fmt: skip

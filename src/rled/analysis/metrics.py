@@ -90,6 +90,10 @@ def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_B
     ParameterError
         ``q_desired`` is not n finite angles, or ``band`` not in (0, 1).
     """
+    if not isinstance(traj, Trajectory):
+        raise ParameterError(
+            f"metrics takes a Trajectory (what rled.simulate returns); got {type(traj).__name__}"
+        )
     q_desired = vector("q_desired", q_desired, length=traj.n, sign="finite")
     band = scalar("band", band)
     if band >= 1.0:

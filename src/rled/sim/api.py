@@ -19,9 +19,11 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
+
 from rled.control.protocol import Controller, DiscreteController, is_discrete
 from rled.core.errors import ParameterError
-from rled.core.validation import FloatArray
+from rled.core.validation import FloatArray, vector
 from rled.model.plant import Plant
 from rled.model.sensors import Sensors
 from rled.sim.options import SolverOptions, solver_options
@@ -144,7 +146,7 @@ def simulate_many(
     for plant, controller in zip(plants, controllers, strict=False):
         _check_types(plant, controller)
     path = plan(plants, controllers, solver_options(solver), sensors=sensors)
-    return path.run(x0, duration=duration, output_interval=output_interval)
+    return path.run(_initials(plants, x0), duration=duration, output_interval=output_interval)
 
 
 def summarise_many(
@@ -182,12 +184,27 @@ def summarise_many(
     for plant, controller in zip(plants, controllers, strict=False):
         _check_types(plant, controller)
     path = plan(plants, controllers, solver_options(solver), sensors=sensors)
-    return path.summarise(x0, q_desired=q_desired, band=band, duration=duration,
-                          output_interval=output_interval)  # fmt: skip
+    q_desired = vector("q_desired", q_desired, length=plants[0].n, sign="finite")
+    return path.summarise(_initials(plants, x0), q_desired=q_desired, band=band,
+                          duration=duration, output_interval=output_interval)  # fmt: skip
 
 
 def _initial(plant: Plant, x0: FloatArray) -> FloatArray:
     """``x0`` checked as one plant state (i, q, q̇), shape (3n,)."""
-    from rled.core.validation import vector
-
     return vector("initial state", x0, length=3 * plant.n, sign="finite", per="(i, q, dq)")
+
+
+def _initials(plants: Sequence[Plant], x0: FloatArray) -> FloatArray:
+    """``x0`` checked as one state for every loop, shape (3n,), or one per loop, shape
+    (S, 3n): finite, of the plants' size."""
+    try:
+        rows = np.asarray(x0, dtype=float)
+    except (TypeError, ValueError):  # text, or rows of unequal length
+        rows = np.array([])
+    w = 3 * plants[0].n
+    if rows.shape not in ((w,), (len(plants), w)) or not np.all(np.isfinite(rows)):
+        raise ParameterError(
+            f"x0 must be one finite state (i, q, dq) of {w} entries, or one per loop, "
+            f"shape ({len(plants)}, {w}); got shape {rows.shape}"
+        )
+    return rows

@@ -144,6 +144,11 @@ def check(
     pieces : int
         Sub-intervals of L/R (see :func:`rled.analysis.certify.remark2.derive`).
     """
+    if not isinstance(plant, Plant) or not isinstance(controller, Proposition1):
+        raise ParameterError(
+            "check takes an rled.Plant and its rled.Proposition1 regulator (a scenario's "
+            f".plant and .controller); got {type(plant).__name__}, {type(controller).__name__}"
+        )
     unc = uncertainty if uncertainty is not None else Uncertainty()
     if not isinstance(unc, Uncertainty):
         raise ParameterError(

@@ -42,7 +42,7 @@ from rled.analysis.law_tuning.budget import (
 )
 from rled.analysis.law_tuning.search import SearchSettings, searched_gains, tune_law
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
-from rled.core.errors import RLEDError
+from rled.core.errors import ParameterError, RLEDError
 
 if TYPE_CHECKING:
     from rled.sim.scenario import Scenario
@@ -154,6 +154,11 @@ def computed_tune(
     RLEDError
         Neither the fast search's winner nor the scenario's own gains certify.
     """
+    if not isinstance(budget, Budget) or not isinstance(settings, SearchSettings):
+        raise ParameterError(
+            "computed_tune takes a Budget and SearchSettings (rled.analysis.law_tuning); "
+            f"got {type(budget).__name__}, {type(settings).__name__}"
+        )
     validate_scenario(sc, umax=budget.supply)  # its refusals before the search
     report = progress or (lambda stage, done, total: None)
     verification = box_plants(

@@ -138,6 +138,8 @@ def parse_scenario(
     ScenarioError
         One line naming the key, what was expected and what was found.
     """
+    if not isinstance(text, str):
+        raise ScenarioError(f"{source}: a scenario is TOML text (a str); got {type(text).__name__}")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
