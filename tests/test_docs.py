@@ -168,3 +168,22 @@ def test_the_getting_started_example_prints_what_the_page_shows(
     exec(compile(code.group(1), "getting-started.md", "exec"), {})
     assert capsys.readouterr().out == shown.group(1)
     assert (DOCS / "index.md").read_text().index("getting-started") < 600  # linked first
+
+
+def test_explanation_and_how_to_pages_are_short_and_sectioned() -> None:
+    """Each answers one question (issue 49): at most about 2,500 words, and a page of over
+    800 words has at least three headings, so its "on this page" sidebar works."""
+    for page in sorted([*(DOCS / "explanation").glob("*.md"), *(DOCS / "howto").glob("*.md")]):
+        text = page.read_text(encoding="utf-8")
+        words = len(text.split())
+        headings = len(re.findall(r"^##+ ", text, re.M))
+        assert words <= 2500, f"{page.name}: {words} words"
+        assert words <= 800 or headings >= 3, f"{page.name}: {words} words, {headings} headings"
+
+
+def test_user_pages_carry_no_issue_numbers() -> None:
+    """History and issue numbers belong in the changelog (issue 49)."""
+    for page in sorted([*(DOCS / "explanation").glob("*.md"), *(DOCS / "howto").glob("*.md"),
+                        DOCS / "getting-started.md", DOCS / "index.md"]):  # fmt: skip
+        found = re.findall(r"\bissue \d+", page.read_text(encoding="utf-8"))
+        assert not found, f"{page.name}: {found}"

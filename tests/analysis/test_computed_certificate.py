@@ -15,10 +15,10 @@ import tomli_w
 from scipy.integrate import solve_ivp
 
 import rled
-from rled.analysis.certify.computed import certify_scenario, error_states
+from rled.analysis.certify.computed import certify_scenario
 from rled.analysis.certify.computed_record import ComputedCertificate
 from rled.analysis.certify.emulation import emulation_time, sample_time_bound
-from rled.analysis.certify.error_loop import ErrorLoop
+from rled.analysis.certify.error_loop import ErrorLoop, error_states
 from rled.analysis.certify.motor_box import motor_box, vertices
 from rled.cli import main
 from rled.io.scenario import scenario_toml

@@ -67,7 +67,7 @@ from rled.analysis.certify.computed_record import (
     unproved,
 )
 from rled.analysis.certify.emulation import sample_time_bound, sampled_bounds
-from rled.analysis.certify.error_loop import ErrorLoop
+from rled.analysis.certify.error_loop import ErrorLoop, error_states
 from rled.analysis.certify.lmi import Design
 from rled.analysis.certify.motor_box import free_entries, motor_box, vertices
 from rled.analysis.metrics import SETTLING_BAND
@@ -81,7 +81,6 @@ if TYPE_CHECKING:
     from rled.control.proposition1 import Proposition1
     from rled.model.plant import Plant
     from rled.sim.scenario import Scenario
-    from rled.sim.trajectory import Trajectory
 
 #: Fractions of the design's α the verification climbs while the proof holds (the
 #: highest proved is kept), and the one it falls back to where the first fails.
@@ -208,23 +207,6 @@ def _accepted(sc: Scenario) -> Prepared:
             f"controller.kind = {sc.kind!r}"
         )
     return _prepared(sc.plant, sc.controller, sc.uncertainty)
-
-
-def error_states(plant: Plant, controller: Proposition1, run: Trajectory) -> FloatArray:
-    """A run's states in the error coordinates of the nominal plant, shape (T, 5n)."""
-    c = controller
-    gd = plant.robot.gravity(c.q_desired)
-    i_star = gd / plant.drives.Km
-    w = run.controller_states["theta_hat"] @ plant.regressor(c.q_desired).T
-    return np.hstack(
-        [
-            run.current - i_star,
-            run.q - c.q_desired,
-            run.dq,
-            run.controller_states["vartheta"],
-            w - plant.drives.resistance * i_star,
-        ]
-    )
 
 
 def certify(

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -43,6 +44,9 @@ from rled.core.interval_matrix import inverse, matmul
 from rled.core.validation import FloatArray, IntArray
 from rled.model.plant import Plant
 from rled.model.rigid_body import FourierDynamics
+
+if TYPE_CHECKING:
+    from rled.sim.trajectory import Trajectory
 
 #: Relative error allowed for the trigonometric form of M(q) and ∂g/∂q against the robot's
 #: own (its FFT keeps coefficients above 1e-12 of the largest; the tests hold it to 1e-11).
@@ -320,3 +324,20 @@ def cells(lo: FloatArray, hi: FloatArray, corners: Interval, ys: FloatArray, own
     divmod(arange(c·V·Y), V·Y)``."""
     v, y = np.divmod(cell, ys.shape[0])
     return lo[owner], hi[owner], corners[v], ys[y]
+
+
+def error_states(plant: Plant, controller: Proposition1, run: Trajectory) -> FloatArray:
+    """A run's states in the error coordinates of the nominal plant, shape (T, 5n)."""
+    c = controller
+    gd = plant.robot.gravity(c.q_desired)
+    i_star = gd / plant.drives.Km
+    w = run.controller_states["theta_hat"] @ plant.regressor(c.q_desired).T
+    return np.hstack(
+        [
+            run.current - i_star,
+            run.q - c.q_desired,
+            run.dq,
+            run.controller_states["vartheta"],
+            w - plant.drives.resistance * i_star,
+        ]
+    )
