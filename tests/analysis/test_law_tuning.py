@@ -15,12 +15,12 @@ import pytest
 import rled
 from rled.analysis.certify.check import check
 from rled.analysis.law_tuning import (
-    SEARCHED,
     Budget,
     LawSpace,
     SearchSettings,
     box_plants,
     certified_proposition1,
+    searched,
     tune_law,
 )
 from rled.cli import main
@@ -70,9 +70,9 @@ def test_the_budget_is_judged_without_the_limiters(small: rled.Scenario) -> None
 @pytest.mark.parametrize("kind", KINDS)
 def test_the_search_starts_from_the_procedures_gains(paper: rled.Scenario, kind: str) -> None:
     base = controller(kind, paper.plant, paper.controller)
-    space = LawSpace(base=base, fields=SEARCHED[kind], spread=30.0)
+    space = LawSpace(base=base, fields=searched(kind), spread=30.0)
     at = space.controller(space.origin)
-    for name, _ in SEARCHED[kind]:
+    for name, _ in searched(kind):
         np.testing.assert_allclose(getattr(at, name), getattr(base, name), rtol=1e-15)
     assert len(space.bounds) == space.origin.size
 
@@ -82,16 +82,16 @@ def test_the_origin_keeps_a_negative_kd_and_any_spread() -> None:
     (3) equal to the signed range: the origin is still the scenario's own gains."""
     fast = rled.load_scenario("paper-fast")
     assert fast.controller.KD[1] < 0
-    space = LawSpace(base=fast.controller, fields=SEARCHED["proposition1"], spread=1000.0)
+    space = LawSpace(base=fast.controller, fields=searched("proposition1"), spread=1000.0)
     at = space.controller(space.origin)
-    for name, _ in SEARCHED["proposition1"]:
+    for name, _ in searched("proposition1"):
         np.testing.assert_allclose(getattr(at, name), getattr(fast.controller, name), rtol=1e-15)
 
 
 def test_a_joint_multiplier_scales_its_joint_and_a_signed_gain_may_change_sign(
     paper: rled.Scenario,
 ) -> None:
-    space = LawSpace(base=paper.controller, fields=SEARCHED["proposition1"], spread=30.0)
+    space = LawSpace(base=paper.controller, fields=searched("proposition1"), spread=30.0)
     x = space.origin.copy()
     x[0] = 1.0  # K̄_P of joint 1: ×10
     x[3] = -0.5  # K̄_D of joint 2: −0.5 × its value

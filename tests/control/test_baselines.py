@@ -226,7 +226,7 @@ def test_cli_compare_runs_the_current_loops_at_their_own_rate(
 def test_cli_compare_bad_controllers(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["compare", "--controllers", "pid,lqr"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--controllers: unknown kind 'lqr'" in err[0]
+    assert len(err) == 1 and "--controllers must be one of" in err[0] and "got 'lqr'" in err[0]
 
 
 @pytest.mark.parametrize(

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 
 import rled
-from rled.analysis.compare import NEEDS
 from rled.control.baselines.cascade import Cascade
-from rled.control.registry import KINDS
+from rled.control.registry import law_class
 
 SOLVER = rled.SolverOptions(solver="reference", rtol=1e-9, atol=1e-11)
 
@@ -73,7 +72,7 @@ def test_it_runs_compiled_reading_i_and_says_what_it_needs(paper: rled.Scenario)
     assert traj.stats.solver == "compiled"  # its kernels read i from the loop state
     with pytest.raises(rled.RLEDError, match="measures the armature currents"):
         paper.regulator("cascade").voltage(0.0, np.zeros(2), np.zeros(2), np.zeros(2))
-    assert set(NEEDS) == set(KINDS)
+    assert "i" in law_class("cascade").needs[0]  # it says it measures the currents
 
 
 def test_the_drives_limits_clamp_i_star_clip_u_and_stop_windup(paper: rled.Scenario) -> None:

@@ -35,7 +35,7 @@ from rled.control.emulated import Emulated, MultirateCascade
 from rled.control.proposition1 import Proposition1
 from rled.control.protocol import Controller, DiscreteController, is_discrete, measures_current
 from rled.control.reference import MinimumJerk, Moving
-from rled.control.registry import KINDS
+from rled.control.registry import KINDS, law_class
 from rled.control.sampled import SampledProposition1
 from rled.core.errors import ParameterError, SimulationError
 from rled.core.validation import FloatArray, comma_list, scalar, whole_multiple
@@ -44,24 +44,6 @@ from rled.sim.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from rled.sim.scenario import Scenario
-
-
-#: What each law needs to run: the sensors, and what it must know of the plant (hats:
-#: nominal values, used as if exact).  From each law's own module docstring and its
-#: kernel: PI²D's filter ϑ is realised here as ϑ̇ = −Aϑ + B q̇, and every torque-level
-#: law's static motor model adds K̂_b q̇, so it reads q̇ (the filter alone could be
-#: realised from q); backstepping's q̈ uses the link friction F and N J N too.
-NEEDS: dict[str, tuple[str, str]] = {
-    "proposition1": ("q, dq", "bounds on the motor and robot parameters (Remark 2); g's structure"),
-    "pd_gravity": ("q, dq", "g(q); R, K_m, K_b"),
-    "pid": ("q, dq", "R, K_m, K_b"),
-    "pi2d": ("q, dq", "R, K_m, K_b"),
-    "adaptive_pd": ("q, dq", "g's structure; R, K_m, K_b"),
-    "pd": ("q, dq", "R, K_m, K_b"),
-    "cascade": ("q, dq, i", "g(q); L, R, K_m, K_b"),
-    "tarn": ("q, dq, i", "the exact model: M, C, g; L, R, K_m, K_b"),
-    "backstepping": ("q, dq, i", "M, C, K_m, F, N J N; g's structure (g, L, R, K_b adapted)"),
-}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -104,8 +86,7 @@ def parse_kinds(text: str) -> list[str]:
     """
     kinds = comma_list("--controllers", text)
     for k in kinds:
-        if k not in KINDS:
-            raise ParameterError(f"--controllers: unknown kind {k!r}; known: {', '.join(KINDS)}")
+        law_class(k, "--controllers")  # a built-in kind or 'module:Class'; refused by name
     if not kinds:
         raise ParameterError(f"--controllers must name at least one of {', '.join(KINDS)}")
     return kinds
@@ -376,7 +357,8 @@ def comparison_dict(runs: Sequence[LawRun]) -> dict[str, Any]:
     """
     rows: dict[str, Any] = {}
     for r in runs:
-        needs = {"sensors": NEEDS[r.kind][0], "model": NEEDS[r.kind][1]}
+        sensors, model = law_class(r.kind).needs
+        needs = {"sensors": sensors, "model": model}
         if r.metrics is None:
             rows[r.kind] = {"diverged": str(r.error), "needs": needs}
         else:

@@ -10,7 +10,6 @@ from typing import Any
 import numpy as np
 
 from rled.analysis.compare import (
-    NEEDS,
     LawRun,
     compare,
     compare_move,
@@ -36,7 +35,7 @@ from rled.cli.common import (
 )
 from rled.cli.tuned import tune_laws
 from rled.control.protocol import Controller
-from rled.control.registry import KINDS
+from rled.control.registry import KINDS, law_class
 from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray, scalar
 from rled.io.files import claim, json_file, write_set
@@ -184,7 +183,7 @@ def command(args: argparse.Namespace) -> int:
         _table(moved)
     print(f"\n{'controller':<13} {'measures':<10} needs to know")
     for r in runs:
-        sensors, model = NEEDS[r.kind]
+        sensors, model = law_class(r.kind).needs
         print(f"{r.kind:<13} {sensors:<10} {model}")
     result = comparison_dict(runs)
     if tuned is not None:

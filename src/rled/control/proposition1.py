@@ -14,12 +14,16 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rled.control.protocol import CompiledLaw, Controller, LawKernel
 from rled.core.errors import ParameterError
 from rled.core.validation import FloatArray, scalar, vector
+
+if TYPE_CHECKING:
+    from rled.model.plant import Plant
 
 #: The diagonal gains of (8)-(9), in the order every table and file lists them
 #: (ε, a scalar, and q_d come after them).
@@ -86,6 +90,33 @@ class Proposition1(Controller):
     voltage_limit: FloatArray | None = None
     anti_windup: bool = False
     prefix: str = "controller."
+
+    #: The gains ``rled compare --tune`` searches: (field, how), how one of "joint"
+    #: (one per joint, log-scaled), "signed" or "shared" (:mod:`rled.analysis.law_tuning`).
+    @classmethod
+    def from_proposition1(cls, plant: Plant, c: Proposition1) -> Proposition1:
+        """The scenario's own gains (the registry's factory for ``"proposition1"``).
+
+        Parameters
+        ----------
+        plant : Plant
+            The nominal plant (unused: the gains are the scenario's).
+        c : Proposition1
+            The scenario's regulator, returned as it is.
+        """
+        return c
+
+    searched = (
+        ("KP", "joint"),
+        ("KD", "signed"),
+        ("KV", "joint"),
+        ("A", "joint"),
+        ("B", "joint"),
+        ("Gamma", "shared"),
+        ("epsilon", "shared"),
+    )
+    #: What it measures, and the model it needs (the comparison's table).
+    needs = ("q, dq", "bounds on the motor and robot parameters (Remark 2); g's structure")
 
     def __post_init__(self) -> None:
         p = self.prefix

@@ -8,6 +8,7 @@ argument or scenario key, what was expected, and what was found, e.g.
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -170,6 +171,20 @@ def comma_list(name: str, text: str) -> list[str]:
     if twice:
         raise ParameterError(f"{name} names {', '.join(map(repr, twice))} more than once")
     return entries
+
+
+def suggest(word: object, choices: Any) -> str:
+    """ " (did you mean 'x'?)" for the closest of ``choices``, or "".
+
+    Parameters
+    ----------
+    word : object
+        What the user wrote.
+    choices : iterable of str
+        The known words.
+    """
+    close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.5)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def whole_multiple(longer: float, shorter: float) -> int:

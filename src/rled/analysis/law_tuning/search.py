@@ -20,7 +20,7 @@ from rled.analysis.law_tuning.budget import (
     worst_plant,
 )
 from rled.control.protocol import Controller
-from rled.control.registry import controller
+from rled.control.registry import controller, law_class
 from rled.core.errors import ParameterError, RLEDError
 from rled.core.validation import FloatArray, integer, positive_integer, scalar
 from rled.model.plant import Plant
@@ -30,24 +30,15 @@ from rled.sim.trajectory import Summaries
 if TYPE_CHECKING:
     from rled.sim.scenario import Scenario
 
+
 #: Per law, the gains its search varies and how: "joint" (a multiplier per joint, log
 #: scale), "shared" (one multiplier for the whole field, log scale) or "signed" (per
 #: joint, linear, either sign).
-SEARCHED: dict[str, tuple[tuple[str, str], ...]] = {
-    "proposition1": (("KP", "joint"), ("KD", "signed"), ("KV", "joint"), ("A", "joint"),
-                     ("B", "joint"), ("Gamma", "shared"), ("epsilon", "shared")),
-    "pd_gravity": (("Kp", "joint"), ("Kd", "joint")),
-    "pid": (("Kp", "joint"), ("Kd", "joint"), ("Ki", "joint")),
-    "pi2d": (("Kp", "joint"), ("Kd", "joint"), ("Ki", "joint"), ("A", "joint"),
-             ("B", "joint")),
-    "adaptive_pd": (("Kp", "joint"), ("Kd", "joint"), ("epsilon", "shared"),
-                    ("Gamma", "shared")),
-    "pd": (("Kp", "joint"), ("Kd", "joint")),
-    "cascade": (("Kp", "joint"), ("Kd", "joint"), ("bandwidth", "joint")),
-    "tarn": (("poles", "joint"),),
-    "backstepping": (("Kp", "joint"), ("Kd", "joint"), ("epsilon", "shared"),
-                     ("Gamma", "shared"), ("k", "joint"), ("gamma", "shared")),
-}  # fmt: skip
+def searched(kind: str) -> tuple[tuple[str, str], ...]:
+    """The gains the search of ``kind`` varies and how: the law's own ``searched``
+    (:mod:`rled.control.registry`), each (field, "joint" | "signed" | "shared")."""
+    return law_class(kind).searched
+
 
 #: Range of a "signed" gain, in multiples of its procedure value.
 SIGNED = 3.0
@@ -109,7 +100,7 @@ class LawSpace:
     base : Controller
         The law with its procedure gains (x = 0).
     fields : tuple of (str, str)
-        The searched fields and how (:data:`SEARCHED`).
+        The searched fields and how (:func:`searched`).
     spread : float
         As in :class:`SearchSettings`.
     """
@@ -163,9 +154,9 @@ class LawSpace:
 
 
 def searched_gains(c: Controller, kind: str) -> dict[str, Any]:
-    """The gains of ``c`` that the search of ``kind`` varies (:data:`SEARCHED`), for a
+    """The gains of ``c`` that the search of ``kind`` varies (:func:`searched`), for a
     report."""
-    return {name: np.asarray(getattr(c, name)).tolist() for name, _ in SEARCHED[kind]}
+    return {name: np.asarray(getattr(c, name)).tolist() for name, _ in searched(kind)}
 
 
 def costs(found: Summaries, count: int, budget: Budget) -> FloatArray:
@@ -194,7 +185,7 @@ def tune_law(
         The scenario: its nominal plant (what each designer knows), box, initial state,
         q_d and Proposition 1's gains (the procedure's start).
     kind : str
-        A law of :data:`SEARCHED`.
+        A law kind (:func:`searched`).
     budget : Budget
         The limits.
     settings : SearchSettings
@@ -205,7 +196,7 @@ def tune_law(
         Called as ``progress(generation, total)`` over every round.
     """
     base = controller(kind, unlimited(sc.plant), sc.controller)
-    space = LawSpace(base=base, fields=SEARCHED[kind], spread=settings.spread)
+    space = LawSpace(base=base, fields=searched(kind), spread=settings.spread)
     plants = box_plants(sc, corners=settings.corners, random_plants=0, seed=settings.seed)
     report = progress or (lambda done, total: None)
     total, done = settings.rounds * settings.generations, [0]
@@ -301,7 +292,7 @@ def tune_all(
     sc, budget, settings
         As in :func:`tune_law`.
     kinds : sequence of str
-        Laws of :data:`SEARCHED`.
+        Law kinds (:func:`searched`).
     progress : callable, optional
         Called as ``progress(done, total)`` in search generations over all laws.
     """

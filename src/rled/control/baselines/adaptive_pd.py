@@ -109,6 +109,12 @@ class AdaptivePD(CompiledTorqueLaw):
     _torque_kernel = staticmethod(adaptive_pd_torque)
     uses = ("regressor",)
 
+    #: The gains ``rled compare --tune`` searches: (field, how), how one of "joint"
+    #: (one per joint, log-scaled), "signed" or "shared" (:mod:`rled.analysis.law_tuning`).
+    searched = (("Kp", "joint"), ("Kd", "joint"), ("epsilon", "shared"), ("Gamma", "shared"))
+    #: What it measures, and the model it needs (the comparison's table).
+    needs = ("q, dq", "g's structure; R, K_m, K_b")
+
     @property
     def n_states(self) -> int:
         """π̂, one per gravity parameter."""

@@ -211,6 +211,19 @@ class Backstepping(CurrentLaw):
     drives: Drives
     viscous: FloatArray
 
+    #: The gains ``rled compare --tune`` searches: (field, how), how one of "joint"
+    #: (one per joint, log-scaled), "signed" or "shared" (:mod:`rled.analysis.law_tuning`).
+    searched = (
+        ("Kp", "joint"),
+        ("Kd", "joint"),
+        ("epsilon", "shared"),
+        ("Gamma", "shared"),
+        ("k", "joint"),
+        ("gamma", "shared"),
+    )
+    #: What it measures, and the model it needs (the comparison's table).
+    needs = ("q, dq, i", "M, C, K_m, F, N J N; g's structure (g, L, R, K_b adapted)")
+
     @property
     def n_states(self) -> int:
         """π̂ (p), the deviations of R̂, K̂_b, L̂ (n each) and ρ̂ (n p)."""

@@ -182,6 +182,12 @@ class Cascade(CurrentLaw):
     current_limit: FloatArray | None = None
     supply: FloatArray | None = None
 
+    #: The gains ``rled compare --tune`` searches: (field, how), how one of "joint"
+    #: (one per joint, log-scaled), "signed" or "shared" (:mod:`rled.analysis.law_tuning`).
+    searched = (("Kp", "joint"), ("Kd", "joint"), ("bandwidth", "joint"))
+    #: What it measures, and the model it needs (the comparison's table).
+    needs = ("q, dq, i", "g(q); L, R, K_m, K_b")
+
     @property
     def limited(self) -> bool:
         """Whether the i* clamp or the output clip is on."""

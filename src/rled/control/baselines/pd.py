@@ -61,6 +61,12 @@ class PD(CompiledTorqueLaw):
     kernel = KERNEL
     _torque_kernel = staticmethod(pd_torque)
 
+    #: The gains ``rled compare --tune`` searches: (field, how), how one of "joint"
+    #: (one per joint, log-scaled), "signed" or "shared" (:mod:`rled.analysis.law_tuning`).
+    searched = (("Kp", "joint"), ("Kd", "joint"))
+    #: What it measures, and the model it needs (the comparison's table).
+    needs = ("q, dq", "R, K_m, K_b")
+
     def gains(self) -> tuple[FloatArray, ...]:
         # K_p, K_d after the motor rows and q_d
         return self.Kp, self.Kd

@@ -88,6 +88,12 @@ class PI2D(CompiledTorqueLaw):
     kernel = KERNEL
     _torque_kernel = staticmethod(pi2d_torque)
 
+    #: The gains ``rled compare --tune`` searches: (field, how), how one of "joint"
+    #: (one per joint, log-scaled), "signed" or "shared" (:mod:`rled.analysis.law_tuning`).
+    searched = (("Kp", "joint"), ("Kd", "joint"), ("Ki", "joint"), ("A", "joint"), ("B", "joint"))
+    #: What it measures, and the model it needs (the comparison's table).
+    needs = ("q, dq", "R, K_m, K_b")
+
     @property
     def n_states(self) -> int:
         """ϑ and ∫(q̃ − ϑ), n each."""

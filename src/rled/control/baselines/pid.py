@@ -81,6 +81,12 @@ class PID(CompiledTorqueLaw):
     kernel = KERNEL
     _torque_kernel = staticmethod(pid_torque)
 
+    #: The gains ``rled compare --tune`` searches: (field, how), how one of "joint"
+    #: (one per joint, log-scaled), "signed" or "shared" (:mod:`rled.analysis.law_tuning`).
+    searched = (("Kp", "joint"), ("Kd", "joint"), ("Ki", "joint"))
+    #: What it measures, and the model it needs (the comparison's table).
+    needs = ("q, dq", "R, K_m, K_b")
+
     @property
     def n_states(self) -> int:
         """∫q̃, one per joint."""

@@ -107,6 +107,12 @@ class Tarn(CurrentLaw):
     robot: Robot
     drives: Drives
 
+    #: The gains ``rled compare --tune`` searches: (field, how), how one of "joint"
+    #: (one per joint, log-scaled), "signed" or "shared" (:mod:`rled.analysis.law_tuning`).
+    searched = (("poles", "joint"),)
+    #: What it measures, and the model it needs (the comparison's table).
+    needs = ("q, dq, i", "the exact model: M, C, g; L, R, K_m, K_b")
+
     @cached_property
     def block(self) -> FloatArray:
         """λ, q_d, L, R, K_b, K_m, N J N (n each)."""

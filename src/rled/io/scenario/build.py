@@ -25,11 +25,11 @@ from typing import Any
 import numpy as np
 
 from rled.control.proposition1 import GAIN_NAMES, Proposition1
-from rled.control.registry import KINDS
+from rled.control.registry import law_class
 from rled.control.sampled import VELOCITY_SOURCES
 from rled.core.errors import ParameterError, ScenarioError
-from rled.core.validation import FloatArray, required, scalar, vector, whole_multiple
-from rled.io.scenario.schema import KEYS, check_keys, present, suggest, table
+from rled.core.validation import FloatArray, required, scalar, suggest, vector, whole_multiple
+from rled.io.scenario.schema import KEYS, check_keys, present, table
 from rled.model.drives import Drives
 from rled.model.friction import Friction
 from rled.model.plant import Plant
@@ -163,11 +163,10 @@ def _build(doc: Mapping[str, Any], name: str, base_dir: Path) -> Scenario:
     ctrl = table(doc, "controller", required=True)
     controller = _controller(ctrl, plant)
     kind = ctrl.get("kind", "proposition1")
-    if not isinstance(kind, str) or kind not in KINDS:
-        raise ScenarioError(
-            f"controller.kind must be one of {', '.join(map(repr, KINDS))}; got {kind!r}"
-            + suggest(kind, KINDS)
-        )
+    try:
+        law_class(kind)  # a built-in kind, or a law of the user's own ('module:Class')
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
     sample_time = None
     if "sample_time" in ctrl:
         if kind != "proposition1":

@@ -6,7 +6,6 @@ key, what was expected and what was found (with a suggestion for a misspelt key)
 
 from __future__ import annotations
 
-import difflib
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -14,6 +13,7 @@ from typing import Any
 
 from rled.control.registry import KINDS
 from rled.core.errors import ScenarioError
+from rled.core.validation import suggest
 from rled.model.robots.registry import ROBOT_MODELS
 
 
@@ -240,17 +240,3 @@ def key_name(key: str) -> str:
         for c in key
     )
     return f'"{escaped}"'
-
-
-def suggest(word: object, choices: Any) -> str:
-    """ " (did you mean 'x'?)" for the closest of ``choices``, or "".
-
-    Parameters
-    ----------
-    word : object
-        What the user wrote.
-    choices : iterable of str
-        The known words.
-    """
-    close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.5)
-    return f" (did you mean {close[0]!r}?)" if close else ""
