@@ -11,6 +11,7 @@ import argparse
 import copy
 import importlib.util
 import re
+import sys
 import tomllib
 from pathlib import Path
 from types import ModuleType
@@ -187,3 +188,45 @@ def test_user_pages_carry_no_issue_numbers() -> None:
                         DOCS / "getting-started.md", DOCS / "index.md"]):  # fmt: skip
         found = re.findall(r"\bissue \d+", page.read_text(encoding="utf-8"))
         assert not found, f"{page.name}: {found}"
+
+
+def test_the_your_own_law_page_runs_as_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The how-to's module, saved as the page says, runs on the compiled path from
+    Python (printing what the page shows) and through every command the page names
+    (issue 47); its compiled run is the run of its own Python methods on the reference
+    path, to the tolerances."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from rled.cli import main
+
+    page = (DOCS / "howto" / "your-own-law.md").read_text()
+    module, script = re.findall(r"```python\n(.*?)```", page, re.S)
+    shown = re.search(r"It prints:\n\n```text\n(.*?)```", page, re.S)
+    assert shown is not None
+    (tmp_path / "my_law.py").write_text(module)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delitem(sys.modules, "my_law", raising=False)
+    exec(compile(script, "your-own-law.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert out == shown.group(1) and out.startswith("path: compiled")
+    text = rled.embedded_scenarios()["paper"].replace("duration = 50.0", "duration = 3.0")
+    sc = rled.parse_scenario(
+        text.replace("[controller]", '[controller]\nkind = "my_law:VoltagePID"')
+    )
+    compiled = sc.simulate()
+    reference = replace(sc, solver=replace(sc.solver, solver="reference")).simulate()
+    assert reference.stats.solver == "reference"
+    np.testing.assert_allclose(compiled.q, reference.q, atol=1e-6)
+    (tmp_path / "mine.toml").write_text(
+        text.replace("[controller]", '[controller]\nkind = "my_law:VoltagePID"')
+    )
+    assert main(["run", "mine.toml", "--no-figure"]) == 0
+    assert main(["compare", "mine.toml", "--controllers", "proposition1,my_law:VoltagePID",
+                 "--tune", "--generations", "1"]) == 0  # fmt: skip
+    assert main(["montecarlo", "mine.toml", "--samples", "3", "--workers", "1"]) == 0
+    assert "my_law:VoltagePID" in capsys.readouterr().out

@@ -86,7 +86,10 @@ def law_class(kind: str, key: str = "controller.kind") -> LawClass:
     try:
         found = getattr(importlib.import_module(module), name)
     except ImportError as exc:
-        raise ParameterError(f"{key} = {kind!r}: cannot import {module!r} ({exc})") from None
+        raise ParameterError(
+            f"{key} = {kind!r}: cannot import {module!r} ({exc}); is its folder on the "
+            "path? (PYTHONPATH=. from the folder of its file)"
+        ) from None
     except AttributeError:
         raise ParameterError(f"{key} = {kind!r}: module {module!r} has no {name!r}") from None
     missing = [a for a in REQUIRED if not hasattr(found, a)]
