@@ -164,8 +164,11 @@ def test_the_cli_reports_the_computed_certificate(
     path.write_text(tomli_w.dumps(doc))
     assert main(["check", str(path), "--certificate", "computed", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["certificate"] == "computed" and report["holds"] is True
-    assert report["settling_bound"] > 0 and len(report["P"]) == 10
+    assert report["certificate"] == "computed" and report["certified"] is True
+    # the command reports the certificate the library computes for the same file
+    cert = certify_scenario(rled.load_scenario(path))
+    assert report["settling_bound"] == pytest.approx(cert.settling_bound, rel=1e-9)
+    np.testing.assert_allclose(report["P"], cert.P, rtol=1e-9)
     assert main(["check", "--certificate", "computed", "--max-epsilon"]) == 2
     assert "--max-epsilon is the paper's certificate" in capsys.readouterr().err
 
@@ -208,7 +211,14 @@ def test_the_sampled_bounds_hold_along_the_run(proved: tuple[rled.Scenario, obje
     assert isinstance(cert, ComputedCertificate)
     beta, h, ell = cert.sampling
     assert ell == 0.0  # Proposition 1's voltage does not read the current
-    assert cert.sample_time_bound == pytest.approx(math.pi * cert.alpha / (2 * beta * h))
+    # T* is Carnevale, Teel & Nesic's T(γ, L) at γ = βh/α, L = ℓ: the time φ' = −2Lφ −
+    # γ(φ² + 1) takes from +∞ to 0, here by quadrature of its definition
+    from scipy.integrate import quad
+
+    gamma = beta * h / cert.alpha
+    want, _ = quad(lambda f: 1.0 / (2 * ell * f + gamma * (f * f + 1)), 0.0, np.inf,
+                   epsabs=0.0, epsrel=1e-12)  # fmt: skip
+    assert cert.sample_time_bound == pytest.approx(want, rel=1e-9)
     run = rled.simulate(sc.plant, sc.controller, sc.initial_state, duration=1.0,
                         output_interval=1e-4, solver=TIGHT)  # fmt: skip
     z = error_states(sc.plant, sc.controller, run) / cert.scale

@@ -29,7 +29,7 @@ def nominal_check(sc: rled.Scenario, **gain_changes: object) -> dict[str, bool]:
 def test_paper_gains_nominal_all_hold(paper: rled.Scenario) -> None:
     rep = check(paper.plant, paper.controller, paper.initial_state, radius=1.0)
     assert rep.all_hold, [c.id for c in rep.conditions if not c.holds]
-    assert rep.radius == pytest.approx(1.01, abs=0.005)  # the paper's "‖x‖ < 1"
+    assert rep.radius >= 1.0  # the paper's claim: its gains certify the ball ‖x‖ < 1
     assert rep.violations == ()
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 import rled
@@ -74,7 +75,16 @@ def test_cli_json_and_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "--max-epsilon", "--json", "--umax", "160"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["umax"] == 160.0 and out["binding"] and set(out["gains"]) >= {"KP", "KD"}
-    assert out["max_epsilon"] > 0.2  # the paper's own ε (0.27) is near it at ±10 %
+    # the gains printed certify at the printed ε, by the conditions themselves, and the
+    # same gains at an ε 5 % higher do not: the cap is where the proof stops
+    paper = rled.load_scenario("paper")
+    gains = {k: np.asarray(v) for k, v in out["gains"].items()}
+    at_cap = replace(paper.controller, **gains, epsilon=out["max_epsilon"])
+    assert check(paper.plant, at_cap, paper.initial_state, uncertainty=paper.uncertainty).all_hold
+    above = replace(at_cap, epsilon=1.05 * out["max_epsilon"])
+    assert not check(
+        paper.plant, above, paper.initial_state, uncertainty=paper.uncertainty
+    ).all_hold
     # a larger radius asks more of (30), so it can only lower the cap
     assert main(["check", "--max-epsilon", "--json", "--umax", "160", "--radius", "1.5"]) == 0
     wider = json.loads(capsys.readouterr().out)

@@ -68,7 +68,8 @@ def test_comparison_figure_draws_a_diverged_law_up_to_its_failure(paper: rled.Sc
     assert [r.kind for r in failed] == ["pi2d"] and failed[0].trajectory is not None
     assert failed[0].trajectory.t[-1] <= failed[0].error.t  # type: ignore[union-attr]
     labels = legend_labels(runs)
-    assert re.search(r"diverged at t = 0\.59", labels["pi2d"])
+    stop = failed[0].error.t  # type: ignore[union-attr]
+    assert 0.0 < stop < sc.duration and f"diverged at t = {stop:.3g} s" in labels["pi2d"]
     drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}
     fig = comparison_figure(drawn, sc.controller.q_desired, title=sc.title, labels=labels,
                             failed=["pi2d"])  # fmt: skip
@@ -119,6 +120,12 @@ def test_histograms_and_svg(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     labelled(fig)
     inside(fig)
     assert all(ax.get_ylabel() == "count" for ax in fig.axes if ax.get_visible())
+    # each histogram counts every sample once: its bars add up to the 20 samples
+    from matplotlib.patches import StepPatch
+
+    steps = [p for ax in fig.axes if ax.get_visible() for p in ax.patches
+             if isinstance(p, StepPatch)]  # fmt: skip
+    assert steps and all(p.get_data().values.sum() == 20 for p in steps)
     names = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "nominal plant" in names and "median (50 %)" in names
     assert main(["run", str(scenario), "--format", "svg,png", "--out", str(tmp_path / "r")]) == 0
