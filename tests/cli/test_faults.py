@@ -263,21 +263,29 @@ def _rows(path: Path) -> int:
     return max(text.count(b"\n") - 1, 0)
 
 
-def test_ctrl_c_during_montecarlo_stops_its_workers_and_keeps_whole_rows(tmp_path: Path) -> None:
+def _running_montecarlo(
+    tmp_path: Path, *extra: str, **popen: Any
+) -> tuple[subprocess.Popen[str], Path]:
+    """``rled montecarlo`` of 400 samples at 50 ms a sample (a block of 10 in a few
+    seconds, all 400 in well over a minute), returned once its first whole row is on disk
+    (the header alone is written before any run), with its output folder."""
     out, brief = tmp_path / "mc", tmp_path / "brief.toml"
-    # 50 ms a sample: a block of 10 in a few seconds, all 400 in well over a minute
     brief.write_text(SHORT.replace("duration = 2.0", "duration = 0.05"))
     proc = subprocess.Popen(
-        [*CLI, "montecarlo", str(brief), "--solver", "reference", "--samples", "400", "--out",
-         str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        [*CLI, "montecarlo", str(brief), "--solver", "reference", "--samples", "400", *extra,
+         "--out", str(out)],
+        text=True, **popen,
     )  # fmt: skip
-    # ready when the first whole row is on disk (the header alone is written before any run)
     deadline = time.monotonic() + 300.0
     while not _rows(out / "samples.csv") and proc.poll() is None:
         assert time.monotonic() < deadline, "no row of samples.csv was written in 300 s"
         time.sleep(0.02)
-    assert proc.poll() is None, "the run ended before it could be interrupted"
+    assert proc.poll() is None, "the run ended before its first rows could be seen"
+    return proc, out
+
+
+def test_ctrl_c_during_montecarlo_stops_its_workers_and_keeps_whole_rows(tmp_path: Path) -> None:
+    proc, out = _running_montecarlo(tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "rerun with --resume" in one_line(err)
@@ -298,18 +306,8 @@ def test_montecarlo_workers_end_when_their_parent_is_killed(tmp_path: Path) -> N
     workers must end by themselves (issue 48: two were still alive 65 minutes later).
     The workers are found as the parent's children by psutil, not by rled."""
     psutil = pytest.importorskip("psutil")
-    out, brief = tmp_path / "mc", tmp_path / "brief.toml"
-    brief.write_text(SHORT.replace("duration = 2.0", "duration = 0.05"))
-    proc = subprocess.Popen(
-        [*CLI, "montecarlo", str(brief), "--solver", "reference", "--samples", "400",
-         "--workers", "2", "--out", str(out)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    deadline = time.monotonic() + 300.0
-    while not _rows(out / "samples.csv") and proc.poll() is None:
-        assert time.monotonic() < deadline, "no row of samples.csv was written in 300 s"
-        time.sleep(0.02)
-    assert proc.poll() is None, "the run ended before it could be killed"
+    proc, _ = _running_montecarlo(tmp_path, "--workers", "2", stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)  # fmt: skip
     workers = psutil.Process(proc.pid).children(recursive=True)
     assert workers, "the run has no worker processes"
     proc.kill()
