@@ -90,7 +90,7 @@ class ComputedCertificate:
             return None
         return bool(
             np.all(self.voltage_bound <= self.supply)
-            and np.all(self.current_bound <= self.current_limit)
+            and np.all(self.current_bound < self.current_limit)
         )
 
     @property
@@ -106,7 +106,7 @@ class ComputedCertificate:
                     f"joint {j + 1}: |u| reaches {self.voltage_bound[j]:.4g} V on the set, "
                     f"beyond its supply {self.supply[j]:.4g} V: the voltage limiter may act"
                 )
-            if self.current_bound[j] > self.current_limit[j]:
+            if self.current_bound[j] >= self.current_limit[j]:  # it acts at |i| = limit
                 out.append(
                     f"joint {j + 1}: |i| reaches {self.current_bound[j]:.4g} A on the set, "
                     f"beyond motors.current_limit = {self.current_limit[j]:.4g} A: the "
