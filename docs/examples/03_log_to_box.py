@@ -93,5 +93,16 @@ ax.set_axis_off()
 plt.show()
 
 # %%
-# The chain goes on: ``rled check`` over the identified box.
-print("exit status:", main(["check", str(work / "id.toml")]))
+# The chain goes on: ``rled check`` over the identified box (its verdict, read back from
+# ``--json``).
+import contextlib
+import io
+import json
+
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    status = main(["check", str(work / "id.toml"), "--json"])
+report = json.loads(out.getvalue())
+print("exit status:", status)
+print("all conditions hold:", report["all_hold"])
+print("failing:", [c["id"] for c in report["conditions"] if not c["holds"]])

@@ -16,31 +16,41 @@ holds every law to one supply and current rating.
 """
 
 # %%
+# The two laws on the nominal plant, from the same state (``rled compare paper
+# --controllers proposition1,pid`` runs the same and writes ``comparison.png``).
 from pathlib import Path
 from tempfile import mkdtemp
 
-import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 
+import rled
 from rled.cli import main
 
 work = Path(mkdtemp())
-main(
-    [
-        "compare",
-        "paper",
-        "--controllers",
-        "proposition1,pid",
-        "--out",
-        str(work / "compare"),
-    ]
-)
-
-fig, ax = plt.subplots(figsize=(10, 10))
-ax.imshow(mpimg.imread(work / "compare" / "comparison.png"))
-ax.set_axis_off()
+sc = rled.load_scenario("paper")
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.5), layout="constrained")
+for kind in ("proposition1", "pid"):
+    run = sc.simulate(sc.regulator(kind))
+    m = rled.metrics(run, sc.controller.q_desired)
+    print(
+        f"{kind:>12}: 2 % settling {m.settling_time.round(2)} s, "
+        f"peak |u| {m.peak_voltage.round(1)} V, peak |i| {m.peak_current.round(1)} A"
+    )
+    for j, ax in enumerate(axes):
+        ax.plot(run.t, run.q[:, j], label=kind)
+for j, ax in enumerate(axes):
+    ax.axhline(sc.controller.q_desired[j], color="k", linestyle=":", label="q_d")
+    ax.set(xlabel="t [s]", ylabel=f"q{j + 1} [rad]")
+    ax.legend()
 plt.show()
 
 # %%
-# Robustness of Proposition 1 over the ±10 % motor box, 24 plants.
-main(["montecarlo", "paper", "--samples", "24", "--seed", "1", "--out", str(work / "mc")])
+# Robustness of Proposition 1 over the ±10 % motor box, 24 plants (the command's
+# summary; its files go to a temporary folder here).
+import contextlib
+import io
+
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    main(["montecarlo", "paper", "--samples", "24", "--seed", "1", "--out", str(work / "mc")])
+print("\n".join(line for line in out.getvalue().splitlines() if not line.startswith("wrote")))
