@@ -16,6 +16,7 @@ from typing import Any, Protocol
 from rled.control.baselines.adaptive_pd import AdaptivePD
 from rled.control.baselines.backstepping import Backstepping
 from rled.control.baselines.cascade import Cascade
+from rled.control.baselines.cascade_pid import CascadePID
 from rled.control.baselines.pd import PD
 from rled.control.baselines.pd_gravity import PDGravity
 from rled.control.baselines.pi2d import PI2D
@@ -48,6 +49,7 @@ LAWS: dict[str, Any] = {
     "adaptive_pd": AdaptivePD,
     "pd": PD,
     "cascade": Cascade,
+    "cascade_pid": CascadePID,
     "tarn": Tarn,
     "backstepping": Backstepping,
 }
