@@ -32,14 +32,16 @@ import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rled.core.errors import RLEDError
 from rled.core.validation import FloatArray
-from rled.model.robots.protocol import Robot
+
+if TYPE_CHECKING:  # the robots' modules import this one: no import back at run time
+    from rled.model.robots.protocol import Robot
 
 IntArray = NDArray[np.int64]
 
