@@ -325,3 +325,16 @@ def test_robot_uncertainty_is_sampled(tmp_path: Path) -> None:
     assert "robot.masses[2]" in names and "robot.com[1]" in names
     run = montecarlo(sc, samples=2, seed=0, out=tmp_path, workers=1)
     assert run.samples == 2
+
+
+def test_a_limited_loop_runs_one_sample_a_block(short: rled.Scenario) -> None:
+    """A drive limit switches the loop; stacked, every plant of a block would take the
+    smallest step any of them needs (issue 48: 20 current-limited samples ran over
+    300 s, silent). Such a loop runs one sample a block, so its progress moves per
+    sample; a smooth one keeps its stacked blocks."""
+    from rled.analysis.montecarlo.runner import blocks_of
+
+    todo = [(k, np.zeros(1)) for k in range(12)]
+    limited = replace(short, plant=replace(short.plant, current_limit=np.array([20.0, 20.0])))
+    assert [len(b) for b in blocks_of(limited, todo)] == [1] * 12
+    assert [len(b) for b in blocks_of(short, todo)] == [5, 5, 2]  # BATCH = 5 in this module

@@ -18,6 +18,8 @@ from collections.abc import Generator, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
+import numpy as np
+
 from rled.analysis.metrics import SETTLING_BAND, from_rows
 from rled.analysis.montecarlo.sampling import Parameter, sample_plant
 from rled.analysis.montecarlo.store import (
@@ -33,7 +35,9 @@ def blocks_of(
     sc: Scenario, todo: list[tuple[int, FloatArray]]
 ) -> list[list[tuple[int, FloatArray]]]:
     """``todo`` in the blocks the run executes: :data:`BATCH` samples where the loops
-    stack on the compiled path, else :data:`CHUNK`.
+    stack on the compiled path, one where a drive limit switches them (a stacked block
+    shares its step sizes, and a limiter's switching forces every plant of it to the
+    smallest any of them needs), else :data:`CHUNK`.
 
     Parameters
     ----------
@@ -43,7 +47,8 @@ def blocks_of(
         Sample indices and values still to run.
     """
     stacked = plan([sc.plant], [sc.law()], sc.solver, sensors=sc.sensors).kind == "compiled"
-    chunk = BATCH if stacked else CHUNK
+    limited = bool(np.isfinite(np.concatenate(sc.plant.limits)).any())
+    chunk = (1 if limited else BATCH) if stacked else CHUNK
     return [todo[i : i + chunk] for i in range(0, len(todo), chunk)]
 
 
@@ -51,7 +56,9 @@ def blocks_of(
 CHUNK = 10
 #: Samples per task on the compiled path: one stacked batch (measured per run on one
 #: core: 25-50 fastest, 100 about 10 % and 400 about 50 % slower, the shared step size
-#: being the smallest any plant of the batch needs).
+#: being the smallest any plant of the batch needs).  With a drive limit, one sample a
+#: task: 20 samples of paper-fast with a 3.4 A limit took 48 s so, against 100 s as one
+#: block (2026-12-25), and the progress moves per sample.
 BATCH = 50
 
 
