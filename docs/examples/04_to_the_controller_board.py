@@ -12,6 +12,8 @@ between samples.
 # %%
 # The Section 4 scenario, sampled at 1 ms (one key: ``controller.sample_time``), 5 s long
 # on this page to keep the build short.
+import contextlib
+import io
 import shutil
 import subprocess
 from pathlib import Path
@@ -21,11 +23,22 @@ import rled
 from rled.cli import main
 
 work = Path(mkdtemp())
+
+
+def quietly(*args: str) -> int:
+    """A command, its output shown without the lines that name this build's folders."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        status = main(list(args))
+    print("\n".join(line for line in out.getvalue().splitlines() if str(work) not in line))
+    return status
+
+
 text = rled.embedded_scenarios()["paper"]
 text = text.replace("[controller]\n", "[controller]\nsample_time = 0.001\n")
 text = text.replace("duration = 50.0", "duration = 5.0")
 (work / "sampled.toml").write_text(text)
-main(["export", str(work / "sampled.toml"), "--prefix", "arm", "--out", str(work / "c")])
+quietly("export", str(work / "sampled.toml"), "--prefix", "arm", "--out", str(work / "c"))
 print(sorted(p.name for p in (work / "c").iterdir()))
 print((work / "c" / "arm.h").read_text()[:1500])
 
@@ -38,8 +51,8 @@ if cc is None:
 lib = work / "libarm.so"
 sources = [str(work / "c" / "arm.c")]
 subprocess.run([cc, "-O2", "-std=c99", "-shared", "-fPIC", "-o", str(lib), *sources], check=True)
-main(["run", str(work / "sampled.toml"), "--controller-lib", str(lib), "--out", str(work / "sil")])
-main(["run", str(work / "sampled.toml"), "--out", str(work / "own")])
+quietly("run", str(work / "sampled.toml"), "--controller-lib", str(lib), "--out", str(work / "sil"))
+quietly("run", str(work / "sampled.toml"), "--out", str(work / "own"))
 
 # %%
 # The two runs, read back from their ``trajectory.csv`` (10 significant digits): the C
