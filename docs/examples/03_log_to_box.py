@@ -15,6 +15,8 @@ log the same columns. The experiment is 6 s long on this page (the default is 20
 # %%
 # Design the experiment on the nominal scenario (simulated first against the current limit
 # and a joint excursion).
+import contextlib
+import io
 from dataclasses import replace
 from pathlib import Path
 from tempfile import mkdtemp
@@ -26,7 +28,18 @@ from rled.cli import main
 from rled.control.playback import Playback
 
 work = Path(mkdtemp())
-main(["experiment", "paper", "--duration", "6", "--out", str(work / "exp")])
+
+
+def quietly(*args: str) -> int:
+    """A command, its output shown with this page's folder left out of its paths."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        status = main(list(args))
+    print(out.getvalue().replace(f"{work}/", "").rstrip())
+    return status
+
+
+quietly("experiment", "paper", "--duration", "6", "--out", str(work / "exp"))
 table = np.loadtxt(work / "exp" / "experiment.csv", delimiter=",", skiprows=1)
 T = table[1, 0] - table[0, 0]
 
@@ -70,7 +83,7 @@ np.savetxt(
 # %%
 # Identify: the report names the estimator, the inter-sample assumption, the residual
 # tests and the box it wrote.
-main(["identify", str(work / "log.csv"), "--scenario", "paper", "--out", str(work / "id.toml")])
+quietly("identify", str(work / "log.csv"), "--scenario", "paper", "--out", str(work / "id.toml"))
 identified = rled.load_scenario(work / "id.toml")
 for kind, true in (("resistance", true_drives.resistance), ("inductance", true_drives.inductance)):
     box = identified.uncertainty.interval(kind, getattr(identified.plant.drives, kind))
@@ -95,8 +108,6 @@ plt.show()
 # %%
 # The chain goes on: ``rled check`` over the identified box (its verdict, read back from
 # ``--json``).
-import contextlib
-import io
 import json
 
 out = io.StringIO()

@@ -26,11 +26,11 @@ work = Path(mkdtemp())
 
 
 def quietly(*args: str) -> int:
-    """A command, its output shown without the lines that name this build's folders."""
+    """A command, its output shown with this page's folder left out of its paths."""
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         status = main(list(args))
-    print("\n".join(line for line in out.getvalue().splitlines() if str(work) not in line))
+    print(out.getvalue().replace(f"{work}/", "").rstrip())
     return status
 
 
