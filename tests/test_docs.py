@@ -230,3 +230,18 @@ def test_the_your_own_law_page_runs_as_written(
                  "--tune", "--generations", "1"]) == 0  # fmt: skip
     assert main(["montecarlo", "mine.toml", "--samples", "3", "--workers", "1"]) == 0
     assert "my_law:VoltagePID" in capsys.readouterr().out
+
+
+def test_every_public_summary_is_a_whole_sentence() -> None:
+    """The API pages show each public name's first sentence (cut at its first ". "):
+    it must not stop at "eq." or point at a module docstring the site does not show
+    (issue 49: "Simulate the closed loop eq.", "(module docstring)")."""
+    import inspect
+
+    for name in rled.__all__:
+        doc = inspect.getdoc(getattr(rled, name)) or ""
+        first = " ".join(doc.split("\n\n")[0].split())
+        cut = re.search(r"\.\s", first + " ")
+        summary = first[: cut.start() + 1] if cut else first
+        assert not re.search(r"\b(eq|e\.g|i\.e|cf)\.$", summary), (name, summary)
+        assert "module docstring" not in summary, (name, summary)

@@ -41,7 +41,8 @@ SETTLING_BAND = 0.02
 
 @dataclass(frozen=True, kw_only=True)
 class Metrics:
-    """Per-joint set-point metrics of a run (see the module docstring).
+    """Per-joint set-point metrics of a run: final error, settling time, overshoot, true
+    peaks and energy (their definitions are in this module's docstring).
 
     Parameters
     ----------
@@ -74,7 +75,8 @@ class Metrics:
 
 
 def metrics(traj: Trajectory, q_desired: FloatArray, *, band: float = SETTLING_BAND) -> Metrics:
-    """Set-point metrics of ``traj`` towards ``q_desired`` (module docstring).
+    """Set-point metrics of a run towards q_d: final error, settling time, overshoot,
+    true peaks and energy (:class:`Metrics`).
 
     Parameters
     ----------

@@ -163,7 +163,8 @@ def tune(
     settings: TuneSettings,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> TuneResult:
-    """Search certified gains that settle fastest (module docstring).
+    """Search gains that meet every condition of Proposition 1 over the box and settle
+    fastest within umax (the method is in this module's docstring).
 
     Parameters
     ----------

@@ -76,7 +76,7 @@ def armature_voltage(
 
 @dataclass(frozen=True, kw_only=True)
 class Plant:
-    """A rigid robot with one brushed DC drive per joint (eq. (1)-(2)).
+    """A rigid robot with one brushed DC drive per joint: the plant of equations (1)-(2).
 
     Parameters
     ----------

@@ -62,7 +62,7 @@ def simulate(
     sensors: Sensors | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
-    """Simulate the closed loop eq. (1)-(2) with ``controller`` from ``x0``.
+    """Simulate the closed loop of equations (1)-(2) with ``controller``, from ``x0``.
 
     Parameters
     ----------

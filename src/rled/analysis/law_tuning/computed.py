@@ -55,7 +55,8 @@ LABEL = "proposition1 (computed)"
 
 @dataclass(frozen=True, kw_only=True)
 class ComputedTune:
-    """What ``rled tune --certificate computed`` found (module docstring).
+    """What ``rled tune --certificate computed`` found: the gains, their verdicts on the
+    box's plants and their computed certificate.
 
     Parameters
     ----------
@@ -131,7 +132,9 @@ def computed_tune(
     max_cells: int = 2000,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> ComputedTune:
-    """The three steps of the module docstring.
+    """Search the fastest gains over the box, certify the winner with the computed
+    certificate, and shrink toward the scenario's gains until they certify (the three
+    steps of this module's docstring).
 
     Parameters
     ----------

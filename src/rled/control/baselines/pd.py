@@ -44,7 +44,7 @@ KERNEL = LawKernel(voltage=pd_voltage, rate=no_rate, name="rled.control.baseline
 
 @dataclass(frozen=True, kw_only=True)
 class PD(CompiledTorqueLaw):
-    """Plain PD (module docstring).
+    """Plain PD, τ = −K_p q̃ − K_d q̇ through the static motor model, with no gravity model.
 
     Parameters
     ----------
