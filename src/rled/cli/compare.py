@@ -115,9 +115,11 @@ def add(sub: Any) -> None:
 
 #: The defaults of the flags that set ``--tune``'s budget (each refused without it).
 TUNE_DEFAULTS: dict[str, Any] = {
-    "supply": None, "current_rating": f"{DEFAULT_CURRENT:g}", "tolerance": 1e-3,
+    "supply": None,
+    "current_rating": f"{DEFAULT_CURRENT:g}",
+    "tolerance": 1e-3,
     "generations": 25,
-}  # fmt: skip
+}
 
 
 def command(args: argparse.Namespace) -> int:
@@ -189,8 +191,12 @@ def command(args: argparse.Namespace) -> int:
     if tuned is not None:
         result["tuned"] = tuned
     if moved is not None:
-        result["move"] = {"duration": args.move, "path": "minimum jerk (Flash & Hogan 1985)",
-                          "solver": "reference", "laws": comparison_dict(moved)}  # fmt: skip
+        result["move"] = {
+            "duration": args.move,
+            "path": "minimum jerk (Flash & Hogan 1985)",
+            "solver": "reference",
+            "laws": comparison_dict(moved),
+        }
     if args.samples:
         result["robustness"] = _robustness(sc, kinds, args, out / "robustness", laws)
     drawn = {r.kind: r.trajectory for r in runs if r.trajectory is not None}
@@ -199,16 +205,25 @@ def command(args: argparse.Namespace) -> int:
         failed=[r.kind for r in runs if r.error is not None],
         starts={r.kind: r.start for r in runs if r.start is not None},
     )  # fmt: skip
-    files = {"comparison.json": json_file(result), **figure_files(fig, "comparison", figure_kinds),
-             **extra}  # fmt: skip
-    settings: dict[str, Any] = {"scenario": sc.name, "controllers": kinds, "seed": args.seed,
-                                "current_sample_time": args.current_sample_time,
-                                "move": args.move}  # fmt: skip
+    files = {
+        "comparison.json": json_file(result),
+        **figure_files(fig, "comparison", figure_kinds),
+        **extra,
+    }
+    settings: dict[str, Any] = {
+        "scenario": sc.name,
+        "controllers": kinds,
+        "seed": args.seed,
+        "current_sample_time": args.current_sample_time,
+        "move": args.move,
+    }
     if args.tune:
         settings["tune"] = {
-            "supply": args.supply, "current_rating": list(ratings), "tolerance": args.tolerance,
+            "supply": args.supply,
+            "current_rating": list(ratings),
+            "tolerance": args.tolerance,
             "generations": args.generations,
-        }  # fmt: skip
+        }
     folder = out / "robustness"
     kept = [str(p.relative_to(out)) for p in sorted(folder.rglob("*")) if p.is_file()]
     paths = write_set(out, files, settings, command="compare", kept=kept)

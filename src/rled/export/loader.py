@@ -99,8 +99,15 @@ def _probe(path: Path, name: str, n: int, real: int, counts: bool, size: int) ->
     import signal
     import sys
 
-    args = [str(path.resolve()), name, str(n), str(real), str(int(counts)), str(size),
-            str(PROBE_STEPS)]  # fmt: skip
+    args = [
+        str(path.resolve()),
+        name,
+        str(n),
+        str(real),
+        str(int(counts)),
+        str(size),
+        str(PROBE_STEPS),
+    ]
     try:
         done = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True,
                               text=True, timeout=60, check=False)  # fmt: skip
@@ -112,8 +119,11 @@ def _probe(path: Path, name: str, n: int, real: int, counts: bool, size: int) ->
     if done.returncode < 0:
         sig = signal.Signals(-done.returncode).name
         calls = done.stdout.split()
-        which = "first call, with every input zero" if len(calls) <= 1 else (
-            f"call {len(calls)} of a trial run of {PROBE_STEPS}")  # fmt: skip
+        which = (
+            "first call, with every input zero"
+            if len(calls) <= 1
+            else (f"call {len(calls)} of a trial run of {PROBE_STEPS}")
+        )
         raise ParameterError(
             f"--controller-lib {str(path)!r}: {name}_step crashed ({sig}) on its {which}; "
             "rled did not run it in its own process"
@@ -147,9 +157,17 @@ class CompiledRegulator:
             lib = ctypes.CDLL(str(path.resolve()))
             functions = {
                 f: getattr(lib, f"{name}_{f}")
-                for f in ("init", "reset", "step", "state_size", "real_size", "uses_counts",
-                          "sample_time", "joints")
-            }  # fmt: skip
+                for f in (
+                    "init",
+                    "reset",
+                    "step",
+                    "state_size",
+                    "real_size",
+                    "uses_counts",
+                    "sample_time",
+                    "joints",
+                )
+            }
         except (OSError, AttributeError) as exc:
             raise ParameterError(
                 f"--controller-lib {str(path)!r}: not a regulator library with prefix "

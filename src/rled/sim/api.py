@@ -185,8 +185,13 @@ def summarise_many(
         _check_types(plant, controller)
     path = plan(plants, controllers, solver_options(solver), sensors=sensors)
     q_desired = vector("q_desired", q_desired, length=plants[0].n, sign="finite")
-    return path.summarise(_initials(plants, x0), q_desired=q_desired, band=band,
-                          duration=duration, output_interval=output_interval)  # fmt: skip
+    return path.summarise(
+        _initials(plants, x0),
+        q_desired=q_desired,
+        band=band,
+        duration=duration,
+        output_interval=output_interval,
+    )
 
 
 def _initial(plant: Plant, x0: FloatArray) -> FloatArray:

@@ -286,8 +286,13 @@ class ErrorLoop:
         """
         n, c = self.n, self.controller
         i_star, w_star = self.equilibrium(theta)
-        parts = [Interval(x0[:n]) - i_star, Interval(x0[n : 2 * n] - c.q_desired),
-                 Interval(x0[2 * n :]), Interval(np.zeros(n)), -w_star]  # fmt: skip
+        parts = [
+            Interval(x0[:n]) - i_star,
+            Interval(x0[n : 2 * n] - c.q_desired),
+            Interval(x0[2 * n :]),
+            Interval(np.zeros(n)),
+            -w_star,
+        ]
         return Interval(
             np.concatenate([p.lo for p in parts]), np.concatenate([p.hi for p in parts])
         )

@@ -38,9 +38,14 @@ class Design:
     (Kelley's cutting planes; Boyd & Vandenberghe, *Convex Optimization*, 2004, Sec. 11.1
     for the LMIs)."""
 
-    def __init__(self, loop: ErrorLoop, scale: FloatArray, corners: Interval,
-                 samples: FloatArray,
-                 progress: Callable[[str], None] | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        loop: ErrorLoop,
+        scale: FloatArray,
+        corners: Interval,
+        samples: FloatArray,
+        progress: Callable[[str], None] | None = None,
+    ) -> None:
         self.loop, self.scale = loop, scale
         #: Told of each solve before it starts (a six-joint arm's take minutes).
         self.progress = progress

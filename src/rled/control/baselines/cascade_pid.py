@@ -206,21 +206,12 @@ class CascadePID(CurrentLaw):
             uses=("gravity",),
         )
 
-    def _kernel_call(
-        self, which: str, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None
-    ) -> FloatArray:
-        """``KERNEL.voltage`` or ``KERNEL.rate`` at this state (one definition for both
-        paths)."""
-        current = measured_current(i, "the PID cascade")
+    def _inputs(
+        self, q: FloatArray, dq: FloatArray, i: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The kernels' measured currents, model terms at (q, q̇) and scratch."""
         model = evaluate(self.robot, KERNEL.uses, q, dq)
-        work = scratch(self.n, model)
-        if which == "voltage":
-            out = np.empty(self.n)
-            KERNEL.voltage(q, dq, current, xc, self.block, model, work, out)
-            return out
-        out = np.empty(self.n_states)  # the rate forms u itself: its u argument is unread
-        KERNEL.rate(q, dq, current, xc, out, self.block, model, work, out)
-        return out
+        return measured_current(i, "the PID cascade"), model, scratch(self.n, model)
 
     def voltage(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
@@ -238,7 +229,10 @@ class CascadePID(CurrentLaw):
         i : ndarray, shape (n,)
             Measured armature currents [A] (required: the law measures them).
         """
-        return self._kernel_call("voltage", xc, q, dq, i)
+        current, model, work = self._inputs(q, dq, i)
+        out = np.empty(self.n)
+        KERNEL.voltage(q, dq, current, xc, self.block, model, work, out)
+        return out
 
     def derivative(
         self, t: float, xc: FloatArray, q: FloatArray, dq: FloatArray, i: FloatArray | None = None
@@ -256,7 +250,10 @@ class CascadePID(CurrentLaw):
         i : ndarray, shape (n,)
             Measured armature currents [A] (required: the law measures them).
         """
-        return self._kernel_call("rate", xc, q, dq, i)
+        current, model, work = self._inputs(q, dq, i)
+        out = np.empty(self.n_states)  # the rate forms u itself: its u argument is unread
+        KERNEL.rate(q, dq, current, xc, out, self.block, model, work, out)
+        return out
 
     def named_states(self, xc: FloatArray) -> Mapping[str, FloatArray]:
         """The integrators, as ``current_integral`` and ``position_integral``.
